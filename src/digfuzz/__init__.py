@@ -1,0 +1,46 @@
+"""digfuzz: excavation strategies written as fuzzy rules, compiled to batched JAX kernels.
+
+    import digfuzz
+    ruleset = digfuzz.load("arm_digging.fz")      # parse + check (raises DslError)
+    kernel = digfuzz.compile(ruleset)             # jit-compiled min-max kernel
+    outputs = kernel({"p3": [0.8], ...})
+
+Heavy parts (lark, jax, pybullet) are imported on first use, so `import digfuzz` is cheap.
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+
+from .errors import CompileError as CompileError
+from .errors import Diagnostic as Diagnostic
+from .errors import DslError as DslError
+from .errors import DslSyntaxError as DslSyntaxError
+from .errors import SemanticError as SemanticError
+from .span import Span as Span
+
+try:
+    __version__ = version("digfuzz")
+except PackageNotFoundError:  # running from a source tree
+    __version__ = "0.0.0"
+
+
+def parse(text: str, filename: str = "<string>"):
+    """Parse and check ruleset text; raises DslError listing every problem."""
+    from .dsl import parse_checked
+
+    return parse_checked(text, filename)
+
+
+def load(path):
+    """Read, parse (with includes) and check a .fz file; raises DslError."""
+    from .dsl import load as _load
+
+    return _load(path)
+
+
+def compile(ruleset, **options):  # noqa: A001 - the verb users expect
+    """Compile a checked RuleSet to a Kernel (see digfuzz.compiler)."""
+    from .compiler import compile_ruleset
+
+    return compile_ruleset(ruleset, **options)

@@ -1,0 +1,283 @@
+"""The checked AST of a ruleset: frozen dataclasses, every node with a source span.
+
+Spans never take part in equality (``compare=False``), so ``parse(format(ast)) == ast``
+is a meaningful round trip. Numbers are Python floats (ints where the language
+says "count"). Names are NFKC-normalised strings.
+
+Declarations are grouped by kind in ``RuleSet``; within a kind they keep source
+order. The formatter prints the kinds in the order of the fields below.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Union
+
+from ..span import NO_SPAN, Span
+
+
+def _span() -> Span:
+    return field(default=NO_SPAN, compare=False, repr=False)
+
+
+# --- membership functions and term sets -------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Term:
+    """``name = shape(p1, p2, ...)``. For ``points`` the params are x0, y0, x1, y1, ...
+
+    Shapes and their parameter counts are listed in ``dsl.vocabulary.SHAPES``.
+    """
+
+    name: str
+    shape: str
+    params: tuple[float, ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class UniformPartition:
+    """``uniform A B C ...``: N triangles with peaks evenly spaced over the universe of
+    the variable that uses it; the first and last are half-triangles (shoulders)."""
+
+    labels: tuple[str, ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class TermSet:
+    """``terms NAME = uniform ...`` or ``terms NAME { term... }``: shared by several variables."""
+
+    name: str
+    partition: UniformPartition | None
+    terms: tuple[Term, ...]
+    span: Span = _span()
+
+
+# --- variables, facts, events, counters --------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Range:
+    lo: float
+    hi: float
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class InputVar:
+    """``input NAME "description" in [lo, hi] from [s0, s1] UNIT uses SET { terms }``.
+
+    ``scale`` maps sensor units linearly onto the universe (s0 -> lo, s1 -> hi).
+    """
+
+    name: str
+    universe: Range
+    description: str | None = None
+    scale: Range | None = None
+    unit: str | None = None
+    uses: tuple[str, ...] = ()
+    terms: tuple[Term, ...] = ()
+    span: Span = _span()
+
+
+HOLD = "hold"
+
+
+@dataclass(frozen=True)
+class OutputVar:
+    """Like InputVar, plus ``default NUMBER | default hold`` and an optional per-output
+    ``defuzzifier NAME``. ``default`` is None only when the text omitted it (an error)."""
+
+    name: str
+    universe: Range
+    description: str | None = None
+    scale: Range | None = None
+    unit: str | None = None
+    default: float | str | None = None  # a number, HOLD, or None when omitted
+    defuzzifier: str | None = None
+    uses: tuple[str, ...] = ()
+    terms: tuple[Term, ...] = ()
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class FactDecl:
+    """``fact NAME "description"``: an intermediate degree in [0, 1] that rules conclude."""
+
+    name: str
+    description: str | None = None
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class EventDecl:
+    """``event NAME above 0.5``: a discrete event, raised in a tick when the aggregated
+    degree of the rules concluding it reaches the threshold."""
+
+    name: str
+    threshold: float = 0.5
+    description: str | None = None
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class CounterDecl:
+    """``counter NAME counts rule REF above T reset when EXPR``.
+
+    Counts rising edges of rule REF's firing degree through T (previous tick < T <=
+    this tick); set to 0 in a tick where EXPR's degree is >= 0.5. ``rule`` is the
+    rule's number (int) or name (str).
+    """
+
+    name: str
+    rule: int | str
+    threshold: float = 0.5
+    reset: Expr | None = None
+    span: Span = _span()
+
+
+# --- expressions -------------------------------------------------------------------------
+
+HEDGES = ("not", "very", "somewhat", "extremely", "seldom")
+
+
+@dataclass(frozen=True)
+class Is:
+    """``var is [hedge...] term``; ``term`` None means ``var is [hedge...] any``.
+
+    Hedges apply right to left: ``x is not very L`` = not(very(mu_L(x))).
+    """
+
+    var: str
+    term: str | None
+    hedges: tuple[str, ...] = ()
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class FactRef:
+    """A fact used as a premise: ``if obstacle and ...``."""
+
+    name: str
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class CounterCmp:
+    """``tries >= 3``: crisp (degree 1 or 0), reads the counter as of the previous tick."""
+
+    counter: str
+    op: str  # one of ">=", ">", "<=", "<", "=="
+    value: int
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class Not:
+    operand: Expr
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class And:
+    """n-ary; the parser builds ``a and b and c`` as one And of three operands."""
+
+    operands: tuple[Expr, ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class Or:
+    operands: tuple[Expr, ...]
+    span: Span = _span()
+
+
+Expr = Union[Is, FactRef, CounterCmp, Not, And, Or]
+
+
+# --- rules, blocks, operators, the ruleset -------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Conclusion:
+    """``output is term``, or a bare fact/event name (``term`` None)."""
+
+    target: str
+    term: str | None = None
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class Rule:
+    """``rule [NUMBER] [NAME]: if EXPR then C [and C...] [with WEIGHT]``."""
+
+    premise: Expr
+    conclusions: tuple[Conclusion, ...]
+    number: int | None = None
+    name: str | None = None
+    weight: float | None = None
+    span: Span = _span()
+
+    @property
+    def label(self) -> str:
+        """How diagnostics and traces name the rule."""
+        parts = [str(self.number)] if self.number is not None else []
+        if self.name:
+            parts.append(self.name)
+        return " ".join(parts) if parts else "<unnamed>"
+
+
+@dataclass(frozen=True)
+class Block:
+    """``block NAME { rules }``; every block is evaluated each tick."""
+
+    name: str
+    rules: tuple[Rule, ...]
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class OperatorSetting:
+    """One line of ``operators { key = value }``: and, or, implication, aggregation,
+    defuzzifier (names), resolution (an int, grid points for non-linear outputs)."""
+
+    key: str
+    value: str | int
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class Include:
+    """``include "path.fz"``: term sets of another file, resolved relative to this one."""
+
+    path: str
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class RuleSet:
+    name: str
+    description: str | None = None
+    includes: tuple[Include, ...] = ()
+    operators: tuple[OperatorSetting, ...] = ()
+    termsets: tuple[TermSet, ...] = ()
+    inputs: tuple[InputVar, ...] = ()
+    outputs: tuple[OutputVar, ...] = ()
+    facts: tuple[FactDecl, ...] = ()
+    events: tuple[EventDecl, ...] = ()
+    counters: tuple[CounterDecl, ...] = ()
+    blocks: tuple[Block, ...] = ()
+    span: Span = _span()
+
+    @property
+    def rules(self) -> tuple[Rule, ...]:
+        return tuple(r for b in self.blocks for r in b.rules)
+
+
+Node = Union[
+    Term, UniformPartition, TermSet, Range, InputVar, OutputVar, FactDecl, EventDecl,
+    CounterDecl, Is, FactRef, CounterCmp, Not, And, Or, Conclusion, Rule, Block,
+    OperatorSetting, Include, RuleSet,
+]

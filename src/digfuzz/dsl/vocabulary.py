@@ -1,0 +1,73 @@
+"""The names the language knows: shapes, operators, defuzzifiers, hedges.
+
+This is the single catalogue the checker validates against. The compiler's
+registries (jnp functions) and the reference interpreter must cover exactly these
+names; a test asserts that they do.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Shape:
+    name: str
+    arity: int | None  # None: variadic (points: an even count >= 4; linear: 1 + n_inputs)
+    kind: str  # "linear" (piecewise linear), "smooth", or "sugeno" (output-only constants)
+    params: str  # the parameter names, for docs and messages
+
+
+SHAPES: dict[str, Shape] = {
+    s.name: s
+    for s in (
+        Shape("triangle", 3, "linear", "a, b, c"),
+        Shape("trapezoid", 4, "linear", "a, b, c, d"),
+        Shape("left_shoulder", 2, "linear", "a, b"),
+        Shape("right_shoulder", 2, "linear", "a, b"),
+        Shape("points", None, "linear", "x0, y0, x1, y1, ..."),
+        Shape("singleton", 1, "linear", "x"),
+        Shape("gaussian", 2, "smooth", "mean, sigma"),
+        Shape("bell", 3, "smooth", "width, slope, center"),
+        Shape("sigmoid", 2, "smooth", "slope, center"),
+        Shape("s_shape", 2, "smooth", "a, b"),
+        Shape("z_shape", 2, "smooth", "a, b"),
+        Shape("pi_shape", 4, "smooth", "a, b, c, d"),
+        Shape("constant", 1, "sugeno", "c"),
+        Shape("linear", None, "sugeno", "c0, c1, ..., cn (one per input, declaration order)"),
+    )
+}
+
+HEDGES = ("not", "very", "somewhat", "extremely", "seldom")
+
+T_NORMS = (
+    "min", "product", "bounded_difference", "drastic", "einstein", "hamacher", "nilpotent_min",
+)
+S_NORMS = (
+    "max", "probabilistic_sum", "bounded_sum", "drastic", "einstein_sum", "hamacher_sum",
+    "nilpotent_max", "normalized_sum", "unbounded_sum",
+)
+IMPLICATIONS = ("min", "product")
+MAMDANI_DEFUZZIFIERS = ("centroid", "bisector", "mean_of_maximum", "smallest_of_maximum",
+                        "largest_of_maximum")
+SUGENO_DEFUZZIFIERS = ("weighted_average", "weighted_sum")
+DEFUZZIFIERS = MAMDANI_DEFUZZIFIERS + SUGENO_DEFUZZIFIERS
+
+# operators { key = value }: what each key accepts and its default (the paper's min-max).
+OPERATOR_KEYS: dict[str, tuple[tuple[str, ...] | None, str | int]] = {
+    "and": (T_NORMS, "min"),
+    "or": (S_NORMS, "max"),
+    "implication": (IMPLICATIONS, "min"),
+    "aggregation": (S_NORMS, "max"),
+    "defuzzifier": (DEFUZZIFIERS, "centroid"),
+    "resolution": (None, 1001),  # grid points for outputs that are not piecewise linear
+}
+
+COUNTER_OPS = (">=", ">", "<=", "<", "==")
+
+EVENT_THRESHOLD = 0.5  # default `above` of events and counters
+RESET_THRESHOLD = 0.5  # a counter resets in a tick where its reset degree is >= this
+
+
+def operator_defaults() -> dict[str, str | int]:
+    return {k: default for k, (_, default) in OPERATOR_KEYS.items()}
