@@ -1,0 +1,81 @@
+"""Text -> AST: the lazily built LALR parser, the pre-parse checks, the transformer call.
+
+The Lark object is built once, on first use, so `import digfuzz.dsl` never loads lark.
+"""
+
+from __future__ import annotations
+
+import re
+from functools import lru_cache
+
+from ..errors import Diagnostic, DslSyntaxError
+from ..span import Span
+from . import limits
+
+# Trojan Source (CVE-2021-42574): text that displays differently from how it parses.
+BIDI_CONTROLS = re.compile("[\u202a-\u202e\u2066-\u2069\u200e\u200f\u061c]")
+
+
+@lru_cache(maxsize=1)
+def lark_parser():
+    from lark import Lark
+
+    return Lark.open(
+        "grammar.lark", rel_to=__file__, parser="lalr", strict=True,
+        propagate_positions=True, start=["start", "library"], cache=False,
+    )
+
+
+def position(text: str, offset: int) -> tuple[int, int]:
+    """1-based line and column of a character offset."""
+    line = text.count("\n", 0, offset) + 1
+    return line, offset - (text.rfind("\n", 0, offset) + 1) + 1
+
+
+def check_bidi(text: str, filename: str) -> None:
+    found = BIDI_CONTROLS.search(text)
+    if found:
+        line, col = position(text, found.start())
+        raise DslSyntaxError(Diagnostic(
+            "error", f"bidirectional control character U+{ord(found.group()):04X} in the file",
+            Span(filename, line, col, line, col + 1),
+            "such characters make text display differently from how it parses; remove it",
+            "bidi-control",
+        ), text)
+
+
+def parse_tree(text: str, filename: str = "<string>", start: str = "start"):
+    """The lark tree of `text`, after the size, bidi and depth checks."""
+    from lark.exceptions import UnexpectedInput
+
+    from .syntax_errors import syntax_error
+
+    limits.check_size(text, filename)
+    check_bidi(text, filename)
+    try:
+        tree = lark_parser().parse(text, start=start)
+    except UnexpectedInput as exc:
+        raise syntax_error(exc, text, filename, start) from None
+    limits.check_depth(tree, filename)
+    return tree
+
+
+def parse(text: str, filename: str = "<string>", start: str = "start"):
+    """Syntax only: text -> RuleSet (names are not resolved; see check.py)."""
+    from lark.exceptions import VisitError
+
+    from .transform import ToAst
+
+    tree = parse_tree(text, filename, start)
+    try:
+        ruleset = ToAst(filename).transform(tree)
+    except VisitError as exc:  # an error raised inside a transformer method
+        err = exc.orig_exc
+        if isinstance(err, DslSyntaxError) and err.source is None:
+            err = DslSyntaxError(err.diagnostics, text)
+        raise err from None
+    try:
+        limits.check_rule_count(ruleset)
+    except DslSyntaxError as err:
+        raise DslSyntaxError(err.diagnostics, text) from None
+    return ruleset

@@ -1,0 +1,326 @@
+"""Parse tree -> AST, mechanically: one method per grammar rule, spans from meta and tokens.
+
+No lookups and no I/O happen here: unknown names, bad numbers and includes are the
+checker's and the loader's business. The only errors raised are about literals that
+the grammar cannot express precisely (a rule number that is not a whole number, an
+invalid escape) and the name-length limit; they are positioned DslSyntaxErrors.
+"""
+
+from __future__ import annotations
+
+import unicodedata
+
+from lark import Token, Transformer, v_args
+
+from ..errors import Diagnostic, DslSyntaxError
+from ..span import Span
+from . import ast
+from .limits import MAX_NAME_LENGTH
+
+_ESCAPES = {"\\": "\\", '"': '"', "n": "\n", "t": "\t", "r": "\r"}
+
+
+def token_span(filename: str, tok: Token) -> Span:
+    return Span(filename, tok.line, tok.column, tok.end_line, tok.end_column)
+
+
+def meta_span(filename: str, meta) -> Span:
+    if getattr(meta, "empty", True):
+        return Span(filename, 0, 0, 0, 0)
+    return Span(filename, meta.line, meta.column, meta.end_line, meta.end_column)
+
+
+def _fail(span: Span, message: str, code: str, hint: str | None = None):
+    raise DslSyntaxError(Diagnostic("error", message, span, hint, code))
+
+
+def decode_string(text: str, span: Span) -> str:
+    """The body of a double-quoted literal with \\\\ \\" \\n \\t \\r \\uXXXX \\UXXXXXXXX escapes."""
+    body, out, i = text[1:-1], [], 0
+    while i < len(body):
+        ch = body[i]
+        if ch != "\\":
+            out.append(ch)
+            i += 1
+            continue
+        nxt = body[i + 1]
+        if nxt in _ESCAPES:
+            out.append(_ESCAPES[nxt])
+            i += 2
+            continue
+        width = {"u": 4, "U": 8}.get(nxt)
+        digits = body[i + 2 : i + 2 + width] if width else ""
+        try:
+            if not width or len(digits) != width:
+                raise ValueError
+            out.append(chr(int(digits, 16)))
+        except (ValueError, OverflowError):
+            _fail(span, f"invalid escape '\\{nxt}' in a string", "bad-escape",
+                  'use \\\\ \\" \\n \\t \\r \\uXXXX or \\UXXXXXXXX')
+        i += 2 + width
+    return "".join(out)
+
+
+@v_args(meta=True)
+class ToAst(Transformer):
+    def __init__(self, filename: str):
+        super().__init__(visit_tokens=False)
+        self.filename = filename
+
+    # --- leaves ------------------------------------------------------------------
+    def _span(self, meta) -> Span:
+        return meta_span(self.filename, meta)
+
+    def _tok(self, tok: Token) -> Span:
+        return token_span(self.filename, tok)
+
+    def name(self, meta, children):
+        (tok,) = children
+        text = unicodedata.normalize("NFKC", str(tok))
+        if len(text) > MAX_NAME_LENGTH:
+            _fail(self._tok(tok), f"name is {len(text)} characters long, over the limit of "
+                  f"{MAX_NAME_LENGTH}", "limit-name")
+        return text
+
+    def _number(self, item) -> float:
+        return float(item) if isinstance(item, Token) else item
+
+    def _int(self, tok: Token, what: str) -> int:
+        text = str(tok).lstrip("+")
+        if not text.lstrip("-").isdigit() or len(text) > 18:
+            _fail(self._tok(tok), f"{what} must be a whole number, not {tok}", "not-an-integer")
+        return int(text)
+
+    def _string(self, tok: Token) -> str:
+        return decode_string(str(tok), self._tok(tok))
+
+    def _typed(self, children, *types):
+        return [c for c in children if not (isinstance(c, Token) and c.type in types)]
+
+    # --- top level -----------------------------------------------------------------
+    def start(self, meta, children):
+        (name, description), items = children[0], children[1:]
+        return self._ruleset(meta, name, description, items)
+
+    def library(self, meta, children):
+        return self._ruleset(meta, "<library>", None, children)
+
+    def _ruleset(self, meta, name, description, items):
+        kinds: dict[type, list] = {}
+        for item in items:
+            kinds.setdefault(type(item), []).append(item)
+
+        def of(cls):
+            return tuple(kinds.get(cls, ()))
+
+        operators = tuple(s for group in of(_Operators) for s in group.settings)
+        return ast.RuleSet(
+            name=name, description=description, includes=of(ast.Include), operators=operators,
+            termsets=of(ast.TermSet), inputs=of(ast.InputVar), outputs=of(ast.OutputVar),
+            facts=of(ast.FactDecl), events=of(ast.EventDecl), counters=of(ast.CounterDecl),
+            blocks=of(ast.Block), span=self._span(meta),
+        )
+
+    def header(self, meta, children):
+        rest = self._typed(children, "RULESET")
+        return rest[0], (self._string(rest[1]) if len(rest) > 1 else None)
+
+    def include(self, meta, children):
+        (tok,) = self._typed(children, "INCLUDE")
+        return ast.Include(self._string(tok), self._span(meta))
+
+    def operators(self, meta, children):
+        return _Operators(tuple(self._typed(children, "OPERATORS")))
+
+    def setting(self, meta, children):
+        key, value = children
+        if isinstance(value, Token):
+            value = self._int(value, f"the value of '{key}'")
+        return ast.OperatorSetting(key, value, self._span(meta))
+
+    def op_key(self, meta, children):
+        (item,) = children
+        return str(item)
+
+    # --- term sets -----------------------------------------------------------------------
+    def uniform_termset(self, meta, children):
+        name, partition, *body = self._typed(children, "TERMS")
+        return ast.TermSet(name, partition, tuple(body[0]) if body else (), self._span(meta))
+
+    def listed_termset(self, meta, children):
+        name, body = self._typed(children, "TERMS")
+        return ast.TermSet(name, None, tuple(body), self._span(meta))
+
+    def uniform(self, meta, children):
+        return ast.UniformPartition(tuple(self._typed(children, "UNIFORM")), self._span(meta))
+
+    def term_body(self, meta, children):
+        return list(children)
+
+    def term(self, meta, children):
+        name, shape, *params = children
+        values = tuple(self._number(p) for p in params if p is not None)
+        return ast.Term(name, shape, values, self._span(meta))
+
+    # --- declarations ------------------------------------------------------------------
+    def _var_fields(self, children) -> dict:
+        fields: dict = {"name": children[0]}
+        for item in children[1:]:
+            if isinstance(item, Token):  # STRING: the description
+                fields["description"] = self._string(item)
+            elif isinstance(item, ast.Range):
+                fields["universe"] = item
+            elif isinstance(item, list):
+                fields["terms"] = tuple(item)
+            else:
+                fields.update(item)
+        return fields
+
+    def input(self, meta, children):
+        fields = self._var_fields(self._typed(children, "INPUT"))
+        return ast.InputVar(span=self._span(meta), **fields)
+
+    def output(self, meta, children):
+        fields = self._var_fields(self._typed(children, "OUTPUT"))
+        return ast.OutputVar(span=self._span(meta), **fields)
+
+    def universe(self, meta, children):
+        return self._typed(children, "IN")[0]
+
+    def scale(self, meta, children):
+        rest = self._typed(children, "FROM")
+        fields = {"scale": rest[0]}
+        if len(rest) > 1:
+            unit = rest[1]
+            fields["unit"] = self._string(unit) if isinstance(unit, Token) else unit
+        return fields
+
+    def uses(self, meta, children):
+        return {"uses": tuple(self._typed(children, "USES"))}
+
+    def default(self, meta, children):
+        (value,) = self._typed(children, "DEFAULT")
+        if isinstance(value, Token) and value.type == "HOLD":
+            return {"default": ast.HOLD}
+        return {"default": self._number(value)}
+
+    def defuzz(self, meta, children):
+        return {"defuzzifier": self._typed(children, "DEFUZZIFIER")[0]}
+
+    def range(self, meta, children):
+        lo, hi = (self._number(c) for c in children)
+        return ast.Range(lo, hi, self._span(meta))
+
+    def fact(self, meta, children):
+        name, *rest = self._typed(children, "FACT")
+        return ast.FactDecl(name, self._string(rest[0]) if rest else None, self._span(meta))
+
+    def event(self, meta, children):
+        name, *rest = self._typed(children, "EVENT")
+        fields: dict = {}
+        for item in rest:
+            if isinstance(item, Token):
+                fields["description"] = self._string(item)
+            else:
+                fields["threshold"] = item
+        return ast.EventDecl(name, span=self._span(meta), **fields)
+
+    def counter(self, meta, children):
+        name, ref, *rest = self._typed(children, "COUNTER", "COUNTS", "RULE")
+        fields: dict = {}
+        for item in rest:
+            key = "reset" if isinstance(item, _Reset) else "threshold"
+            fields[key] = item.expr if isinstance(item, _Reset) else item
+        return ast.CounterDecl(name, ref, span=self._span(meta), **fields)
+
+    def threshold(self, meta, children):
+        return self._number(self._typed(children, "ABOVE")[0])
+
+    def reset(self, meta, children):
+        return _Reset(self._typed(children, "RESET", "WHEN")[0])
+
+    def rule_ref(self, meta, children):
+        (item,) = children
+        return self._int(item, "a rule number") if isinstance(item, Token) else item
+
+    # --- rules -----------------------------------------------------------------------
+    def block(self, meta, children):
+        name, *rules = self._typed(children, "BLOCK")
+        return ast.Block(name, tuple(rules), self._span(meta))
+
+    def rule(self, meta, children):
+        fields: dict = {}
+        conclusions = []
+        premise = None
+        seen_then = False
+        for item in children:
+            if isinstance(item, Token):
+                if item.type == "NUMBER":
+                    fields["number"] = self._int(item, "a rule number")
+                seen_then = seen_then or item.type == "THEN"
+            elif isinstance(item, str):
+                fields["name"] = item
+            elif isinstance(item, ast.Conclusion):
+                conclusions.append(item)
+            elif isinstance(item, _Weight):
+                fields["weight"] = item.value
+            elif not seen_then:
+                premise = item
+        return ast.Rule(premise, tuple(conclusions), span=self._span(meta), **fields)
+
+    def weight(self, meta, children):
+        return _Weight(self._number(self._typed(children, "WITH")[0]))
+
+    def conclusion(self, meta, children):
+        names = self._typed(children, "IS")
+        return ast.Conclusion(names[0], names[1] if len(names) > 1 else None, self._span(meta))
+
+    # --- expressions -------------------------------------------------------------------
+    def or_expr(self, meta, children):
+        return ast.Or(tuple(self._typed(children, "OR")), self._span(meta))
+
+    def and_expr(self, meta, children):
+        return ast.And(tuple(self._typed(children, "AND")), self._span(meta))
+
+    def negation(self, meta, children):
+        return ast.Not(self._typed(children, "NOT")[0], self._span(meta))
+
+    def paren(self, meta, children):
+        (inner,) = children
+        return inner
+
+    def is_expr(self, meta, children):
+        var, *rest = self._typed(children, "IS")
+        last = rest[-1]
+        term = None if isinstance(last, Token) and last.type == "ANY" else last
+        return ast.Is(var, term, tuple(str(h) for h in rest[:-1]), self._span(meta))
+
+    def hedge(self, meta, children):
+        return _Hedge(str(children[0]))
+
+    def fact_ref(self, meta, children):
+        return ast.FactRef(children[0], self._span(meta))
+
+    def counter_cmp(self, meta, children):
+        name, op, value = children
+        return ast.CounterCmp(name, str(op), self._int(value, "a counter comparison"),
+                              self._span(meta))
+
+
+class _Hedge(str):
+    """A hedge word; a str so that Is.hedges holds plain strings."""
+
+
+class _Operators:
+    def __init__(self, settings):
+        self.settings = settings
+
+
+class _Reset:
+    def __init__(self, expr):
+        self.expr = expr
+
+
+class _Weight:
+    def __init__(self, value):
+        self.value = value
