@@ -1,0 +1,201 @@
+"""Transport: the paper's virtual resistance region and impedance control of the swing
+joint (eq. 3), plus the climb-over logic. Pure numpy, batched over a leading axis.
+
+Swing law (restoring form; the paper prints the error terms with the opposite, sensor-side
+sign, which would push the joint away from its target):
+
+    tau = -K~ (theta1 - theta1d) - C~ (omega1 - omega1d) + tau_r
+
+    K~ = Kp * sigma(d),  C~ = Cv * sigma(d),
+    sigma(d) = 1 in free space (d >= d0 or no echo), (d/d0)^2 for dd < d < d0, 0 for d <= dd
+    tau_r = -gamma * l^2 * omega1 inside the region (d < d0), else 0
+
+d is the (filtered) sonar distance to the obstacle face along the swing, l the distance
+from the teeth to the swing axis, dd the paper's Delta-d: the virtual high-stiffness
+surface. Inside dd the paper sets the normal impedance to zero; we add the surface itself
+as a one-sided stiff spring-damper that pushes the bucket back out (so a noisy overshoot
+can never carry it into the obstacle). See docs/runtime.md.
+
+The obstacle's top is *sensed*: while the bucket climbs along the surface the sonar sees
+the face; when the echo disappears the tip has passed the top. Nothing reads ground truth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .signals import low_pass
+
+
+@dataclass(frozen=True)
+class TransportConfig:
+    kp: float = 2.0e4  # N*m/rad, free-space swing stiffness
+    cv: float = 8.0e3  # N*m*s/rad, free-space swing damping
+    d0: float = 1.0  # m, depth of the virtual resistance region
+    dd: float = 0.15  # m, the high-stiffness surface's distance from the obstacle face
+    gamma: float = 2.0e3  # N*s/m^2 ... per m^2 of lever: tau_r = -gamma l^2 omega
+    wall_k: float = 4.0e5  # N/m, stiffness of the virtual surface (normal direction)
+    wall_c: float = 4.0e4  # N*s/m, its damping
+    dh: float = 0.10  # m, temporary target-height raise when the obstacle is taller
+    tau_max: float = 4.0e3  # N*m, swing torque saturation
+    omega_plan: float = 0.5  # rad/s, planned swing speed
+    lead_max: float = 0.15  # rad, how far the planned angle may run ahead of the actual one
+    climb_speed: float = 0.15  # m/s, tip climb rate along the surface
+    clear_margin: float = 0.12  # m, climb this much above the sensed top before going on
+    clear_ticks: int = 3  # echo absent this many ticks = obstacle top passed
+    stop_speed: float = 0.05  # rad/s, below this the bucket counts as stopped at the surface
+    sonar_alpha: float = 0.5  # low-pass weight of a new sonar sample
+    sonar_max: float = 4.0  # m, readings at or beyond this are "no echo"
+    settle_tol: float = 0.03  # rad, dump angle reached within this
+    law: str = "impedance"  # swing law: a key of SWING_LAWS ("impedance" or "apf")
+    apf_eta: float = 60.0  # N*m*m^2... APF repulsion gain (baseline only)
+    apf_rho0: float = 1.0  # m, APF region of influence (baseline only)
+
+
+# phases of one transport, per row
+SWING, CLIMB, PASS, ARRIVED = 0, 1, 2, 3
+PHASE_NAMES = ("swing", "climb", "pass", "arrived")
+
+
+def impedance_scale(d, d0: float, dd: float):
+    """sigma(d): 1 outside the region (or with no echo: d = inf/NaN), (d/d0)^2 inside, 0 at dd."""
+    d = np.asarray(d, dtype=float)
+    inside = np.isfinite(d) & (d < d0)
+    s2 = np.clip(np.nan_to_num(d, nan=d0, posinf=d0) / d0, 0.0, 1.0) ** 2
+    return np.where(inside, np.where(d <= dd, 0.0, s2), 1.0)
+
+
+def resistance_torque(omega, lever, d, d0: float, gamma: float):
+    """tau_r = f_r * l with f_r = -gamma * l * omega, only inside the resistance region."""
+    d = np.asarray(d, dtype=float)
+    inside = np.isfinite(d) & (d < d0)
+    return np.where(inside, -gamma * lever**2 * omega, 0.0)
+
+
+def surface_torque(omega, lever, d, direction, cfg: TransportConfig):
+    """The virtual high-stiffness surface at dd: a one-sided spring-damper on the normal
+    distance, turned into a swing torque (force times lever). Zero while d > dd."""
+    d = np.asarray(d, dtype=float)
+    depth = np.where(np.isfinite(d), np.maximum(cfg.dd - d, 0.0), 0.0)
+    toward = np.maximum(omega * direction, 0.0) * lever  # m/s, normal speed into the surface
+    force = cfg.wall_k * depth + cfg.wall_c * toward * (depth > 0)
+    return -direction * force * lever
+
+
+def impedance_torque(theta, omega, theta_d, omega_d, lever, d, direction, cfg: TransportConfig):
+    """Eq. 3 in restoring form plus the surface; returns (tau, trace dict)."""
+    sigma = impedance_scale(d, cfg.d0, cfg.dd)
+    tau_imp = -cfg.kp * sigma * (theta - theta_d) - cfg.cv * sigma * (omega - omega_d)
+    tau_r = resistance_torque(omega, lever, d, cfg.d0, cfg.gamma)
+    tau_s = surface_torque(omega, lever, d, direction, cfg)
+    tau = np.clip(tau_imp + tau_r + tau_s, -cfg.tau_max, cfg.tau_max)
+    return tau, {"sigma": sigma, "tau_r": tau_r, "tau_surface": tau_s}
+
+
+def _apf(*args):
+    from .apf import apf_torque  # the baseline lives beside; imported on first use
+
+    return apf_torque(*args)
+
+
+# swing laws share one signature: (theta, omega, theta_d, omega_d, lever, d, direction, cfg)
+SWING_LAWS = {"impedance": impedance_torque, "apf": _apf}
+
+
+@dataclass(frozen=True)
+class TransportState:
+    theta_d: np.ndarray  # planned swing angle, advanced along the plan
+    d_filt: np.ndarray  # filtered sonar distance (inf: no echo)
+    phase: np.ndarray  # int, SWING/CLIMB/PASS/ARRIVED
+    z_target: np.ndarray  # tip height target (m)
+    z_top: np.ndarray  # sensed obstacle top (tip height when the echo vanished), NaN unknown
+    no_echo: np.ndarray  # consecutive ticks without an echo
+    raises: np.ndarray  # number of dh raises so far
+
+
+def init_transport(theta_start, z_start, batch: int) -> TransportState:
+    ones = np.ones(batch)
+    return TransportState(
+        theta_d=np.asarray(theta_start, float) * ones,
+        d_filt=np.full(batch, np.inf),
+        phase=np.zeros(batch, dtype=int),
+        z_target=np.asarray(z_start, float) * ones,
+        z_top=np.full(batch, np.nan),
+        no_echo=np.zeros(batch, dtype=int),
+        raises=np.zeros(batch, dtype=int),
+    )
+
+
+def filter_sonar(d_filt, sample, cfg: TransportConfig):
+    """No echo (>= sonar_max, NaN, inf) resets the filter to inf; a first echo is taken as is."""
+    echo = np.isfinite(sample) & (sample < cfg.sonar_max)
+    fresh = ~np.isfinite(d_filt)
+    smoothed = np.where(fresh, sample, low_pass(np.where(fresh, 0.0, d_filt), sample, cfg.sonar_alpha))
+    return np.where(echo, smoothed, np.inf), echo
+
+
+def advance_plan(theta_d, theta, theta_goal, direction, dt, cfg: TransportConfig):
+    """The planned angle moves toward the goal at omega_plan but never more than lead_max
+    ahead of the actual angle: the plan waits while the bucket is held back."""
+    step = cfg.omega_plan * dt
+    ahead = direction * (theta_d + direction * step - theta)
+    nxt = np.where(ahead > cfg.lead_max, theta + direction * cfg.lead_max, theta_d + direction * step)
+    past_goal = direction * (nxt - theta_goal) > 0
+    return np.where(past_goal, theta_goal, nxt)
+
+
+def transport_step(state: TransportState, *, theta, omega, sonar, tip_z, lever,
+                   theta_goal, z_goal, direction, dt, cfg: TransportConfig):
+    """One tick: returns (state, tau_swing, z_target, trace). ``direction`` is +1 or -1
+    (sign of theta_goal - theta_start); the sonar looks that way."""
+    d_filt, echo = filter_sonar(state.d_filt, np.asarray(sonar, float), cfg)
+    no_echo = np.where(echo, 0, state.no_echo + 1)
+    phase = state.phase.copy()
+    z_target = state.z_target.copy()
+    z_top = state.z_top.copy()
+    raises = state.raises.copy()
+
+    # SWING -> CLIMB: held at the surface (slow, near dd, obstacle seen)
+    at_surface = echo & (d_filt <= 1.1 * cfg.dd) & (np.abs(omega) < cfg.stop_speed)
+    phase = np.where((phase == SWING) & at_surface, CLIMB, phase)
+
+    climbing = phase == CLIMB
+    # climb along the surface toward the current target height; raise it by dh when the
+    # bucket is there and the face is still seen (the obstacle is taller than the target)
+    z_target = np.where(climbing, np.maximum(z_target, z_goal), z_target)
+    at_height = tip_z >= z_target - 0.02
+    raise_now = climbing & at_height & echo
+    z_target = np.where(raise_now, z_target + cfg.dh, z_target)
+    raises = raises + raise_now
+    # echo gone for clear_ticks while climbing: the tip has passed the top
+    top_seen = climbing & (no_echo >= cfg.clear_ticks)
+    z_top = np.where(top_seen & np.isnan(z_top), tip_z, z_top)
+    z_target = np.where(top_seen, np.maximum(z_target, z_top + cfg.clear_margin), z_target)
+    phase = np.where(top_seen, PASS, phase)
+    # PASS: hold the swing (zero impedance) until the tip is clear_margin above the top
+    passing = phase == PASS
+    cleared = passing & (tip_z >= z_top + cfg.clear_margin - 0.02)
+    phase = np.where(cleared, SWING, phase)
+
+    theta_d = advance_plan(state.theta_d, theta, theta_goal, direction, dt, cfg)
+    hold = (phase == CLIMB) | (phase == PASS)
+    # while held the plan waits at the actual angle
+    theta_d = np.where(hold, theta, theta_d)
+    omega_d = np.where(hold | (theta_d == theta_goal), 0.0, direction * cfg.omega_plan)
+    law = SWING_LAWS[cfg.law]
+    tau, trace = law(theta, omega, theta_d, omega_d, lever, d_filt, direction, cfg)
+    # held at the surface: zero normal impedance (no pull toward the goal); only the
+    # virtual resistance brakes the swing, and the surface keeps the bucket off the face
+    tau_hold = (-cfg.gamma * lever**2 * omega
+                + surface_torque(omega, lever, d_filt, direction, cfg))
+    tau = np.clip(np.where(hold, tau_hold, tau), -cfg.tau_max, cfg.tau_max)
+
+    arrived = (phase == SWING) & (np.abs(theta - theta_goal) < cfg.settle_tol) & (
+        np.abs(omega) < 2 * cfg.stop_speed)
+    phase = np.where(arrived, ARRIVED, phase)
+    new = replace(state, theta_d=theta_d, d_filt=d_filt, phase=phase, z_target=z_target,
+                  z_top=z_top, no_echo=no_echo, raises=raises)
+    trace = dict(trace, d=d_filt, phase=phase, raises=raises, z_target=z_target)
+    return new, tau, z_target, trace

@@ -1,0 +1,105 @@
+"""Eq. 3: the stiffness profile, the sign convention, the resistance torque, the surface,
+and the closed loop on a rigid-swing stand-in."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from digfuzz.runtime import apf
+from digfuzz.runtime import transport as tr
+
+from .fakes import FakeSwing, run_transport
+
+CFG = tr.TransportConfig()
+
+
+def test_scale_is_one_in_free_space_and_without_echo():
+    d = np.array([CFG.d0, 2 * CFG.d0, np.inf, np.nan])
+    assert np.all(tr.impedance_scale(d, CFG.d0, CFG.dd) == 1.0)
+
+
+def test_scale_is_square_law_inside_and_zero_at_the_surface():
+    d = np.array([0.9, 0.5, 0.2]) * CFG.d0
+    assert np.allclose(tr.impedance_scale(d, CFG.d0, CFG.dd), (d / CFG.d0) ** 2)
+    assert tr.impedance_scale(np.array([CFG.dd]), CFG.d0, CFG.dd)[0] == 0.0
+    assert tr.impedance_scale(np.array([0.5 * CFG.dd]), CFG.d0, CFG.dd)[0] == 0.0
+
+
+@given(st.floats(0.0, 3.0), st.floats(0.0, 3.0))
+def test_scale_never_grows_toward_the_obstacle(a, b):
+    near, far = sorted((a, b))
+    s = tr.impedance_scale(np.array([near, far]), CFG.d0, CFG.dd)
+    assert s[0] <= s[1]
+
+
+def test_restoring_sign_convention():
+    # ahead of the target -> negative torque; moving faster than planned -> braking
+    far = np.array([np.inf])
+    args = dict(lever=np.array([2.0]), d=far, direction=1.0, cfg=CFG)
+    tau, _ = tr.impedance_torque(np.array([0.1]), np.array([0.0]), 0.0, 0.0, **args)
+    assert tau[0] == pytest.approx(-CFG.kp * 0.1)
+    tau, _ = tr.impedance_torque(np.array([0.0]), np.array([0.2]), 0.0, 0.0, **args)
+    assert tau[0] == pytest.approx(-CFG.cv * 0.2)
+
+
+def test_no_stiffness_or_damping_at_the_surface():
+    # at d = dd the error terms vanish: only the resistance torque is left
+    lever, omega = np.array([2.0]), np.array([0.1])
+    tau, trace = tr.impedance_torque(np.array([-0.5]), omega, 0.0, 0.3, lever,
+                                     np.array([CFG.dd]), 1.0, CFG)
+    assert trace["sigma"][0] == 0.0
+    assert tau[0] == pytest.approx(-CFG.gamma * 4.0 * 0.1)
+
+
+def test_resistance_torque_only_inside_the_region():
+    lever = np.array([2.0, 2.0])
+    d = np.array([0.5 * CFG.d0, 1.5 * CFG.d0])
+    tau_r = tr.resistance_torque(np.array([0.3, 0.3]), lever, d, CFG.d0, CFG.gamma)
+    assert tau_r[0] == pytest.approx(-CFG.gamma * 4.0 * 0.3)
+    assert tau_r[1] == 0.0
+
+
+def test_surface_pushes_back_only_inside_dd():
+    lever = np.array([2.0, 2.0])
+    d = np.array([0.5 * CFG.dd, 1.5 * CFG.dd])
+    tau = tr.surface_torque(np.zeros(2), lever, d, 1.0, CFG)
+    assert tau[0] < 0 and tau[1] == 0.0
+    assert tr.surface_torque(np.zeros(1), lever[:1], d[:1], -1.0, CFG)[0] > 0
+
+
+def test_apf_repulsion_grows_toward_the_obstacle_and_vanishes_outside():
+    d = np.array([0.1, 0.3, 0.9, 1.5])
+    f = apf.repulsive_force(d, 6.0, 1.0)
+    assert np.all(np.diff(f[:3]) < 0) and f[3] == 0.0
+
+
+@pytest.mark.parametrize("law", ["impedance", "apf"])
+def test_free_swing_reaches_the_goal(law):
+    cfg = tr.TransportConfig(law=law)
+    run = run_transport(FakeSwing(theta_wall=np.inf), cfg, goal=1.5)
+    assert run["phase"][-1] == tr.ARRIVED
+    assert abs(run["theta"][-1] - 1.5) < cfg.settle_tol
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.01])
+def test_stops_at_the_surface_climbs_over_and_arrives(noise):
+    plant = FakeSwing(height=0.8, noise=noise)
+    run = run_transport(plant, CFG, z_goal=0.9, seed=3)
+    gap = run["gap"][np.isfinite(run["gap"])]
+    first_climb = np.argmax(run["phase"] == tr.CLIMB)
+    assert run["phase"][first_climb] == tr.CLIMB
+    assert 0.8 * CFG.dd <= run["gap"][first_climb] <= 1.2 * CFG.dd
+    assert gap.min() >= 0.8 * CFG.dd  # never near the face, let alone touching it
+    assert run["raises"][-1] == 0  # the board is below the target height
+    assert run["phase"][-1] == tr.ARRIVED
+
+
+def test_taller_obstacle_raises_the_target_by_dh():
+    run = run_transport(FakeSwing(height=0.85), CFG, z_goal=0.6)
+    # 0.6 -> 0.7 -> 0.8 -> 0.9: three raises of dh until the face disappears
+    assert run["raises"][-1] == 3
+    assert run["phase"][-1] == tr.ARRIVED
+    assert run["z"][-1] >= 0.85
