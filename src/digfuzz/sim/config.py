@@ -1,0 +1,153 @@
+"""Frozen machine parameters: the lab rig (default) and a CAT 320 class 20 t machine.
+
+Every number cites its basis. "ref" = the project's excavator-physics reference note (its section
+and table); "[assumption]" marks an engineering estimate, not a sourced fact. Pure data + numpy,
+no pybullet, so the runtime may import it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+MPA = 1.0e6
+G = 9.81
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """A hydraulic cylinder between a pin on the parent link and one on the child link.
+
+    Triangle law: the pins lie at distances `a` (parent) and `b` (child) from the joint axis; the
+    angle between the pin rays is gamma(theta) = gamma_lo + ratio * (theta - theta_lo). `ratio` < 1
+    is the effective linkage ratio of a four-bar (the bucket's H-link) folded into one triangle.
+    """
+
+    name: str
+    bore: float  # m
+    rod: float  # m
+    count: int  # cylinders acting in parallel (the 20 t boom has two)
+    a: float  # m
+    b: float  # m
+    gamma_lo: float  # rad, pin angle at the joint's lower limit
+    ratio: float
+    v_max: float  # m/s, flow limit: pump flow / head area
+
+    @property
+    def area_head(self) -> float:
+        return self.count * math.pi * self.bore**2 / 4.0
+
+    @property
+    def area_rod(self) -> float:  # annulus
+        return self.count * math.pi * (self.bore**2 - self.rod**2) / 4.0
+
+
+@dataclass(frozen=True)
+class Swing:
+    torque_max: float  # N m
+    speed_max: float  # rad/s
+    gain: float  # N m per rad/s of the internal velocity loop
+
+
+@dataclass(frozen=True)
+class Bucket:
+    width: float  # m, cutting edge width
+    depth: float  # m, cavity depth normal to the pivot-tip line
+    capacity: float  # m^3, heaped
+
+
+@dataclass(frozen=True)
+class Machine:
+    name: str
+    boom_pivot: tuple[float, float]  # (r0, z0) m from the swing axis at ground level
+    lengths: tuple[float, float, float]  # boom, arm, bucket pivot-to-tip, m
+    masses: tuple[float, float, float]  # boom, arm, bucket, kg
+    upper_mass: float  # kg, swing-inertia owner
+    upper_size: tuple[float, float, float]  # m, box of the upper structure
+    base_height: float  # m, height of the swing bearing
+    link_section: tuple[float, float, float]  # m, (boom, arm, bucket-side) square section
+    joint_lower: tuple[float, float, float, float]  # rad, theta1..theta4
+    joint_upper: tuple[float, float, float, float]
+    cylinders: tuple[Cylinder, Cylinder, Cylinder]  # boom, arm, bucket
+    relief: float  # Pa, implement relief
+    p_back: float  # Pa, return-line back pressure on the passive side
+    swing: Swing
+    bucket: Bucket
+    home: tuple[float, float, float, float]  # rad, reset pose
+    sensor_sigma_p: float  # Pa, pressure sensor noise
+
+
+# --- lab rig: the paper's test bench, mini-excavator scale ------------------------------------
+# Cylinder flow limit: pump 2 x 10 cc/rev at 2000 rpm [assumption; ref section 2 gives 2000 rpm]
+# -> 3.3e-4 m^3/s per function, divided by the head area.
+_LAB_Q = 2000.0 / 60.0 * 10e-6
+
+LAB = Machine(
+    name="lab",
+    boom_pivot=(0.25, 0.65),  # ref 8.1: Hanafi offset (0.255, 0.247) on a 0.40 m undercarriage
+    lengths=(1.5, 0.9, 0.45),  # ref 8.1 lab column (Hanafi URDF 1.47/0.88, tip 0.45)
+    masses=(60.0, 30.0, 45.0),  # ref 8.1 [assumption], scaled from SY19E 74/34/57 kg
+    upper_mass=650.0,  # ref 8.1: jommsy cabin 663 kg
+    upper_size=(1.0, 0.9, 0.5),  # [assumption] mini-excavator house
+    base_height=0.40,  # [assumption] undercarriage height
+    link_section=(0.12, 0.09, 0.06),  # [assumption] box sections
+    # ref 8.1 lab row: swing +-2.4; spans of SY19E (jommsy) boom/arm/bucket, zeros remapped to
+    # docs/sim-api.md conventions (boom from horizontal, arm fold, bucket curl)
+    joint_lower=(-2.4, -0.51, 0.30, -0.50),
+    joint_upper=(2.4, 0.72, 2.85, 2.00),
+    cylinders=(
+        # ref section 2: SY19E bore/rod 63/30, 55/30, 55/30 mm; pins [assumption] chosen so the
+        # strokes (0.50, 0.47, 0.34 m) are the SY19E strokes scaled to this rig's link lengths
+        Cylinder("boom", 0.063, 0.030, 1, 0.75, 0.45, 0.75, 1.0, _LAB_Q / (math.pi * 0.063**2 / 4)),
+        Cylinder("arm", 0.055, 0.030, 1, 0.90, 0.25, 0.35, 1.0, _LAB_Q / (math.pi * 0.055**2 / 4)),
+        Cylinder("bucket", 0.055, 0.030, 1, 0.50, 0.20, 0.50, 0.85, _LAB_Q / (math.pi * 0.055**2 / 4)),
+    ),
+    relief=24.5 * MPA,  # ref section 2: SY19E pump relief
+    p_back=0.3 * MPA,  # [assumption] return-line back pressure
+    # ref section 2: SY19E swing relief 16 MPa, motor 23.6 cc/rev, reduction 134 ->
+    # 16e6 * 23.6e-6 / 2pi * 134 = 8.05 kN m; speed 20 L/min / 23.6 cc / 134 = 0.66 rad/s
+    swing=Swing(torque_max=8.05e3, speed_max=0.66, gain=2.0e4),
+    bucket=Bucket(width=0.40, depth=0.30, capacity=0.04),  # ref 8.1: width 0.3-0.45 m [assumption]
+    home=(0.0, 0.50, 1.40, 1.00),  # tip about (2.07, 0.22) m
+    sensor_sigma_p=0.05 * MPA,  # ref 8.1: sigma 0.05-0.1 MPa [assumption]
+)
+
+# --- CAT 320 class ------------------------------------------------------------------------------
+_CAT_Q = 214.5e-3 / 60.0  # ref section 2: 2 x 214.5 L/min, one pump per function
+
+CAT320 = Machine(
+    name="20t",
+    boom_pivot=(0.15, 1.9),  # ref 8.1 [assumption]
+    lengths=(5.7, 2.9, 1.47),  # ref 8.1 20 t column
+    masses=(1900.0, 900.0, 850.0),  # ref 8.1 [assumption]
+    upper_mass=14000.0,  # ref 8.1: cencencendi upper 14.4 t
+    upper_size=(3.0, 2.8, 1.2),  # [assumption]
+    base_height=1.0,  # [assumption]
+    link_section=(0.55, 0.40, 0.25),  # [assumption]
+    # ref 8.1: cencencendi spans, zeros remapped to our conventions
+    joint_lower=(-math.pi, -0.95, 0.45, -0.50),
+    joint_upper=(math.pi, 1.03, 2.08, 2.96),
+    cylinders=(
+        # ref section 2: boom 2 x 120 mm, stick 140, bucket 120; rods 0.65 D [assumption]
+        Cylinder("boom", 0.120, 0.080, 2, 2.0, 1.0, 0.80, 1.0, 2 * _CAT_Q / (2 * math.pi * 0.12**2 / 4)),
+        Cylinder("arm", 0.140, 0.095, 1, 2.6, 0.75, 0.50, 1.0, _CAT_Q / (math.pi * 0.14**2 / 4)),
+        Cylinder("bucket", 0.120, 0.080, 1, 1.5, 0.55, 0.50, 0.70, _CAT_Q / (math.pi * 0.12**2 / 4)),
+    ),
+    relief=35.0 * MPA,  # ref section 2: CAT 320 normal implement pressure
+    p_back=0.5 * MPA,  # [assumption]
+    swing=Swing(torque_max=78.0e3, speed_max=1.18, gain=1.0e6),  # ref section 2: 74-82 kN m, 11.3 rpm
+    bucket=Bucket(width=1.2, depth=1.0, capacity=1.0),  # ref 8.1: 1.0-1.2 m; ~1 m^3 [assumption]
+    home=(0.0, 0.30, 1.40, 1.00),
+    sensor_sigma_p=0.1 * MPA,  # ref 8.1 [assumption]
+)
+
+MACHINES: dict[str, Machine] = {"lab": LAB, "20t": CAT320}
+
+
+def get_machine(name_or_machine: str | Machine) -> Machine:
+    if isinstance(name_or_machine, Machine):
+        return name_or_machine
+    try:
+        return MACHINES[name_or_machine]
+    except KeyError:
+        raise ValueError(f"unknown machine {name_or_machine!r}; known: {sorted(MACHINES)}") from None

@@ -1,0 +1,202 @@
+"""`ExcavatorEnv`: reset/step over one pybullet client; controllers see only `Observation`.
+
+One `step()` = one control period: physics_hz // control_hz physics steps with the cylinder
+servo, soil and rock forces applied every physics step, then the sensors are sampled.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet
+from pybullet_utils import bullet_client
+
+from . import kinematics
+from .config import Machine, get_machine
+from .excavator import Excavator
+from .sensors import NoiseConfig, read_angles, read_pressures
+from .sonar import Sonar, SonarConfig
+
+EXTREME = 1.0e6  # any |command| beyond this is treated as garbage and zeroed
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    machine: str = "lab"
+    physics_hz: int = 1000
+    control_hz: int = 100
+    sonar: SonarConfig = field(default_factory=SonarConfig)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    soil: str | None = "sandy_loam"
+    soil_overrides: tuple[tuple[str, float], ...] = ()  # (field, value) on top of the preset
+    dig_corridor: float = 1.0  # m, half-width around the theta1 = 0 plane where soil is modelled
+    rocks: tuple = ()  # RockSpec
+    obstacles: tuple = ()  # ObstacleSpec
+    initial_theta: tuple[float, float, float, float] | None = None
+    gui: bool = False
+
+
+@dataclass(frozen=True)
+class Command:
+    cylinder_velocity: tuple[float, float, float] | None = None
+    joint_velocity: tuple[float, float, float] | None = None
+    swing_torque: float | None = None
+    swing_velocity: float | None = None
+
+
+@dataclass(frozen=True)
+class Observation:
+    t: float
+    p_head: np.ndarray
+    p_rod: np.ndarray
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    tip: np.ndarray
+    tip_rz: np.ndarray
+    sonar_range: float
+    sonar_valid: bool
+    fill: float
+
+
+def _clean(values, n: int) -> np.ndarray:
+    """NaN/inf/absurd entries become 0 (a dead input must not move the machine)."""
+    if values is None:
+        return np.zeros(n)
+    arr = np.asarray(values, dtype=float).ravel()
+    if arr.size != n:
+        raise ValueError(f"expected {n} values, got {arr.size}")
+    return np.where(np.isfinite(arr) & (np.abs(arr) < EXTREME), arr, 0.0)
+
+
+def cylinder_command(cmd: Command, arms: np.ndarray, machine: Machine) -> np.ndarray:
+    if cmd.cylinder_velocity is not None:
+        v = _clean(cmd.cylinder_velocity, 3)
+    else:
+        v = _clean(cmd.joint_velocity, 3) * arms
+    v_max = np.array([c.v_max for c in machine.cylinders])
+    return np.clip(v, -v_max, v_max)
+
+
+def swing_command(cmd: Command, machine: Machine) -> tuple[str, float]:
+    sw = machine.swing
+    if cmd.swing_torque is not None:
+        return "torque", float(np.clip(_clean([cmd.swing_torque], 1)[0], -sw.torque_max, sw.torque_max))
+    w = _clean([cmd.swing_velocity], 1)[0] if cmd.swing_velocity is not None else 0.0
+    return "velocity", float(np.clip(w, -sw.speed_max, sw.speed_max))
+
+
+class ExcavatorEnv:
+    def __init__(self, config: EnvConfig | None = None):
+        self.config = config or EnvConfig()
+        self.machine = get_machine(self.config.machine)
+        if self.config.physics_hz % self.config.control_hz:
+            raise ValueError("physics_hz must be a multiple of control_hz")
+        self.substeps = self.config.physics_hz // self.config.control_hz
+        self.dt = 1.0 / self.config.physics_hz
+        mode = pybullet.GUI if self.config.gui else pybullet.DIRECT
+        self.client = bullet_client.BulletClient(connection_mode=mode)
+        self.robot: Excavator | None = None
+        self.sonar = Sonar(self.config.sonar)
+        self.world = None
+        self.rng = np.random.default_rng(0)
+        self._obs: Observation | None = None
+
+    @classmethod
+    def from_scenario(cls, scenario, jitter_seed=None) -> "ExcavatorEnv":
+        from .scenarios import load_scenario
+
+        if isinstance(scenario, str):
+            scenario = load_scenario(scenario, jitter_seed=jitter_seed)
+        return cls(scenario.env_config)
+
+    # --- episode -----------------------------------------------------------------------------
+    def reset(self, seed: int = 0) -> Observation:
+        c = self.client
+        c.resetSimulation()
+        c.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0, deterministicOverlappingPairs=1)
+        c.setGravity(0.0, 0.0, -9.81)
+        self.rng = np.random.default_rng(seed)
+        self.robot = Excavator(c, self.machine)
+        theta = self.config.initial_theta or self.machine.home
+        self.robot.reset(theta)
+        from .world import World  # soil, rocks and obstacles around the robot
+
+        self.world = World(c, self.robot, self.config, self.rng)
+        self.sonar.reset()
+        self.t = 0.0
+        self.arms = self.robot.moment_arms(np.asarray(theta))
+        self.robot.begin_control_period()
+        self._obs = self._observe()
+        return self._obs
+
+    def step(self, command: Command) -> Observation:
+        if self.robot is None:
+            raise RuntimeError("call reset() before step()")
+        v_cmd = cylinder_command(command, self.arms, self.machine)
+        swing = swing_command(command, self.machine)
+        self.robot.begin_control_period()
+        for _ in range(self.substeps):
+            self.world.before_physics_step(self.dt)
+            self.robot.physics_step(v_cmd, swing, self.arms, self.dt)
+        self.t += self.substeps * self.dt
+        q, _ = self.robot.joint_state()
+        self.arms = self.robot.moment_arms(q)
+        self.world.after_control_step(self.t)
+        self._obs = self._observe(period_mean=True)
+        return self._obs
+
+    def _observe(self, period_mean: bool = False) -> Observation:
+        q, qd = self.robot.joint_state()
+        servo = self.robot.servo
+        force = servo.force_sum / self.substeps if period_mean else servo.force.copy()
+        noise = self.config.noise
+        p_head, p_rod = read_pressures(force, self.machine, noise, self.rng)
+        th, thd = read_angles(q, qd, noise, self.rng)
+        tip = kinematics.tip_world(q, self.machine)
+        r, z, _ = kinematics.fk(q, self.machine)
+        rng_, valid = self.sonar.update(self.t, self.client, self.sonar_origin(), float(q[0]),
+                                        self.robot.body, self.rng)
+        return Observation(t=self.t, p_head=p_head, p_rod=p_rod, theta=th, theta_dot=thd, tip=tip,
+                           tip_rz=np.array([r, z]), sonar_range=float(rng_), sonar_valid=bool(valid),
+                           fill=float(self.world.fill))
+
+    def sonar_origin(self) -> np.ndarray:
+        link = {"arm": 2, "bucket": 3}[self.config.sonar.mount_link]
+        pos, orn = self.client.getLinkState(self.robot.body, link, computeForwardKinematics=1)[4:6]
+        rot = np.array(self.client.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        return np.asarray(pos) + rot @ np.asarray(self.config.sonar.mount_offset)
+
+    def info(self) -> dict:
+        q, _ = self.robot.joint_state()
+        r, z, _ = kinematics.fk(q, self.machine)
+        truth = {
+            "t": self.t, "theta": q, "tip": kinematics.tip_world(q, self.machine), "tip_rz": np.array([r, z]),
+            "cyl_force": self.robot.servo.force.copy(), "stalled": self.robot.servo.stalled.copy(),
+            "sonar_true_range": self.sonar.truth,
+        }
+        truth.update(self.world.info())
+        return truth
+
+    @property
+    def observation(self) -> Observation | None:
+        return self._obs
+
+    def render_png(self, path: str, width: int = 640, height: int = 480) -> None:
+        from .render import camera_png
+
+        camera_png(self, path, width, height)
+
+    def close(self) -> None:
+        try:
+            self.client.disconnect()
+        except pybullet.error:
+            pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False

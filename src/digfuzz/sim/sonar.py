@@ -1,0 +1,114 @@
+"""Ultrasonic range sensor: a cone of rays cast with one rayTestBatch per sonar cycle.
+
+Per ray: a hit on something other than the machine, range within [min, max], and incidence angle
+(between the ray and the hit normal) below the specular limit; the reading is the nearest valid
+hit. Then Gaussian noise sigma = 0.01 m + 0.5 % d, bias, dropouts ("no echo": max range, invalid),
+phantom echoes, and one sonar cycle of latency (ref section 4 of the physics note).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SonarConfig:
+    mount_link: str = "arm"  # "arm" or "bucket"
+    mount_offset: tuple[float, float, float] = (0.85, 0.0, 0.0)  # m in the link frame
+    direction: str = "swing+"  # "swing+" / "swing-": tangential to the swing
+    half_angle: float = math.radians(7.5)  # ref 8.1: 7.5-15 deg
+    n_rings: int = 2
+    rays_per_ring: int = 8
+    min_range: float = 0.02  # ref 8.1
+    max_range: float = 4.0
+    rate_hz: float = 20.0  # ref 8.1: 10-20 Hz
+    incidence_limit: float = math.radians(7.5 + 10.0)  # ref section 4: half-angle + 5-10 deg
+    sigma0: float = 0.01  # m
+    sigma_rel: float = 0.005
+    bias: float = 0.0  # m, fault mode "+10 cm bias"
+    dropout: float = 0.0  # probability of "no echo" per reading
+    phantom: float = 0.0  # probability of a phantom echo per reading
+    enabled: bool = True
+
+
+def cone_directions(cfg: SonarConfig) -> np.ndarray:
+    """(n, 3) unit rays around +x of a local frame: the axis plus rings out to the half-angle."""
+    dirs = [np.array([1.0, 0.0, 0.0])]
+    for ring in range(1, cfg.n_rings + 1):
+        a = cfg.half_angle * ring / cfg.n_rings
+        for k in range(cfg.rays_per_ring):
+            phi = 2.0 * math.pi * k / cfg.rays_per_ring
+            dirs.append(np.array([math.cos(a), math.sin(a) * math.cos(phi), math.sin(a) * math.sin(phi)]))
+    return np.stack(dirs)
+
+
+def sensor_frame(origin: np.ndarray, swing_angle: float, cfg: SonarConfig) -> np.ndarray:
+    """3x3 rotation whose first column is the boresight: tangential to the swing circle."""
+    sign = 1.0 if cfg.direction == "swing+" else -1.0
+    fwd = sign * np.array([-math.sin(swing_angle), math.cos(swing_angle), 0.0])
+    up = np.array([0.0, 0.0, 1.0])
+    side = np.cross(up, fwd)
+    return np.stack([fwd, side, up], axis=1)
+
+
+def true_range(client, origin: np.ndarray, rot: np.ndarray, dirs: np.ndarray, cfg: SonarConfig,
+               ignore_body: int) -> float | None:
+    """Nearest valid echo (m), or None when no ray returns one."""
+    world = dirs @ rot.T
+    starts = origin + world * cfg.min_range
+    ends = origin + world * cfg.max_range
+    hits = client.rayTestBatch(starts.tolist(), ends.tolist())
+    best = None
+    span = cfg.max_range - cfg.min_range
+    cos_limit = math.cos(cfg.incidence_limit)
+    for d, hit in zip(world, hits):
+        body, frac, normal = hit[0], hit[2], hit[4]
+        if body < 0 or body == ignore_body:
+            continue
+        if -float(np.dot(d, normal)) < cos_limit:  # specular: the echo misses the receiver
+            continue
+        rng_ = cfg.min_range + frac * span
+        if best is None or rng_ < best:
+            best = rng_
+    return best
+
+
+def corrupt(distance: float | None, cfg: SonarConfig, rng: np.random.Generator) -> tuple[float, bool]:
+    """Noise, bias and fault modes. Always draws the same number of randoms (determinism)."""
+    u_drop, u_phantom, u_where, z = rng.random(), rng.random(), rng.random(), rng.normal()
+    if u_phantom < cfg.phantom:
+        return cfg.min_range + u_where * (cfg.max_range - cfg.min_range), True
+    if distance is None or u_drop < cfg.dropout:
+        return cfg.max_range, False
+    reading = distance + cfg.bias + (cfg.sigma0 + cfg.sigma_rel * distance) * z
+    return float(min(max(reading, cfg.min_range), cfg.max_range)), True
+
+
+class Sonar:
+    """Holds the latency buffer; `update` is called every control step and fires at rate_hz."""
+
+    def __init__(self, cfg: SonarConfig):
+        self.cfg = cfg
+        self.dirs = cone_directions(cfg)
+        self.reset()
+
+    def reset(self) -> None:
+        self.next_t = 0.0
+        self.pending = (self.cfg.max_range, False)  # measured last cycle, reported now
+        self.output = (self.cfg.max_range, False)
+        self.truth: float | None = None
+
+    def update(self, t: float, client, origin, swing_angle: float, ignore_body: int,
+               rng: np.random.Generator) -> tuple[float, bool]:
+        if not self.cfg.enabled:
+            return self.cfg.max_range, False
+        if t + 1e-9 >= self.next_t:
+            self.next_t += 1.0 / self.cfg.rate_hz
+            rot = sensor_frame(np.asarray(origin), swing_angle, self.cfg)
+            self.truth = true_range(client, np.asarray(origin), rot, self.dirs, self.cfg, ignore_body)
+            self.output = self.pending  # one-cycle latency
+            self.pending = corrupt(self.truth, self.cfg, rng)
+        return self.output
