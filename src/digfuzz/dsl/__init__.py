@@ -1,1 +1,54 @@
-"""digfuzz.dsl"""
+"""digfuzz.dsl: the rule language front end (text -> checked AST).
+
+    parse(text, filename)          syntax only -> RuleSet
+    check(ruleset)                 every problem -> list[Diagnostic]
+    parse_checked(text, filename)  parse + check; raises SemanticError on any error
+    load(path)                     read a .fz file, resolve includes, check; raises DslError
+    format_ruleset(ruleset)        canonical text
+    expand(ruleset)                term sets materialised on every variable
+    parse_tree(text, filename)     the lark parse tree (for `digfuzz explain`)
+
+lark is imported on first use, never at import time.
+"""
+
+from __future__ import annotations
+
+from .expand import expand as expand
+
+
+def parse(text: str, filename: str = "<string>"):
+    from .parser import parse as _parse
+
+    return _parse(text, filename)
+
+
+def parse_tree(text: str, filename: str = "<string>"):
+    from .parser import parse_tree as _parse_tree
+
+    return _parse_tree(text, filename)
+
+
+def check(ruleset):
+    from .check_pass import check as _check
+
+    return _check(ruleset)
+
+
+def parse_checked(text: str, filename: str = "<string>"):
+    from .check_pass import raise_on_errors
+
+    ruleset = parse(text, filename)
+    raise_on_errors(check(ruleset), {filename: text})
+    return ruleset
+
+
+def load(path):
+    from .loader import load as _load
+
+    return _load(path)
+
+
+def format_ruleset(ruleset) -> str:
+    from .format import format_ruleset as _format
+
+    return _format(ruleset)

@@ -1,0 +1,182 @@
+"""Checks of blocks, rules, premises, conclusions and counters; chaining cycles; usage."""
+
+from __future__ import annotations
+
+import math
+
+from ..errors import DiagnosticSink
+from . import ast
+from .check_terms import Scope, did_you_mean
+
+
+def walk(expr):
+    """Every node of an expression, iteratively (depth is capped, but stay flat anyway)."""
+    stack = [expr]
+    while stack:
+        node = stack.pop()
+        yield node
+        if isinstance(node, ast.Not):
+            stack.append(node.operand)
+        elif isinstance(node, (ast.And, ast.Or)):
+            stack.extend(reversed(node.operands))
+
+
+def check_expr(expr, scope: Scope, sink: DiagnosticSink, used: set[tuple[str, str | None]]) -> None:
+    names = {**scope.variables, **scope.facts, **scope.counters}
+    for node in walk(expr):
+        if isinstance(node, ast.Is):
+            if node.var not in scope.inputs:
+                if node.var in scope.outputs:
+                    sink.error("output-in-premise", f"output '{node.var}' cannot be a premise",
+                               node.span, "premises read inputs, facts and counters")
+                else:
+                    sink.error("unknown-variable", f"unknown input '{node.var}'", node.span,
+                               did_you_mean(node.var, scope.inputs))
+                continue
+            used.add((node.var, node.term))
+            if node.term is not None and node.term not in scope.terms.get(node.var, {}):
+                sink.error("unknown-term", f"'{node.var}' has no term '{node.term}'", node.span,
+                           did_you_mean(node.term, scope.terms.get(node.var, {})))
+        elif isinstance(node, ast.FactRef):
+            used.add((node.name, None))
+            if node.name not in scope.facts:
+                hint = (f"'{node.name}' is an input: write '{node.name} is TERM'"
+                        if node.name in scope.inputs else did_you_mean(node.name, names))
+                sink.error("unknown-fact", f"unknown fact '{node.name}'", node.span, hint)
+        elif isinstance(node, ast.CounterCmp):
+            if node.counter not in scope.counters:
+                sink.error("unknown-counter", f"unknown counter '{node.counter}'", node.span,
+                           did_you_mean(node.counter, scope.counters))
+
+
+def check_conclusion(c: ast.Conclusion, scope: Scope, sink: DiagnosticSink) -> None:
+    if c.target in scope.outputs:
+        if c.term is None:
+            sink.error("missing-term", f"conclusion on output '{c.target}' needs a term", c.span,
+                       f"write '{c.target} is TERM'")
+        elif c.term not in scope.terms.get(c.target, {}):
+            sink.error("unknown-term", f"'{c.target}' has no term '{c.term}'", c.span,
+                       did_you_mean(c.term, scope.terms.get(c.target, {})))
+    elif c.target in scope.facts or c.target in scope.events:
+        if c.term is not None:
+            sink.error("term-on-fact", f"'{c.target}' is a fact or event and takes no term", c.span,
+                       f"write just '{c.target}'")
+    elif c.target in scope.inputs:
+        sink.error("input-as-conclusion", f"input '{c.target}' cannot be concluded", c.span)
+    else:
+        code = "unknown-variable" if c.term is not None else "unknown-fact"
+        kind = "output" if c.term is not None else "fact or event"
+        pool = scope.outputs if c.term is not None else {**scope.facts, **scope.events}
+        sink.error(code, f"unknown {kind} '{c.target}'", c.span, did_you_mean(c.target, pool))
+
+
+def check_blocks(ruleset: ast.RuleSet, scope: Scope, sink: DiagnosticSink, used) -> None:
+    blocks, numbers, names = set(), {}, {}
+    for block in ruleset.blocks:
+        if block.name in blocks:
+            sink.error("duplicate-block", f"block '{block.name}' is declared twice", block.span)
+        blocks.add(block.name)
+        for rule in block.rules:
+            for key, table in ((rule.number, numbers), (rule.name, names)):
+                if key is None:
+                    continue
+                if key in table:
+                    sink.error("duplicate-rule", f"rule '{key}' is defined twice (first at "
+                               f"{table[key].span})", rule.span)
+                else:
+                    table[key] = rule
+            if rule.weight is not None and math.isfinite(rule.weight) and \
+                    not 0 <= rule.weight <= 1:
+                sink.error("bad-weight", f"weight {rule.weight} of rule {rule.label} is outside "
+                           "[0, 1]", rule.span)
+            check_expr(rule.premise, scope, sink, used)
+            for c in rule.conclusions:
+                check_conclusion(c, scope, sink)
+    for counter in ruleset.counters:
+        table = numbers if isinstance(counter.rule, int) else names
+        if counter.rule not in table:
+            sink.error("unknown-rule", f"counter '{counter.name}' counts rule {counter.rule}, which "
+                       "does not exist", counter.span, did_you_mean(str(counter.rule), map(str, table)))
+        if math.isfinite(counter.threshold) and not 0 < counter.threshold <= 1:
+            sink.error("bad-threshold", f"threshold {counter.threshold} of '{counter.name}' is "
+                       "outside (0, 1]", counter.span)
+        if counter.reset is not None:
+            check_expr(counter.reset, scope, sink, used)
+    for event in ruleset.events:
+        if math.isfinite(event.threshold) and not 0 < event.threshold <= 1:
+            sink.error("bad-threshold", f"threshold {event.threshold} of '{event.name}' is outside "
+                       "(0, 1]", event.span)
+
+
+def fact_graph(ruleset: ast.RuleSet, scope: Scope) -> dict[str, set[str]]:
+    """fact -> facts its concluding rules read (an edge means 'needs')."""
+    graph: dict[str, set[str]] = {f: set() for f in scope.facts}
+    for rule in ruleset.rules:
+        reads = {n.name for n in walk(rule.premise) if isinstance(n, ast.FactRef)}
+        for c in rule.conclusions:
+            if c.target in graph:
+                graph[c.target] |= reads & graph.keys()
+    return graph
+
+
+def check_cycles(ruleset: ast.RuleSet, scope: Scope, sink: DiagnosticSink) -> None:
+    """Report each chaining cycle once, as a path, at the first fact of the cycle."""
+    graph = fact_graph(ruleset, scope)
+    state: dict[str, int] = {}  # 1 on the current path, 2 done
+    reported: set[frozenset] = set()
+    for root in graph:
+        if state.get(root):
+            continue
+        path, stack = [], [(root, iter(sorted(graph[root])))]
+        state[root] = 1
+        path.append(root)
+        while stack:
+            node, children = stack[-1]
+            child = next(children, None)
+            if child is None:
+                stack.pop()
+                path.pop()
+                state[node] = 2
+            elif state.get(child) == 1:
+                cycle = path[path.index(child):] + [child]
+                if frozenset(cycle) not in reported:
+                    reported.add(frozenset(cycle))
+                    sink.error("fact-cycle", "facts conclude each other in a cycle: "
+                               + " -> ".join(cycle), scope.facts[child].span,
+                               "a fact must not depend on itself; use a counter for memory")
+            elif not state.get(child):
+                state[child] = 1
+                path.append(child)
+                stack.append((child, iter(sorted(graph[child]))))
+
+
+def check_usage(ruleset: ast.RuleSet, scope: Scope, sink: DiagnosticSink, used) -> None:
+    concluded = {c.target for r in ruleset.rules for c in r.conclusions}
+    concluded_terms = {(c.target, c.term) for r in ruleset.rules for c in r.conclusions}
+    for name, decl in {**scope.facts, **scope.events}.items():
+        if name not in concluded:
+            kind = "fact" if name in scope.facts else "event"
+            sink.error("never-concluded", f"{kind} '{name}' is never concluded by a rule", decl.span,
+                       f"add a rule 'if ... then {name}', or remove it")
+    used_vars = {v for v, _ in used}
+    for name, decl in scope.facts.items():
+        if name not in used_vars:
+            sink.warning("unused-fact", f"fact '{name}' is never used in a premise", decl.span)
+    for name, var in scope.inputs.items():
+        if name not in used_vars:
+            sink.warning("unused-input", f"input '{name}' is never used", var.span)
+    for var in list(scope.inputs.values()) + list(scope.outputs.values()):
+        pairs = used if var.name in scope.inputs else concluded_terms
+        for term in var.terms:
+            if (var.name, term.name) not in pairs:
+                sink.warning("unused-term", f"term '{term.name}' of '{var.name}' is never used",
+                             term.span)
+    for ts in ruleset.termsets:
+        users = [v for v in scope.variables.values() if ts.name in v.uses]
+        labels = (ts.partition.labels if ts.partition else ()) + tuple(t.name for t in ts.terms)
+        for label in dict.fromkeys(labels):
+            if not any((v.name, label) in used or (v.name, label) in concluded_terms for v in users):
+                sink.warning("unused-term", f"term '{label}' of term set '{ts.name}' is never used",
+                             ts.span)
+        if not users:
+            sink.warning("unused-termset", f"term set '{ts.name}' is used by no variable", ts.span)

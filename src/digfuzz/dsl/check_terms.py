@@ -1,0 +1,277 @@
+"""Checks of declarations: names, universes, term sets, terms and output kinds."""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, field
+
+from ..errors import DiagnosticSink
+from . import ast
+from .expand import termset_terms
+from .vocabulary import (
+    DEFUZZIFIERS, MAMDANI_DEFUZZIFIERS, OPERATOR_KEYS, SHAPES, SUGENO_DEFUZZIFIERS,
+)
+
+
+def did_you_mean(name: str, candidates) -> str | None:
+    close = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
+    return f"did you mean '{close[0]}'?" if close else None
+
+
+@dataclass
+class Scope:
+    """What the declarations define, for the rule checks."""
+
+    inputs: dict[str, ast.InputVar] = field(default_factory=dict)
+    outputs: dict[str, ast.OutputVar] = field(default_factory=dict)
+    facts: dict[str, ast.FactDecl] = field(default_factory=dict)
+    events: dict[str, ast.EventDecl] = field(default_factory=dict)
+    counters: dict[str, ast.CounterDecl] = field(default_factory=dict)
+    termsets: dict[str, ast.TermSet] = field(default_factory=dict)
+    terms: dict[str, dict[str, ast.Term]] = field(default_factory=dict)  # variable -> terms
+    kinds: dict[str, str] = field(default_factory=dict)  # output -> "mamdani" | "sugeno"
+
+    @property
+    def variables(self):
+        return {**self.inputs, **self.outputs}
+
+
+def check_finite(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
+    def number(value, span, what):
+        if isinstance(value, float) and not math.isfinite(value):
+            sink.error("non-finite", f"{what} is not a finite number", span,
+                       "numbers must be finite (1e308 is the largest)")
+
+    for var in ruleset.inputs + ruleset.outputs:
+        for rng, what in ((var.universe, "universe bound"), (var.scale, "scale bound")):
+            if rng is not None:
+                number(rng.lo, rng.span, what)
+                number(rng.hi, rng.span, what)
+        if isinstance(var, ast.OutputVar):
+            number(var.default, var.span, "default")
+    for term in all_terms(ruleset):
+        for p in term.params:
+            number(p, term.span, f"a parameter of term '{term.name}'")
+    for decl in ruleset.events + ruleset.counters:
+        number(decl.threshold, decl.span, "threshold")
+    for rule in ruleset.rules:
+        number(rule.weight, rule.span, "weight")
+
+
+def all_terms(ruleset: ast.RuleSet):
+    for ts in ruleset.termsets:
+        yield from ts.terms
+    for var in ruleset.inputs + ruleset.outputs:
+        yield from var.terms
+
+
+def declare_names(ruleset: ast.RuleSet, sink: DiagnosticSink) -> Scope:
+    """Variables, facts, events and counters share one namespace; term sets have their own."""
+    scope = Scope()
+    seen: dict[str, str] = {}
+    groups = (("input", ruleset.inputs, scope.inputs), ("output", ruleset.outputs, scope.outputs),
+              ("fact", ruleset.facts, scope.facts), ("event", ruleset.events, scope.events),
+              ("counter", ruleset.counters, scope.counters))
+    for kind, decls, table in groups:
+        for decl in decls:
+            if decl.name in seen:
+                sink.error("duplicate-name", f"'{decl.name}' is already declared as {seen[decl.name]}",
+                           decl.span, "every variable, fact, event and counter needs its own name")
+                continue
+            seen[decl.name] = f"an {kind}" if kind[0] in "aeiou" else f"a {kind}"
+            table[decl.name] = decl
+    for ts in ruleset.termsets:
+        if ts.name in scope.termsets:
+            sink.error("duplicate-termset", f"term set '{ts.name}' is declared twice", ts.span)
+        else:
+            scope.termsets[ts.name] = ts
+    return scope
+
+
+def check_operators(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
+    seen = set()
+    for s in ruleset.operators:
+        if s.key not in OPERATOR_KEYS:
+            sink.error("unknown-operator-key", f"unknown operator setting '{s.key}'", s.span,
+                       did_you_mean(s.key, OPERATOR_KEYS) or f"one of {', '.join(OPERATOR_KEYS)}")
+            continue
+        if s.key in seen:
+            sink.error("duplicate-operator", f"operator '{s.key}' is set twice", s.span)
+        seen.add(s.key)
+        allowed, _ = OPERATOR_KEYS[s.key]
+        if allowed is None:  # resolution
+            if not isinstance(s.value, int) or s.value < 2:
+                sink.error("bad-resolution", f"resolution must be a whole number >= 2, not {s.value}",
+                           s.span)
+        elif s.value not in allowed:
+            code = "unknown-defuzzifier" if s.key == "defuzzifier" else "unknown-operator"
+            sink.error(code, f"'{s.value}' is not a valid '{s.key}'", s.span,
+                       did_you_mean(str(s.value), allowed) or f"one of {', '.join(allowed)}")
+
+
+def check_universe(var, sink: DiagnosticSink) -> bool:
+    ok = var.universe.lo < var.universe.hi
+    if not ok:
+        sink.error("empty-universe", f"universe of '{var.name}' is empty: [{var.universe.lo}, "
+                   f"{var.universe.hi}]", var.universe.span, "write [lo, hi] with lo < hi")
+    if var.scale is not None and not var.scale.lo != var.scale.hi:
+        sink.error("empty-scale", f"sensor scale of '{var.name}' maps one value onto the universe",
+                   var.scale.span, "write from [s0, s1] with s0 != s1")
+    return ok
+
+
+def shape_problem(term: ast.Term, n_inputs: int) -> tuple[str, str] | None:
+    """(code, message) for a term whose parameters do not make a valid shape."""
+    p, shape = term.params, SHAPES[term.shape]
+    if shape.arity is not None and len(p) != shape.arity:
+        return "wrong-arity", (f"{term.shape} takes {shape.arity} parameter(s) ({shape.params}), "
+                               f"got {len(p)}")
+    if term.shape == "linear" and len(p) != n_inputs + 1:
+        return "linear-arity", (f"linear takes 1 + {n_inputs} coefficients (one per input), "
+                                f"got {len(p)}")
+    if term.shape == "points" and (len(p) < 4 or len(p) % 2):
+        return "wrong-arity", f"points takes an even number >= 4 of values, got {len(p)}"
+    if not all(math.isfinite(v) for v in p):
+        return None  # reported by check_finite
+    checks = {
+        "triangle": lambda: p[0] <= p[1] <= p[2] and p[0] < p[2],
+        "trapezoid": lambda: p[0] <= p[1] <= p[2] <= p[3] and p[0] < p[3],
+        "left_shoulder": lambda: p[0] < p[1],
+        "right_shoulder": lambda: p[0] < p[1],
+        "points": lambda: all(a < b for a, b in zip(p[0::2], p[2::2]))
+        and all(0 <= y <= 1 for y in p[1::2]),
+        "gaussian": lambda: p[1] > 0,
+        "bell": lambda: p[0] != 0 and p[1] > 0,
+        "sigmoid": lambda: p[0] != 0,
+        "s_shape": lambda: p[0] < p[1],
+        "z_shape": lambda: p[0] < p[1],
+        "pi_shape": lambda: p[0] < p[1] <= p[2] < p[3],
+    }
+    rule = {"triangle": "a <= b <= c and a < c", "trapezoid": "a <= b <= c <= d and a < d",
+            "points": "x strictly increasing and every y in [0, 1]", "gaussian": "sigma > 0",
+            "bell": "width != 0 and slope > 0", "sigmoid": "slope != 0",
+            "pi_shape": "a < b <= c < d"}.get(term.shape, "a < b")
+    if term.shape in checks and not checks[term.shape]():
+        return "degenerate-term", f"{term.shape}{tuple(p)} is degenerate: needs {rule}"
+    return None
+
+
+def support(term: ast.Term) -> tuple[float, float] | None:
+    """Where the term can be non-zero (None: everywhere or not a membership function)."""
+    p = term.params
+    if term.shape in ("triangle", "trapezoid"):
+        return p[0], p[-1]
+    if term.shape in ("singleton", "constant"):
+        return p[0], p[0]
+    if term.shape == "points" and p[1] == 0 and p[-1] == 0:
+        ys = [i for i, y in enumerate(p[1::2]) if y > 0]
+        return (p[0::2][ys[0]], p[0::2][ys[-1]]) if ys else None
+    if term.shape in ("gaussian",):
+        return p[0], p[0]  # its centre must lie in the universe
+    if term.shape == "bell":
+        return p[2], p[2]
+    return None
+
+
+def check_term(term: ast.Term, var, n_inputs: int, sink: DiagnosticSink) -> bool:
+    if term.shape not in SHAPES:
+        sink.error("unknown-shape", f"unknown shape '{term.shape}' of term '{term.name}'", term.span,
+                   did_you_mean(term.shape, SHAPES) or f"one of {', '.join(SHAPES)}")
+        return False
+    problem = shape_problem(term, n_inputs)
+    if problem:
+        sink.error(problem[0], f"term '{term.name}': {problem[1]}", term.span)
+        return False
+    if var is None:
+        return True
+    if SHAPES[term.shape].kind == "sugeno" and isinstance(var, ast.InputVar):
+        sink.error("sugeno-on-input", f"'{term.shape}' is an output-only shape (term '{term.name}' "
+                   f"of input '{var.name}')", term.span)
+        return False
+    sup, u = support(term), var.universe
+    if sup is not None and u.lo < u.hi and (sup[1] < u.lo or sup[0] > u.hi):
+        sink.error("term-outside-universe", f"term '{term.name}' of '{var.name}' lies outside its "
+                   f"universe [{u.lo}, {u.hi}]", term.span)
+        return False
+    return True
+
+
+def variable_terms(var, scope: Scope, n_inputs: int, sink: DiagnosticSink) -> dict[str, ast.Term]:
+    """The variable's terms after expansion; reports unknown sets, duplicates, bad terms."""
+    expanded: list[ast.Term] = []
+    for name in var.uses:
+        ts = scope.termsets.get(name)
+        if ts is None:
+            sink.error("unknown-termset", f"unknown term set '{name}' used by '{var.name}'", var.span,
+                       did_you_mean(name, scope.termsets) or "declare it with 'terms NAME = ...'")
+            continue
+        if ts.partition is not None and len(ts.partition.labels) < 2:
+            continue  # reported once, at the term set
+        if var.universe.lo < var.universe.hi and all(map(math.isfinite, (var.universe.lo, var.universe.hi))):
+            expanded += termset_terms(ts, var.universe)
+        else:
+            expanded += ts.terms
+    table: dict[str, ast.Term] = {}
+    for term in expanded + list(var.terms):
+        if term.name in table:
+            sink.error("duplicate-term", f"'{var.name}' has two terms named '{term.name}'", term.span,
+                       "term names of one variable, after 'uses', must differ")
+            continue
+        table[term.name] = term
+    for term in var.terms:
+        check_term(term, var, n_inputs, sink)
+    for name in var.uses:  # shared terms: check them against this variable's universe
+        ts = scope.termsets.get(name)
+        for term in ts.terms if ts else ():
+            if term.shape in SHAPES and not shape_problem(term, n_inputs):
+                check_term(term, var, n_inputs, sink)
+    return table
+
+
+def check_termsets(ruleset: ast.RuleSet, n_inputs: int, sink: DiagnosticSink) -> None:
+    for ts in ruleset.termsets:
+        if ts.partition is not None:
+            labels = ts.partition.labels
+            if len(labels) < 2:
+                sink.error("uniform-too-few", f"'uniform' needs at least two labels (term set "
+                           f"'{ts.name}')", ts.partition.span)
+            for dup in sorted({x for x in labels if labels.count(x) > 1}):
+                sink.error("duplicate-term", f"term set '{ts.name}' has two terms named '{dup}'",
+                           ts.partition.span)
+        for term in ts.terms:
+            check_term(term, None, n_inputs, sink)
+
+
+def output_kind(var: ast.OutputVar, terms: dict[str, ast.Term], sink: DiagnosticSink) -> str:
+    kinds = {t.name: ("sugeno" if SHAPES[t.shape].kind == "sugeno" or t.shape == "singleton"
+                      else "mamdani") for t in terms.values() if t.shape in SHAPES}
+    found = set(kinds.values())
+    if len(found) > 1:
+        sug = sorted(n for n, k in kinds.items() if k == "sugeno")
+        sink.error("mixed-output-kinds", f"output '{var.name}' mixes Sugeno terms ({', '.join(sug)}) "
+                   "with membership-function terms", var.span,
+                   "use only constant/linear/singleton terms, or only membership functions")
+    return "sugeno" if found == {"sugeno"} else "mamdani"
+
+
+def check_output(var: ast.OutputVar, kind: str, ruleset_defuzz: str | None,
+                 sink: DiagnosticSink) -> None:
+    if var.default is None:
+        sink.error("missing-default", f"output '{var.name}' has no default", var.span,
+                   "add 'default 0' (a number in the universe) or 'default hold' after the universe")
+    elif isinstance(var.default, float) and math.isfinite(var.default) and \
+            not var.universe.lo <= var.default <= var.universe.hi:
+        sink.error("default-outside-universe", f"default {var.default} of '{var.name}' lies outside "
+                   f"its universe [{var.universe.lo}, {var.universe.hi}]", var.span)
+    own = var.defuzzifier
+    if own is not None and own not in DEFUZZIFIERS:
+        sink.error("unknown-defuzzifier", f"unknown defuzzifier '{own}' on '{var.name}'", var.span,
+                   did_you_mean(own, DEFUZZIFIERS) or f"one of {', '.join(DEFUZZIFIERS)}")
+        return
+    chosen, where = (own, "its own") if own else (ruleset_defuzz, "the ruleset's")
+    fits = MAMDANI_DEFUZZIFIERS if kind == "mamdani" else SUGENO_DEFUZZIFIERS
+    if chosen is not None and chosen in DEFUZZIFIERS and chosen not in fits:
+        sink.error("defuzzifier-mismatch", f"{where} defuzzifier '{chosen}' does not fit the "
+                   f"{'Sugeno' if kind == 'sugeno' else 'Mamdani'} output '{var.name}'", var.span,
+                   f"use one of {', '.join(fits)}")
