@@ -1,1 +1,12 @@
-"""digfuzz.compiler"""
+"""digfuzz.compiler: RuleSet -> IR -> jit-compiled batched JAX kernel.
+
+    kernel = compile_ruleset(ruleset)            # float32; dtype="float64" on request
+    state, outputs, trace = kernel.step(kernel.init_state(n), x)
+"""
+
+from __future__ import annotations
+
+from .ir import IR as IR
+from .kernel import Kernel as Kernel
+from .kernel import compile_ruleset as compile_ruleset
+from .lower import lower as lower

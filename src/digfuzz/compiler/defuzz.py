@@ -1,0 +1,69 @@
+"""Grid defuzzification (outputs that are not piecewise linear) and Sugeno outputs.
+
+Part of the standalone core: imports only jax. The grid is the documented midpoint
+grid y_k = lo + (k + 1/2)(hi - lo)/G (docs/semantics.md §5.1).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+
+def midpoint_grid(lo, hi, size, dtype):
+    k = jnp.arange(size, dtype=dtype)
+    return lo + (k + 0.5) * (hi - lo) / size
+
+
+def _bisector(mu, grid, step, total):
+    """Smallest y where the integral of the step function mu (one cell per grid point)
+    reaches half the total."""
+    cum = jnp.cumsum(mu, axis=-1) * step
+    half = total / 2
+    k = jnp.argmax(cum >= half[:, None], axis=-1)
+    take = lambda a: jnp.take_along_axis(a, k[:, None], axis=-1)[:, 0]  # noqa: E731
+    before = take(cum) - take(mu) * step
+    cell_mu = take(mu)
+    frac = (half - before) / jnp.where(cell_mu > 0, cell_mu, 1)
+    return grid[k] - step / 2 + jnp.clip(frac, 0, step)
+
+
+def _maxima(mu, grid):
+    eps = jnp.finfo(mu.dtype).eps
+    top = jnp.max(mu, axis=-1, keepdims=True)
+    hit = mu >= top - 256 * eps * jnp.maximum(1, top)
+    count = jnp.sum(hit, axis=-1)
+    mom = jnp.sum(jnp.where(hit, grid, 0), axis=-1) / jnp.maximum(count, 1)
+    som = jnp.min(jnp.where(hit, grid, jnp.inf), axis=-1)
+    lom = jnp.max(jnp.where(hit, grid, -jnp.inf), axis=-1)
+    return mom, som, lom
+
+
+def grid_defuzzify(mu, grid, method, lo, hi):
+    """(value, fires) of sets sampled on the grid: mu (N, G)."""
+    step = (hi - lo) / grid.shape[0]
+    total = jnp.sum(mu, axis=-1) * step
+    fires = jnp.sum(mu, axis=-1) > 0
+    safe_total = jnp.where(fires, total, 1)
+    if method == "centroid":
+        value = jnp.sum(mu * grid, axis=-1) * step / safe_total
+    elif method == "bisector":
+        value = _bisector(mu, grid, step, safe_total)
+    else:
+        mom, som, lom = _maxima(mu, grid)
+        value = {"mean_of_maximum": mom, "smallest_of_maximum": som,
+                 "largest_of_maximum": lom}[method]
+    value = jnp.where(fires, jnp.clip(value, lo, hi), (lo + hi) / 2)
+    return value, fires
+
+
+def sugeno(weights, coef, x, method, lo, hi):
+    """Takagi-Sugeno output (§5.2): weights (N, T), coef (T, 1 + n_inputs), x (N, n_inputs)."""
+    z = coef[:, 0] + x @ coef[:, 1:].T
+    total = jnp.sum(weights, axis=-1)
+    fires = total > 0
+    num = jnp.sum(weights * z, axis=-1)
+    if method == "weighted_sum":
+        value = jnp.clip(num, lo, hi)
+    else:
+        value = num / jnp.where(fires, total, 1)
+    return jnp.where(fires, value, (lo + hi) / 2), fires

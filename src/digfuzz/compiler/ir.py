@@ -1,0 +1,228 @@
+"""The compiler's intermediate representation: indices, dense tables, a static program.
+
+An IR has two halves. `static` is the structure the kernel is traced from (JSON-like
+lists, dicts, ints and vocabulary names only, no ruleset text); `params` holds every
+number as a float64 array (the kernel casts them to its dtype). Names live apart, for the
+runtime, traces and dumps. `IR.validate()` checks the invariants the kernel relies on.
+
+static layout:
+  ops           {"and", "or", "implication", "aggregation"}: vocabulary names
+  in_groups     [[shape, [input term ids], [input var ids]], ...]; params in_p{g} (n_g, arity)
+  exprs         premise programs, rules first then counter resets:
+                ["is", term, [hedges]] | ["any", [hedges]] | ["fact", f] |
+                ["cmp", counter, op, value] | ["not", e] | ["and", [e...]] | ["or", [e...]]
+  n_rules, order (topological rule order), levels ([[rule ids]...]), facts_after
+  fact_rules, event_rules   [[rule ids]...]
+  counters      [[rule id, reset expr id or -1], ...]
+  outputs       [{"kind": exact|grid|sugeno, "defuzzifier", "hold", "resolution",
+                  "n_terms", "conclusions": [[rule, term]...], "combine", "pairs",
+                  "outer", "groups": [[shape, [term ids]]...]}]
+params: in_lo, in_hi, in_p{g}, weights, event_thr, counter_thr, out_lo, out_hi,
+  out_default, o{i}_x/_y/_yl/_yr (exact), o{i}_g{g} (grid), o{i}_coef (sugeno).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..dsl import vocabulary as voc
+from ..errors import CompileError, Diagnostic
+
+EXACT_AGGREGATIONS = ("max", "bounded_sum", "unbounded_sum", "normalized_sum")
+PIECEWISE_LINEAR = ("triangle", "trapezoid", "left_shoulder", "right_shoulder", "points")
+SUGENO_SHAPES = ("constant", "linear", "singleton")
+
+
+@dataclass
+class IR:
+    name: str
+    static: dict
+    params: dict[str, np.ndarray]
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    input_term_names: tuple[str, ...]  # "var.term", input term order
+    output_term_names: tuple[tuple[str, ...], ...]
+    rule_labels: tuple[str, ...]
+    fact_names: tuple[str, ...] = ()
+    event_names: tuple[str, ...] = ()
+    counter_names: tuple[str, ...] = ()
+    input_scale: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # NaN: none
+    output_scale: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    input_units: tuple[str | None, ...] = ()
+    output_units: tuple[str | None, ...] = ()
+
+    @property
+    def n_inputs(self) -> int:
+        return len(self.input_names)
+
+    @property
+    def n_rules(self) -> int:
+        return self.static["n_rules"]
+
+    def validate(self) -> IR:
+        problems = list(_problems(self))
+        if problems:
+            raise CompileError([Diagnostic("error", f"invalid IR: {p}", code="invalid-ir")
+                                for p in problems])
+        return self
+
+
+# --- invariants ----------------------------------------------------------------------------
+
+
+def _shape(params, key, shape):
+    arr = params.get(key)
+    if arr is None:
+        yield f"missing parameter table {key}"
+    elif tuple(arr.shape) != tuple(shape):
+        yield f"{key} has shape {tuple(arr.shape)}, expected {tuple(shape)}"
+    elif not np.all(np.isfinite(arr)):
+        yield f"{key} holds a non-finite number"
+
+
+def _expr_problems(expr, counts, where):
+    kind = expr[0]
+    n_terms, n_facts, n_counters = counts
+    if kind in ("is", "any"):
+        hedges = expr[2] if kind == "is" else expr[1]
+        if kind == "is" and not 0 <= expr[1] < n_terms:
+            yield f"{where}: input term index {expr[1]} out of range"
+        for h in hedges:
+            if h not in voc.HEDGES:
+                yield f"{where}: unknown hedge {h!r}"
+    elif kind == "fact":
+        if not 0 <= expr[1] < n_facts:
+            yield f"{where}: fact index {expr[1]} out of range"
+    elif kind == "cmp":
+        if not 0 <= expr[1] < n_counters:
+            yield f"{where}: counter index {expr[1]} out of range"
+        if expr[2] not in voc.COUNTER_OPS:
+            yield f"{where}: unknown comparison {expr[2]!r}"
+    elif kind == "not":
+        yield from _expr_problems(expr[1], counts, where)
+    elif kind in ("and", "or"):
+        if len(expr[1]) < 1:
+            yield f"{where}: empty {kind}"
+        for e in expr[1]:
+            yield from _expr_problems(e, counts, where)
+    else:
+        yield f"{where}: unknown op code {kind!r}"
+
+
+def _facts_used(expr):
+    if expr[0] == "fact":
+        return {expr[1]}
+    if expr[0] == "not":
+        return _facts_used(expr[1])
+    if expr[0] in ("and", "or"):
+        return set().union(*(_facts_used(e) for e in expr[1]))
+    return set()
+
+
+def _order_problems(st):
+    n_rules, fact_rules = st["n_rules"], st["fact_rules"]
+    placed = [r for level in st["levels"] for r in level]
+    if sorted(placed) != list(range(n_rules)):
+        yield "levels do not place every rule exactly once"
+        return
+    if sorted(st["order"]) != list(range(n_rules)):
+        yield "order is not a permutation of the rules"
+    ready = {f for f, rules in enumerate(fact_rules) if not rules}
+    done: set[int] = set()
+    for level, facts in zip(st["levels"], st["facts_after"]):
+        for r in level:
+            missing = _facts_used(st["exprs"][r]) - ready
+            if missing:
+                yield f"rule {r} reads fact(s) {sorted(missing)} before they are computed (cycle?)"
+        done.update(level)
+        for f in facts:
+            if not set(fact_rules[f]) <= done:
+                yield f"fact {f} is computed before all its rules ran"
+            ready.add(f)
+    position = {r: i for i, r in enumerate(st["order"])}
+    for f, rules in enumerate(fact_rules):
+        for r in range(n_rules):
+            if f in _facts_used(st["exprs"][r]) and any(position[c] > position[r] for c in rules):
+                yield f"order runs rule {r} before a rule concluding fact {f}"
+
+
+def _output_problems(o, out, params, n_rules, n_inputs):
+    where = f"output {o}"
+    kinds = voc.SUGENO_DEFUZZIFIERS if out["kind"] == "sugeno" else voc.MAMDANI_DEFUZZIFIERS
+    if out["defuzzifier"] not in kinds:
+        yield f"{where}: defuzzifier {out['defuzzifier']!r} does not fit a {out['kind']} output"
+    for r, t in out["conclusions"]:
+        if not (0 <= r < n_rules and 0 <= t < out["n_terms"]):
+            yield f"{where}: conclusion ({r}, {t}) out of range"
+    n_t = out["n_terms"]
+    if out["kind"] == "exact":
+        xs = params.get(f"o{o}_x")
+        yield from _shape(params, f"o{o}_x", (n_t, xs.shape[1] if xs is not None else 0))
+        if xs is not None and xs.size and np.any(np.diff(xs, axis=1) < 0):
+            yield f"{where}: breakpoints are not sorted"
+        ys = params.get(f"o{o}_y")
+        if ys is not None and (np.any(ys < 0) or np.any(ys > 1)):
+            yield f"{where}: membership values outside [0, 1]"
+        for a, b in out["pairs"]:
+            if not (0 <= a < n_t and 0 <= b < n_t and a != b):
+                yield f"{where}: crossing pair ({a}, {b}) out of range"
+    elif out["kind"] == "sugeno":
+        yield from _shape(params, f"o{o}_coef", (n_t, 1 + n_inputs))
+    elif out["kind"] == "grid":
+        if out["resolution"] < 2:
+            yield f"{where}: grid resolution {out['resolution']} < 2"
+        seen = sorted(t for _, ids in out["groups"] for t in ids)
+        if seen != list(range(n_t)):
+            yield f"{where}: grid groups do not cover its terms exactly once"
+    else:
+        yield f"{where}: unknown kind {out['kind']!r}"
+
+
+def _problems(ir: IR):
+    st, p = ir.static, ir.params
+    n_in, n_out = len(ir.input_names), len(ir.output_names)
+    ops = st["ops"]
+    for key, allowed in (("and", voc.T_NORMS), ("or", voc.S_NORMS),
+                         ("implication", voc.IMPLICATIONS), ("aggregation", voc.S_NORMS)):
+        if ops.get(key) not in allowed:
+            yield f"operator {key} = {ops.get(key)!r} is not in the vocabulary"
+    yield from _shape(p, "in_lo", (n_in,))
+    yield from _shape(p, "in_hi", (n_in,))
+    if "in_lo" in p and "in_hi" in p and np.any(p["in_lo"] >= p["in_hi"]):
+        yield "an input universe is empty (lo >= hi)"
+    term_ids = []
+    for g, (shape, ids, var_ids) in enumerate(st["in_groups"]):
+        if shape not in voc.SHAPES:
+            yield f"input group {g}: unknown shape {shape!r}"
+        if len(ids) != len(var_ids) or any(not 0 <= v < n_in for v in var_ids):
+            yield f"input group {g}: variable index out of range"
+        term_ids.extend(ids)
+        arr = p.get(f"in_p{g}")
+        if arr is None or arr.shape[0] != len(ids):
+            yield f"input group {g}: parameter table does not match its terms"
+        elif shape == "triangle" and np.any(np.diff(arr, axis=1) < 0):
+            yield f"input group {g}: triangle breakpoints are not sorted"
+    n_terms = len(ir.input_term_names)
+    if sorted(term_ids) != list(range(n_terms)):
+        yield "input groups do not cover the input terms exactly once"
+    counts = (n_terms, len(st["fact_rules"]), len(st["counters"]))
+    for i, e in enumerate(st["exprs"]):
+        yield from _expr_problems(e, counts, f"expression {i}")
+    yield from _shape(p, "weights", (st["n_rules"],))
+    yield from _shape(p, "event_thr", (len(st["event_rules"]),))
+    yield from _shape(p, "counter_thr", (len(st["counters"]),))
+    for rules in st["fact_rules"] + st["event_rules"]:
+        if any(not 0 <= r < st["n_rules"] for r in rules):
+            yield "a fact or event lists a rule index out of range"
+    for c, (rule, reset) in enumerate(st["counters"]):
+        if not 0 <= rule < st["n_rules"] or not (reset == -1 or st["n_rules"] <= reset < len(st["exprs"])):
+            yield f"counter {c}: rule or reset index out of range"
+    yield from _order_problems(st)
+    if len(st["outputs"]) != n_out:
+        yield "output tables do not match the output names"
+    for key in ("out_lo", "out_hi", "out_default"):
+        yield from _shape(p, key, (n_out,))
+    for o, out in enumerate(st["outputs"]):
+        yield from _output_problems(o, out, p, st["n_rules"], n_in)

@@ -1,0 +1,110 @@
+"""compile_ruleset: RuleSet -> Kernel, a jit-compiled batched step over kernel_core.
+
+Structure is traced once per Kernel; `with_params` swaps numbers without retracing
+(unless new numbers change which output terms can cross, a structural fact).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..errors import CompileError, Diagnostic
+from . import kernel_core
+from .ir import IR
+from .lower import lower, refresh_structure
+
+DTYPES = {"float32": jnp.float32, "float64": jnp.float64}
+
+
+def resolve_dtype(dtype) -> str:
+    name = np.dtype(dtype).name if not isinstance(dtype, str) else dtype
+    if name not in DTYPES:
+        raise CompileError(Diagnostic("error", f"unsupported dtype {dtype!r} (float32 or float64)",
+                                      code="bad-dtype"))
+    if name == "float64" and not jax.config.read("jax_enable_x64"):
+        raise CompileError(Diagnostic(
+            "error", "float64 kernels need JAX_ENABLE_X64=1 (jax would silently use float32)",
+            code="x64-disabled"))
+    return name
+
+
+def cast_params(params: dict, dtype: str) -> dict:
+    return {k: jnp.asarray(np.asarray(v), DTYPES[dtype]) for k, v in params.items()}
+
+
+@dataclass(frozen=True, eq=False)
+class Kernel:
+    """A compiled ruleset. `step(state, x) -> (state, outputs, trace)`; `kernel(x)` = outputs
+    of one step from `init_state`."""
+
+    ir: IR
+    dtype: str
+    trace_sets: bool
+    params: dict
+    static: dict
+    _step: object = field(repr=False)
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return self.ir.input_names
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return self.ir.output_names
+
+    def init_state(self, batch: int) -> dict:
+        return kernel_core.init_state(self.static, batch, self.params, DTYPES[self.dtype])
+
+    def as_matrix(self, x) -> jnp.ndarray:
+        """(N, n_inputs) from a matrix or a dict name -> (N,) (scalars broadcast)."""
+        if isinstance(x, dict):
+            missing = [n for n in self.input_names if n not in x]
+            if missing:
+                raise CompileError(Diagnostic("error", f"missing input(s): {', '.join(missing)}",
+                                              code="missing-input"))
+            cols = [jnp.atleast_1d(jnp.asarray(x[n], DTYPES[self.dtype])) for n in self.input_names]
+            n = max(c.shape[0] for c in cols) if cols else 1
+            return jnp.stack([jnp.broadcast_to(c, (n,)) for c in cols], axis=1)
+        x = jnp.asarray(x, DTYPES[self.dtype])
+        return x[None, :] if x.ndim == 1 else x
+
+    def step(self, state, x):
+        state, outputs, trace = self._step(self.params, state, self.as_matrix(x))
+        named = {name: outputs[:, o] for o, name in enumerate(self.output_names)}
+        if self.trace_sets:
+            trace = dict(trace)
+            trace["sets"] = {self.output_names[o]: {"mu": mu, "grid": grid}
+                             for o, (mu, grid) in trace["sets"].items()}
+        return state, named, trace
+
+    def __call__(self, x):
+        x = self.as_matrix(x)
+        return self.step(self.init_state(x.shape[0]), x)[1]
+
+    def with_params(self, params: dict) -> Kernel:
+        """Same structure, new numbers (merged over the current ones); no retrace unless
+        the numbers change which output terms overlap."""
+        merged = {**{k: np.asarray(v) for k, v in self.ir.params.items()},
+                  **{k: np.asarray(v) for k, v in params.items()}}
+        ir = IR(**{**self.ir.__dict__, "params": merged})
+        static = refresh_structure(ir, merged)
+        ir.static = static
+        ir.validate()
+        step = self._step if static == self.static else jit_step(static, self.trace_sets)
+        return Kernel(ir, self.dtype, self.trace_sets, cast_params(merged, self.dtype), static, step)
+
+
+def jit_step(static: dict, trace_sets: bool):
+    return jax.jit(kernel_core.make_step(static, trace_sets))
+
+
+def compile_ruleset(ruleset, dtype="float32", trace_sets=False) -> Kernel:
+    """Lower a checked RuleSet (or take an IR) and build its jit-compiled kernel."""
+    dtype = resolve_dtype(dtype)
+    ir = ruleset if isinstance(ruleset, IR) else lower(ruleset)
+    params = cast_params(ir.params, dtype)
+    return Kernel(ir, dtype, trace_sets, params, ir.static, jit_step(ir.static, trace_sets))

@@ -1,0 +1,291 @@
+"""The kernel's core: one tick of a lowered ruleset over a batch, in plain jax.
+
+This file, with norms.py, membership.py, exact.py and defuzz.py, is copied verbatim into
+standalone modules (module.py), so it imports only numpy and jax; the sibling imports
+below are marked `# core-import` and dropped when the files are concatenated.
+
+`static` is the ruleset's structure (JSON-like lists, dicts, ints and vocabulary names);
+`params` holds every number as an array. `make_step(static)` returns
+`step(params, state, x) -> (state, outputs, trace)`; jitting it with params as an
+argument means new numbers never retrace.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from .defuzz import grid_defuzzify, midpoint_grid, sugeno  # core-import
+from .exact import defuzzify, intervals, sampled_set  # core-import
+from .membership import SHAPE_FUNCTIONS, apply_hedges  # core-import
+from .norms import IMPLICATIONS, S_NORMS, T_NORMS, fold, fold_axis  # core-import
+
+NO_RULE_FIRED, SENSOR_FAULT, CLAMPED = 1, 2, 4
+RESET_THRESHOLD = 0.5
+
+
+def init_state(static, batch, params, dtype):
+    n_c, n_o = len(static["counters"]), len(static["outputs"])
+    mid = (params["out_lo"] + params["out_hi"]) / 2
+    return {
+        "counts": jnp.zeros((batch, n_c), jnp.int32),
+        "prev": jnp.zeros((batch, n_c), dtype),
+        "hold": jnp.broadcast_to(jnp.asarray(mid, dtype), (batch, n_o)),
+    }
+
+
+# --- inputs ------------------------------------------------------------------------------
+
+
+def check_inputs(x, lo, hi):
+    """(clamped x, faulted rows, clamped rows): faults are rows with a non-finite input."""
+    finite = jnp.isfinite(x)
+    faulted = ~jnp.all(finite, axis=1)
+    safe = jnp.where(finite, x, lo)
+    clamped = jnp.any(finite & ((x < lo) | (x > hi)), axis=1) & ~faulted
+    return jnp.clip(safe, lo, hi), faulted, clamped
+
+
+def fuzzify(static, params, xc):
+    """Every input term's degree: (N, n_input_terms), term order of the IR."""
+    cols, order = [], []
+    for g, (shape, term_ids, var_ids) in enumerate(static["in_groups"]):
+        xs = xc[:, np.asarray(var_ids, dtype=np.int32)]
+        cols.append(SHAPE_FUNCTIONS[shape](xs, params[f"in_p{g}"]))
+        order.extend(term_ids)
+    if not cols:
+        return jnp.zeros((xc.shape[0], 0), xc.dtype)
+    mu = jnp.concatenate(cols, axis=1)
+    return mu[:, np.argsort(np.asarray(order, dtype=np.int64))]
+
+
+# --- premises: expressions with the same structure are evaluated together ------------------
+
+
+def signature(expr):
+    kind = expr[0]
+    if kind == "is":
+        return ("is", tuple(expr[2]))
+    if kind == "any":
+        return ("any", tuple(expr[1]))
+    if kind == "fact":
+        return ("fact",)
+    if kind == "cmp":
+        return ("cmp", expr[2])
+    if kind == "not":
+        return ("not", signature(expr[1]))
+    return (kind, tuple(signature(e) for e in expr[1]))
+
+
+_COMPARE = {
+    ">=": jnp.greater_equal, ">": jnp.greater, "<=": jnp.less_equal,
+    "<": jnp.less, "==": jnp.equal,
+}
+
+
+def eval_exprs(exprs, env):
+    """Degrees of same-structure expressions, (N, len(exprs)); env has mu, facts, counts, ops."""
+    kind = exprs[0][0]
+    mu = env["mu"]
+    if kind == "is":
+        return apply_hedges(exprs[0][2], mu[:, np.asarray([e[1] for e in exprs], dtype=np.int32)])
+    if kind == "any":
+        return apply_hedges(exprs[0][1], jnp.ones((mu.shape[0], len(exprs)), mu.dtype))
+    if kind == "fact":
+        return jnp.stack([env["facts"][e[1]] for e in exprs], axis=1)
+    if kind == "cmp":
+        counts = env["counts"][:, np.asarray([e[1] for e in exprs], dtype=np.int32)]
+        value = np.asarray([e[3] for e in exprs], dtype=np.int32)
+        return _COMPARE[exprs[0][2]](counts, value).astype(mu.dtype)
+    if kind == "not":
+        return 1 - eval_exprs([e[1] for e in exprs], env)
+    norm = T_NORMS[env["and"]] if kind == "and" else S_NORMS[env["or"]]
+    parts = [eval_exprs([e[1][k] for e in exprs], env) for k in range(len(exprs[0][1]))]
+    return fold(norm, parts, None)
+
+
+def eval_level(static, ids, env):
+    """Degrees of the expressions `ids`, grouped by structure; returns {id: (N,) column}."""
+    groups: dict = {}
+    for i in ids:
+        groups.setdefault(signature(static["exprs"][i]), []).append(i)
+    out = {}
+    for members in groups.values():
+        block = eval_exprs([static["exprs"][i] for i in members], env)
+        for k, i in enumerate(members):
+            out[i] = block[:, k]
+    return out
+
+
+def aggregate(static, alpha_cols, rule_ids, zero):
+    """S_agg of the strengths of `rule_ids` in rule order (0 when none)."""
+    cols = [alpha_cols[r] for r in sorted(rule_ids)]
+    return fold(S_NORMS[static["ops"]["aggregation"]], cols, zero)
+
+
+def run_rules(static, params, mu, counts):
+    """Firing strengths in rule order (N, n_rules), fact degrees, reset degrees."""
+    n = mu.shape[0]
+    zero = jnp.zeros((n,), mu.dtype)
+    env = {"mu": mu, "facts": {}, "counts": counts, "and": static["ops"]["and"],
+           "or": static["ops"]["or"]}
+    alpha_cols = {}
+    for f, rules in enumerate(static["fact_rules"]):
+        if not rules:  # a fact no rule concludes has degree 0
+            env["facts"][f] = zero
+    weights = params["weights"]
+    for level, fact_ids in zip(static["levels"], static["facts_after"]):
+        degrees = eval_level(static, level, env)
+        for r, d in degrees.items():
+            alpha_cols[r] = weights[r] * d
+        for f in fact_ids:
+            env["facts"][f] = aggregate(static, alpha_cols, static["fact_rules"][f], zero)
+    n_rules = static["n_rules"]
+    resets = eval_level(static, [c[1] for c in static["counters"] if c[1] >= 0], env)
+    alpha = jnp.stack([alpha_cols[r] for r in range(n_rules)], axis=1) if n_rules else \
+        jnp.zeros((n, 0), mu.dtype)
+    facts = [env["facts"][f] for f in range(len(static["fact_rules"]))]
+    return alpha, alpha_cols, facts, resets
+
+
+# --- outputs -------------------------------------------------------------------------------
+
+
+def term_strengths(out, alpha, aggregation):
+    """Per output term, the aggregation of its conclusions' strengths: (N, T)."""
+    n_terms = out["n_terms"]
+    table = [[r for r, t in out["conclusions"] if t == k] for k in range(n_terms)]
+    width = max([len(row) for row in table] + [1])
+    pad = alpha.shape[1]  # index of an all-zero column
+    idx = np.asarray([row + [pad] * (width - len(row)) for row in table], dtype=np.int32)
+    padded = jnp.concatenate([alpha, jnp.zeros_like(alpha[:, :1])], axis=1)
+    return fold_axis(aggregation, S_NORMS, padded[:, idx], axis=-1)
+
+
+def exact_pieces(out, alpha, aggregation, implication):
+    """(piece term indices, strengths): one piece per term unless min-implication sums."""
+    if aggregation == "max" or implication == "product":
+        agg = "max" if aggregation == "max" else "unbounded_sum"
+        return np.arange(out["n_terms"], dtype=np.int32), term_strengths(out, alpha, agg)
+    terms = np.asarray([t for _, t in out["conclusions"]], dtype=np.int32)
+    rules = np.asarray([r for r, _ in out["conclusions"]], dtype=np.int32)
+    return terms, alpha[:, rules]
+
+
+def grid_set(out, o, params, alpha, ops, grid):
+    """The aggregated set on the grid: (N, G)."""
+    mu_t = jnp.zeros((out["n_terms"], grid.shape[0]), grid.dtype)
+    for g, (shape, term_ids) in enumerate(out["groups"]):
+        vals = SHAPE_FUNCTIONS[shape](grid[None, :], params[f"o{o}_g{g}"][:, None, :])
+        mu_t = mu_t.at[np.asarray(term_ids, dtype=np.int32)].set(vals)
+    imp, agg = IMPLICATIONS[ops["implication"]], ops["aggregation"]
+    if agg == "max":
+        beta = term_strengths(out, alpha, "max")
+        return jnp.max(imp(beta[:, :, None], mu_t[None]), axis=1)
+    concl = [imp(alpha[:, r][:, None], mu_t[t][None]) for r, t in sorted(out["conclusions"])]
+    if not concl:
+        return jnp.zeros((alpha.shape[0], grid.shape[0]), grid.dtype)
+    if agg in ("normalized_sum", "unbounded_sum", "bounded_sum"):
+        total = sum(concl[1:], concl[0])
+        if agg == "bounded_sum":
+            return jnp.minimum(1, total)
+        if agg == "normalized_sum":
+            return total / jnp.maximum(1, jnp.max(total, axis=-1, keepdims=True))
+        return total
+    return fold(S_NORMS[agg], concl, None)
+
+
+def eval_output(out, o, params, alpha, xc, ops, trace_sets):
+    """(value, fires, traced set or None) of output o."""
+    lo, hi = params["out_lo"][o], params["out_hi"][o]
+    method = out["defuzzifier"]
+    if out["kind"] == "sugeno":
+        w = term_strengths(out, alpha, ops["aggregation"])
+        value, fires = sugeno(w, params[f"o{o}_coef"], xc, method, lo, hi)
+        return value, fires, None
+    dtype = alpha.dtype
+    grid = midpoint_grid(lo, hi, out["resolution"], dtype) if (
+        trace_sets or out["kind"] == "grid") else None
+    if out["kind"] == "grid":
+        mu = grid_set(out, o, params, alpha, ops, grid)
+        value, fires = grid_defuzzify(mu, grid, method, lo, hi)
+        return value, fires, (mu, grid) if trace_sets else None
+    terms = tuple(params[f"o{o}_{k}"] for k in ("x", "y", "yl", "yr"))
+    piece_term, strength = exact_pieces(out, alpha, ops["aggregation"], ops["implication"])
+    spec = {"implication": ops["implication"], "combine": out["combine"], "pairs": out["pairs"],
+            "outer": out["outer"], "aggregation": ops["aggregation"]}
+    iv = intervals(terms, piece_term, strength, spec, lo, hi)
+    value, fires = defuzzify(iv, method, lo, hi)
+    traced = None
+    if trace_sets:
+        rows = jnp.broadcast_to(grid, (alpha.shape[0], grid.shape[0]))
+        traced = (sampled_set(rows, terms, piece_term, strength, spec, iv), grid)
+    return value, fires, traced
+
+
+# --- one tick ----------------------------------------------------------------------------
+
+
+def counters_update(static, params, state, alpha, resets, live):
+    if not static["counters"]:
+        return state["counts"], state["prev"]
+    rule = np.asarray([c[0] for c in static["counters"]], dtype=np.int32)
+    strength = alpha[:, rule]
+    thr = params["counter_thr"]
+    rising = (state["prev"] < thr) & (thr <= strength)
+    reset_cols = [resets[c[1]] >= RESET_THRESHOLD if c[1] >= 0 else jnp.zeros_like(live)
+                  for c in static["counters"]]
+    reset = jnp.stack(reset_cols, axis=1)
+    counts = jnp.where(reset, 0, state["counts"] + rising.astype(jnp.int32))
+    keep = ~live[:, None]
+    return jnp.where(keep, state["counts"], counts), jnp.where(keep, state["prev"], strength)
+
+
+def events_raised(static, params, alpha_cols, zero):
+    cols = [aggregate(static, alpha_cols, rules, zero) for rules in static["event_rules"]]
+    if not cols:
+        return jnp.zeros((zero.shape[0], 0), bool)
+    return jnp.stack(cols, axis=1) >= params["event_thr"]
+
+
+def make_step(static, trace_sets=False):
+    """step(params, state, x) -> (state, outputs list, trace) for x (N, n_inputs)."""
+
+    def step(params, state, x):
+        dtype = params["in_lo"].dtype
+        x = jnp.asarray(x, dtype)
+        xc, faulted, clamped = check_inputs(x, params["in_lo"], params["in_hi"])
+        live = ~faulted
+        mu = fuzzify(static, params, xc)
+        alpha, alpha_cols, facts, resets = run_rules(static, params, mu, state["counts"])
+        alpha = jnp.where(live[:, None], alpha, 0)
+        alpha_cols = {r: alpha[:, r] for r in range(alpha.shape[1])}
+        zero = jnp.zeros((x.shape[0],), dtype)
+        facts = [jnp.where(live, f, 0) for f in facts]
+        events = events_raised(static, params, alpha_cols, zero)
+        counts, prev = counters_update(static, params, state, alpha, resets, live)
+        values, statuses, sets = [], [], {}
+        for o, out in enumerate(static["outputs"]):
+            value, fires, traced = eval_output(out, o, params, alpha, xc, static["ops"], trace_sets)
+            fallback = state["hold"][:, o] if out["hold"] else params["out_default"][o]
+            ok = fires & live
+            values.append(jnp.where(ok, value, fallback))
+            statuses.append(jnp.where(ok, 0, NO_RULE_FIRED) + jnp.where(faulted, SENSOR_FAULT, 0)
+                            + jnp.where(clamped, CLAMPED, 0))
+            if traced is not None:
+                sets[o] = traced
+        outputs = jnp.stack(values, axis=1) if values else jnp.zeros((x.shape[0], 0), dtype)
+        hold = jnp.where(live[:, None], outputs, state["hold"])
+        trace = {
+            "rules": alpha,
+            "facts": jnp.stack(facts, axis=1) if facts else jnp.zeros((x.shape[0], 0), dtype),
+            "events": events,
+            "counters": counts,
+            "status": (jnp.stack(statuses, axis=1) if statuses else
+                       jnp.zeros((x.shape[0], 0), jnp.int32)).astype(jnp.int32),
+        }
+        if trace_sets:
+            trace["sets"] = sets
+        return {"counts": counts, "prev": prev, "hold": hold}, outputs, trace
+
+    return step

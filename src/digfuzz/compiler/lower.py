@@ -1,0 +1,320 @@
+"""Lowering: an expanded, checked RuleSet -> IR (integer indices and dense tables).
+
+Raises CompileError for what a checked ruleset can still get wrong here (a fact cycle,
+mixed Mamdani/Sugeno terms on one output, a missing default).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..dsl import ast
+from ..dsl import vocabulary as voc
+from ..dsl.expand import expand
+from ..errors import CompileError, Diagnostic
+from ..span import NO_SPAN
+from .ir import EXACT_AGGREGATIONS, IR, PIECEWISE_LINEAR, SUGENO_SHAPES
+
+
+def _fail(message, span=NO_SPAN, code="compile-error"):
+    raise CompileError(Diagnostic("error", message, span, code=code))
+
+
+def operators(ruleset: ast.RuleSet) -> dict:
+    ops = voc.operator_defaults()
+    for setting in ruleset.operators:
+        ops[setting.key] = setting.value
+    return ops
+
+
+# --- terms ---------------------------------------------------------------------------------
+
+
+def pad_points(params, k):
+    """points params (x0, y0, ...) padded to k points by repeating the last one."""
+    pairs = list(params)
+    while len(pairs) < 2 * k:
+        pairs += pairs[-2:]
+    return pairs
+
+
+def group_terms(terms):
+    """[(shape, [positions])] in order of first appearance, and each group's table."""
+    groups: dict[str, list[int]] = {}
+    for i, term in enumerate(terms):
+        groups.setdefault(term.shape, []).append(i)
+    tables = []
+    for shape, ids in groups.items():
+        rows = [terms[i].params for i in ids]
+        if shape == "points":
+            k = max(len(r) // 2 for r in rows)
+            rows = [pad_points(r, k) for r in rows]
+        tables.append(np.asarray(rows, dtype=np.float64).reshape(len(ids), -1))
+    return list(groups.items()), tables
+
+
+def piecewise_table(term):
+    """(xs, ys, yl, yr) of a piecewise-linear term (docs/semantics.md §2)."""
+    p = term.params
+    if term.shape == "triangle":
+        return list(p), [0.0, 1.0, 0.0], 0.0, 0.0
+    if term.shape == "trapezoid":
+        return list(p), [0.0, 1.0, 1.0, 0.0], 0.0, 0.0
+    if term.shape == "left_shoulder":
+        return list(p), [1.0, 0.0], 1.0, 0.0
+    if term.shape == "right_shoulder":
+        return list(p), [0.0, 1.0], 0.0, 1.0
+    xs, ys = list(p[0::2]), list(p[1::2])
+    return xs, ys, ys[0], ys[-1]
+
+
+def exact_tables(terms):
+    rows = [piecewise_table(t) for t in terms]
+    k = max(len(r[0]) for r in rows)
+    xs = np.asarray([r[0] + [r[0][-1]] * (k - len(r[0])) for r in rows], dtype=np.float64)
+    ys = np.asarray([r[1] + [r[1][-1]] * (k - len(r[1])) for r in rows], dtype=np.float64)
+    return xs, ys, np.asarray([r[2] for r in rows]), np.asarray([r[3] for r in rows])
+
+
+def overlapping_pairs(xs, yl, yr):
+    """Term pairs whose supports overlap with positive length: only they can cross."""
+    lo = np.where(yl > 0, -np.inf, xs[:, 0])
+    hi = np.where(yr > 0, np.inf, xs[:, -1])
+    n = len(xs)
+    return [[a, b] for a in range(n) for b in range(a + 1, n)
+            if max(lo[a], lo[b]) < min(hi[a], hi[b])]
+
+
+# --- expressions and rules -------------------------------------------------------------------
+
+
+class _Names:
+    def __init__(self, ruleset, term_index):
+        self.term_index = term_index
+        self.facts = {f.name: i for i, f in enumerate(ruleset.facts)}
+        self.events = {e.name: i for i, e in enumerate(ruleset.events)}
+        self.counters = {c.name: i for i, c in enumerate(ruleset.counters)}
+        self.outputs = {o.name: i for i, o in enumerate(ruleset.outputs)}
+
+
+def lower_expr(expr, names: _Names):
+    if isinstance(expr, ast.Is):
+        if expr.term is None:
+            return ["any", list(expr.hedges)]
+        key = (expr.var, expr.term)
+        if key not in names.term_index:
+            _fail(f"unknown term {expr.var}.{expr.term}", expr.span, "unknown-term")
+        return ["is", names.term_index[key], list(expr.hedges)]
+    if isinstance(expr, ast.FactRef):
+        if expr.name not in names.facts:
+            _fail(f"{expr.name!r} is not a fact", expr.span, "unknown-fact")
+        return ["fact", names.facts[expr.name]]
+    if isinstance(expr, ast.CounterCmp):
+        if expr.counter not in names.counters:
+            _fail(f"unknown counter {expr.counter!r}", expr.span, "unknown-counter")
+        return ["cmp", names.counters[expr.counter], expr.op, int(expr.value)]
+    if isinstance(expr, ast.Not):
+        return ["not", lower_expr(expr.operand, names)]
+    kind = "and" if isinstance(expr, ast.And) else "or"
+    return [kind, [lower_expr(e, names) for e in expr.operands]]
+
+
+def _facts_in(expr):
+    if expr[0] == "fact":
+        return {expr[1]}
+    if expr[0] == "not":
+        return _facts_in(expr[1])
+    if expr[0] in ("and", "or"):
+        return set().union(*(_facts_in(e) for e in expr[1]))
+    return set()
+
+
+def rule_levels(exprs, fact_rules, rules):
+    """Level of each rule: 0 without facts, else 1 + the deepest rule concluding them."""
+    levels: dict[int, int] = {}
+
+    def level(r, stack):
+        if r in levels:
+            return levels[r]
+        if r in stack:
+            _fail(f"rules conclude and use facts in a cycle (through rule {rules[r].label})",
+                  rules[r].span, "fact-cycle")
+        deps = [c for f in _facts_in(exprs[r]) for c in fact_rules[f]]
+        levels[r] = 1 + max((level(c, stack | {r}) for c in deps), default=-1)
+        return levels[r]
+
+    return [level(r, frozenset()) for r in range(len(rules))]
+
+
+def schedule(levels, fact_rules):
+    """levels as lists of rule ids, and the facts that become ready after each."""
+    depth = max(levels, default=-1) + 1
+    by_level = [[r for r, lv in enumerate(levels) if lv == d] for d in range(depth)]
+    ready_at = [max((levels[r] for r in rules), default=-1) for rules in fact_rules]
+    facts_after = [[f for f, at in enumerate(ready_at) if at == d and fact_rules[f]]
+                   for d in range(depth)]
+    return by_level, facts_after
+
+
+def find_rule(ref, rules, span):
+    for i, rule in enumerate(rules):
+        if (isinstance(ref, int) and rule.number == ref) or (isinstance(ref, str) and rule.name == ref):
+            return i
+    _fail(f"counter refers to an unknown rule {ref!r}", span, "unknown-rule")
+
+
+# --- outputs ---------------------------------------------------------------------------------
+
+
+def output_kind(out: ast.OutputVar, ops) -> str:
+    shapes = {t.shape for t in out.terms}
+    if shapes and shapes <= set(SUGENO_SHAPES):
+        return "sugeno"
+    if shapes & set(SUGENO_SHAPES):
+        _fail(f"output {out.name!r} mixes Sugeno and Mamdani terms", out.span, "mixed-output")
+    if shapes <= set(PIECEWISE_LINEAR) and ops["aggregation"] in EXACT_AGGREGATIONS:
+        return "exact"
+    return "grid"
+
+
+def output_defuzzifier(out, kind, ops):
+    allowed = voc.SUGENO_DEFUZZIFIERS if kind == "sugeno" else voc.MAMDANI_DEFUZZIFIERS
+    if out.defuzzifier is not None:
+        if out.defuzzifier not in allowed:
+            _fail(f"defuzzifier {out.defuzzifier!r} does not fit output {out.name!r}",
+                  out.span, "bad-defuzzifier")
+        return out.defuzzifier
+    return ops["defuzzifier"] if ops["defuzzifier"] in allowed else allowed[0]
+
+
+def sugeno_coef(term, n_inputs):
+    row = np.zeros(1 + n_inputs)
+    if term.shape == "linear":
+        row[: len(term.params)] = term.params
+    else:
+        row[0] = term.params[0]
+    return row
+
+
+def lower_output(o, out, ops, conclusions, params, n_inputs):
+    if out.default is None:
+        _fail(f"output {out.name!r} has no default", out.span, "missing-default")
+    kind = output_kind(out, ops)
+    spec = {"kind": kind, "defuzzifier": output_defuzzifier(out, kind, ops),
+            "hold": out.default == ast.HOLD, "resolution": int(ops["resolution"]),
+            "n_terms": len(out.terms), "conclusions": conclusions,
+            "combine": {"bounded_sum": "bounded_sum", "max": "max"}.get(ops["aggregation"], "sum"),
+            "pairs": [], "outer": False, "groups": []}
+    if kind == "sugeno":
+        params[f"o{o}_coef"] = np.asarray([sugeno_coef(t, n_inputs) for t in out.terms])
+    elif kind == "exact":
+        xs, ys, yl, yr = exact_tables(out.terms)
+        params.update({f"o{o}_x": xs, f"o{o}_y": ys, f"o{o}_yl": yl, f"o{o}_yr": yr})
+        spec["outer"] = bool(np.any(yl > 0) or np.any(yr > 0))
+        if spec["combine"] == "max":
+            spec["pairs"] = overlapping_pairs(xs, yl, yr)
+    else:
+        groups, tables = group_terms(out.terms)
+        spec["groups"] = [[shape, ids] for shape, ids in groups]
+        for g, table in enumerate(tables):
+            params[f"o{o}_g{g}"] = table
+    return spec
+
+
+# --- the ruleset -------------------------------------------------------------------------
+
+
+def _scale(var):
+    return [var.scale.lo, var.scale.hi] if var.scale is not None else [np.nan, np.nan]
+
+
+def lower(ruleset: ast.RuleSet) -> IR:
+    rs = expand(ruleset)
+    ops = operators(rs)
+    rules = rs.rules
+    in_terms = [(v_i, t) for v_i, v in enumerate(rs.inputs) for t in v.terms]
+    term_index = {(rs.inputs[v].name, t.name): i for i, (v, t) in enumerate(in_terms)}
+    names = _Names(rs, term_index)
+    groups, tables = group_terms([t for _, t in in_terms])
+    params = {f"in_p{g}": table for g, table in enumerate(tables)}
+    in_groups = [[shape, ids, [in_terms[i][0] for i in ids]] for shape, ids in groups]
+
+    exprs = [lower_expr(r.premise, names) for r in rules]
+    fact_rules = [[] for _ in rs.facts]
+    event_rules = [[] for _ in rs.events]
+    out_concl = [[] for _ in rs.outputs]
+    for r, rule in enumerate(rules):
+        for c in rule.conclusions:
+            if c.target in names.outputs and c.term is not None:
+                terms = [t.name for t in rs.outputs[names.outputs[c.target]].terms]
+                if c.term not in terms:
+                    _fail(f"unknown term {c.target}.{c.term}", c.span, "unknown-term")
+                out_concl[names.outputs[c.target]].append([r, terms.index(c.term)])
+            elif c.target in names.facts:
+                fact_rules[names.facts[c.target]].append(r)
+            elif c.target in names.events:
+                event_rules[names.events[c.target]].append(r)
+            else:
+                _fail(f"conclusion {c.target!r} is not an output, fact or event", c.span,
+                      "unknown-target")
+    levels = rule_levels(exprs, fact_rules, rules)
+    by_level, facts_after = schedule(levels, fact_rules)
+    counters = []
+    for c in rs.counters:
+        reset = -1
+        if c.reset is not None:
+            reset = len(exprs)
+            exprs.append(lower_expr(c.reset, names))
+        counters.append([find_rule(c.rule, rules, c.span), reset])
+
+    outputs = [lower_output(o, out, ops, out_concl[o], params, len(rs.inputs))
+               for o, out in enumerate(rs.outputs)]
+    params.update({
+        "in_lo": np.asarray([v.universe.lo for v in rs.inputs], dtype=np.float64),
+        "in_hi": np.asarray([v.universe.hi for v in rs.inputs], dtype=np.float64),
+        "weights": np.asarray([1.0 if r.weight is None else r.weight for r in rules]),
+        "event_thr": np.asarray([e.threshold for e in rs.events], dtype=np.float64),
+        "counter_thr": np.asarray([c.threshold for c in rs.counters], dtype=np.float64),
+        "out_lo": np.asarray([v.universe.lo for v in rs.outputs], dtype=np.float64),
+        "out_hi": np.asarray([v.universe.hi for v in rs.outputs], dtype=np.float64),
+        "out_default": np.asarray([(v.universe.lo + v.universe.hi) / 2 if v.default == ast.HOLD
+                                   else float(v.default) for v in rs.outputs]),
+    })
+    params = {k: np.asarray(v, dtype=np.float64) for k, v in params.items()}
+    static = {
+        "ops": {k: ops[k] for k in ("and", "or", "implication", "aggregation")},
+        "in_groups": in_groups, "exprs": exprs, "n_rules": len(rules),
+        "order": sorted(range(len(rules)), key=lambda r: (levels[r], r)),
+        "levels": by_level, "facts_after": facts_after, "fact_rules": fact_rules,
+        "event_rules": event_rules, "counters": counters, "outputs": outputs,
+    }
+    ir = IR(
+        name=rs.name, static=static, params=params,
+        input_names=tuple(v.name for v in rs.inputs),
+        output_names=tuple(v.name for v in rs.outputs),
+        input_term_names=tuple(f"{rs.inputs[v].name}.{t.name}" for v, t in in_terms),
+        output_term_names=tuple(tuple(t.name for t in v.terms) for v in rs.outputs),
+        rule_labels=tuple(r.label for r in rules),
+        fact_names=tuple(f.name for f in rs.facts),
+        event_names=tuple(e.name for e in rs.events),
+        counter_names=tuple(c.name for c in rs.counters),
+        input_scale=np.asarray([_scale(v) for v in rs.inputs], dtype=np.float64).reshape(-1, 2),
+        output_scale=np.asarray([_scale(v) for v in rs.outputs], dtype=np.float64).reshape(-1, 2),
+        input_units=tuple(v.unit for v in rs.inputs),
+        output_units=tuple(v.unit for v in rs.outputs),
+    )
+    return ir.validate()
+
+
+def refresh_structure(ir: IR, params: dict) -> dict:
+    """The static structure for new numbers: only the exact outputs' crossing pairs can
+    change (they depend on which supports overlap)."""
+    import copy
+
+    static = copy.deepcopy(ir.static)
+    for o, out in enumerate(static["outputs"]):
+        if out["kind"] == "exact" and out["combine"] == "max":
+            xs, yl, yr = (np.asarray(params[f"o{o}_{k}"]) for k in ("x", "yl", "yr"))
+            out["pairs"] = overlapping_pairs(xs, yl, yr)
+            out["outer"] = bool(np.any(yl > 0) or np.any(yr > 0)) or out["outer"]
+    return static

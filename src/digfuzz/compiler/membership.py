@@ -1,0 +1,145 @@
+"""Membership functions and hedges: registries of jnp functions (docs/semantics.md §2, §3).
+
+Part of the standalone core: imports only jax. A shape function takes x (any shape) and a
+params array whose last axis holds the shape's parameters, broadcast against x.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+
+def _ratio(num, den):
+    """num / den with a harmless denominator where den == 0 (the caller masks that case)."""
+    return num / jnp.where(den == 0, 1, den)
+
+
+def triangle(x, p):
+    a, b, c = p[..., 0], p[..., 1], p[..., 2]
+    rise = _ratio(x - a, b - a)
+    fall = _ratio(c - x, c - b)
+    inside = jnp.where(x < b, rise, jnp.where(x > b, fall, 1))
+    return jnp.where((x < a) | (x > c), 0, inside)
+
+
+def trapezoid(x, p):
+    a, b, c, d = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
+    rise = _ratio(x - a, b - a)
+    fall = _ratio(d - x, d - c)
+    inside = jnp.where(x < b, rise, jnp.where(x > c, fall, 1))
+    return jnp.where((x < a) | (x > d), 0, inside)
+
+
+def left_shoulder(x, p):
+    a, b = p[..., 0], p[..., 1]
+    return jnp.where(x <= a, 1, jnp.where(x >= b, 0, _ratio(b - x, b - a)))
+
+
+def right_shoulder(x, p):
+    a, b = p[..., 0], p[..., 1]
+    return jnp.where(x <= a, 0, jnp.where(x >= b, 1, _ratio(x - a, b - a)))
+
+
+def points(x, p):
+    """Linear interpolation through (x0,y0)...(xn,yn); p is (..., 2K), padded by repeating
+    the last point, so padded segments have zero width and add nothing."""
+    xs, ys = p[..., 0::2], p[..., 1::2]
+    x = jnp.asarray(x)[..., None]
+    left = xs[..., :-1]
+    width = xs[..., 1:] - left
+    frac = jnp.clip(_ratio(x - left, width), 0, 1)
+    frac = jnp.where(width > 0, frac, 0)
+    return ys[..., 0] + jnp.sum(frac * (ys[..., 1:] - ys[..., :-1]), axis=-1)
+
+
+def singleton(x, p):
+    return jnp.where(x == p[..., 0], 1.0, 0.0).astype(jnp.result_type(x, p))
+
+
+def gaussian(x, p):
+    m, s = p[..., 0], p[..., 1]
+    return jnp.exp(-((x - m) ** 2) / (2 * s * s))
+
+
+def bell(x, p):
+    a, b, c = p[..., 0], p[..., 1], p[..., 2]
+    return 1 / (1 + jnp.abs((x - c) / a) ** (2 * b))
+
+
+def sigmoid(x, p):
+    a, c = p[..., 0], p[..., 1]
+    return 1 / (1 + jnp.exp(-a * (x - c)))
+
+
+def s_shape(x, p):
+    a, b = p[..., 0], p[..., 1]
+    t = _ratio(x - a, b - a)
+    m = (a + b) / 2
+    mid = jnp.where(x <= m, 2 * t * t, 1 - 2 * (1 - t) ** 2)
+    return jnp.where(x <= a, 0, jnp.where(x >= b, 1, mid))
+
+
+def z_shape(x, p):
+    return 1 - s_shape(x, p)
+
+
+def pi_shape(x, p):
+    return s_shape(x, p[..., 0:2]) * z_shape(x, p[..., 2:4])
+
+
+def _sugeno_only(x, p):
+    raise ValueError("constant/linear terms are Sugeno output values, not membership functions")
+
+
+SHAPE_FUNCTIONS = {
+    "triangle": triangle,
+    "trapezoid": trapezoid,
+    "left_shoulder": left_shoulder,
+    "right_shoulder": right_shoulder,
+    "points": points,
+    "singleton": singleton,
+    "gaussian": gaussian,
+    "bell": bell,
+    "sigmoid": sigmoid,
+    "s_shape": s_shape,
+    "z_shape": z_shape,
+    "pi_shape": pi_shape,
+    "constant": _sugeno_only,
+    "linear": _sugeno_only,
+}
+
+
+def h_not(mu):
+    return 1 - mu
+
+
+def h_very(mu):
+    return mu * mu
+
+
+def h_somewhat(mu):
+    return jnp.sqrt(mu)
+
+
+def h_extremely(mu):
+    return jnp.where(mu <= 0.5, 2 * mu * mu, 1 - 2 * (1 - mu) ** 2)
+
+
+def h_seldom(mu):
+    return jnp.where(mu <= 0.5, jnp.sqrt(mu / 2), 1 - jnp.sqrt((1 - mu) / 2))
+
+
+HEDGE_FUNCTIONS = {
+    "not": h_not,
+    "very": h_very,
+    "somewhat": h_somewhat,
+    "extremely": h_extremely,
+    "seldom": h_seldom,
+}
+
+
+def apply_hedges(hedges, mu):
+    """Hedges written left to right apply right to left: `not very L` = not(very(L))."""
+    for name in reversed(hedges):
+        mu = HEDGE_FUNCTIONS[name](mu)
+    return mu
