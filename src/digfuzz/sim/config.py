@@ -94,13 +94,13 @@ LAB = Machine(
     # ref 8.1 lab row: swing +-2.4; spans of SY19E (jommsy) boom/arm/bucket, zeros remapped to
     # docs/sim-api.md conventions (boom from horizontal, arm fold, bucket curl)
     joint_lower=(-2.4, -0.51, 0.30, -0.50),
-    joint_upper=(2.4, 0.72, 2.85, 2.00),
+    joint_upper=(2.4, 0.72, 2.85, 2.40),  # bucket: +0.4 rad beyond the SY19E span so it can carry curled [assumption]
     cylinders=(
         # ref section 2: SY19E bore/rod 63/30, 55/30, 55/30 mm; pins [assumption] chosen so the
         # strokes (0.50, 0.47, 0.34 m) are the SY19E strokes scaled to this rig's link lengths
         Cylinder("boom", 0.063, 0.030, 1, 0.75, 0.45, 0.75, 1.0, _LAB_Q / (math.pi * 0.063**2 / 4)),
         Cylinder("arm", 0.055, 0.030, 1, 0.90, 0.25, 0.35, 1.0, _LAB_Q / (math.pi * 0.055**2 / 4)),
-        Cylinder("bucket", 0.055, 0.030, 1, 0.50, 0.20, 0.50, 0.85, _LAB_Q / (math.pi * 0.055**2 / 4)),
+        Cylinder("bucket", 0.055, 0.030, 1, 0.50, 0.20, 0.50, 0.80, _LAB_Q / (math.pi * 0.055**2 / 4)),
     ),
     relief=24.5 * MPA,  # ref section 2: SY19E pump relief
     p_back=0.3 * MPA,  # [assumption] return-line back pressure
@@ -137,7 +137,7 @@ CAT320 = Machine(
     p_back=0.5 * MPA,  # [assumption]
     swing=Swing(torque_max=78.0e3, speed_max=1.18, gain=1.0e6),  # ref section 2: 74-82 kN m, 11.3 rpm
     bucket=Bucket(width=1.2, depth=1.0, capacity=1.0),  # ref 8.1: 1.0-1.2 m; ~1 m^3 [assumption]
-    home=(0.0, 0.30, 1.40, 1.00),
+    home=(0.0, 0.60, 1.40, 1.00),  # tip about (6.5, 1.6) m
     sensor_sigma_p=0.1 * MPA,  # ref 8.1 [assumption]
 )
 

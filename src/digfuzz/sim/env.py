@@ -127,7 +127,6 @@ class ExcavatorEnv:
         self.sonar.reset()
         self.t = 0.0
         self.arms = self.robot.moment_arms(np.asarray(theta))
-        self.robot.begin_control_period()
         self._obs = self._observe()
         return self._obs
 
@@ -136,10 +135,10 @@ class ExcavatorEnv:
             raise RuntimeError("call reset() before step()")
         v_cmd = cylinder_command(command, self.arms, self.machine)
         swing = swing_command(command, self.machine)
-        self.robot.begin_control_period()
+        self.robot.begin_control_period(v_cmd, swing, self.arms)
         for _ in range(self.substeps):
             self.world.before_physics_step(self.dt)
-            self.robot.physics_step(v_cmd, swing, self.arms, self.dt)
+            self.robot.physics_step(self.dt)
         self.t += self.substeps * self.dt
         q, _ = self.robot.joint_state()
         self.arms = self.robot.moment_arms(q)

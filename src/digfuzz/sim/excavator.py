@@ -47,6 +47,10 @@ class Excavator:
         self.limits = [hydraulics.force_limits(c, machine.relief, machine.p_back) for c in machine.cylinders]
         self.servo = ServoState()
         self.gains = np.zeros((3, 2))
+        # bound once: BulletClient's __getattr__ costs more than the physics at 1 kHz
+        self._get_states = client.getJointStates
+        self._set_torques = client.setJointMotorControlArray
+        self._step = client.stepSimulation
 
     # --- state -------------------------------------------------------------------------------
     def reset(self, theta) -> None:
@@ -55,6 +59,10 @@ class Excavator:
         self.client.setJointMotorControlArray(self.body, JOINTS, pybullet.VELOCITY_CONTROL, forces=[0.0] * 4)
         self.servo = ServoState()
         self.gains = self._servo_gains(theta)
+        self._kp = [float(k) for k in self.gains[:, 0]]
+        self._kv = [float(k) for k in self.gains[:, 1]]
+        self._err = [0.0, 0.0, 0.0]
+        self.begin_control_period(np.zeros(3), ("velocity", 0.0), self.moment_arms(theta))
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         states = self.client.getJointStates(self.body, JOINTS)
@@ -79,34 +87,42 @@ class Excavator:
         return gains
 
     # --- actuation ---------------------------------------------------------------------------
-    def begin_control_period(self) -> None:
-        self.servo.force_sum[:] = 0.0
-        self.servo.stalled[:] = False
-
-    def physics_step(self, v_cmd, swing_cmd: tuple[str, float], arms, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """Apply cylinder + swing torques for one physics step and step the world."""
-        q, qd = self.joint_state()
+    def begin_control_period(self, v_cmd, swing_cmd: tuple[str, float], arms) -> None:
+        """Latch this period's commands; per-step work is kept to plain floats (it runs 1 kHz)."""
         s = self.servo
-        torques = [0.0, 0.0, 0.0, 0.0]
+        s.force_sum[:] = 0.0
+        s.stalled[:] = False
+        self._v_cmd = [float(v) for v in v_cmd]
+        self._arms = [float(a) for a in arms]
+        self._swing = (swing_cmd[0] == "velocity", float(swing_cmd[1]))
+
+    def physics_step(self, dt: float) -> None:
+        """Apply cylinder + swing torques for one physics step and step the world."""
+        states = self._get_states(self.body, JOINTS)
+        s = self.servo
         lo, hi = self.machine.joint_lower, self.machine.joint_upper
+        torques = [0.0, 0.0, 0.0, 0.0]
+        forces = [0.0, 0.0, 0.0]
         for i in range(3):
-            j = i + 1
-            v_i = v_cmd[i]
-            if (q[j] <= lo[j] + LIMIT_MARGIN and v_i < 0) or (q[j] >= hi[j] - LIMIT_MARGIN and v_i > 0):
+            q, qd = states[i + 1][0], states[i + 1][1]
+            v_i = self._v_cmd[i]
+            if (q <= lo[i + 1] + LIMIT_MARGIN and v_i < 0) or (q >= hi[i + 1] - LIMIT_MARGIN and v_i > 0):
                 v_i = 0.0  # end of stroke
-            v = arms[i] * qd[j]
-            s.err[i] += (v_i - v) * dt
-            f, s.err[i], stalled = hydraulics.servo_force(v_i, v, s.err[i], self.gains[i, 0],
-                                                          self.gains[i, 1], self.limits[i])
-            s.force[i] = f
-            s.stalled[i] |= stalled
-            torques[j] = f * arms[i]
+            arm = self._arms[i]
+            v = arm * qd
+            err = self._err[i] + (v_i - v) * dt
+            f, self._err[i], stalled = hydraulics.servo_force(v_i, v, err, self._kp[i], self._kv[i],
+                                                              self.limits[i])
+            forces[i] = f
+            if stalled:
+                s.stalled[i] = True
+            torques[i + 1] = f * arm
         sw = self.machine.swing
-        kind, value = swing_cmd
-        tau = sw.gain * (value - qd[0]) if kind == "velocity" else value
-        s.swing_torque = min(max(tau, -sw.torque_max), sw.torque_max)
-        torques[0] = s.swing_torque
-        self.client.setJointMotorControlArray(self.body, JOINTS, pybullet.TORQUE_CONTROL, forces=torques)
-        self.client.stepSimulation()
+        is_vel, value = self._swing
+        tau = sw.gain * (value - states[0][1]) if is_vel else value
+        torques[0] = min(max(tau, -sw.torque_max), sw.torque_max)
+        s.swing_torque = torques[0]
+        self._set_torques(self.body, JOINTS, pybullet.TORQUE_CONTROL, forces=torques)
+        self._step()
+        s.force[:] = forces
         s.force_sum += s.force
-        return q, qd

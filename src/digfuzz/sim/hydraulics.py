@@ -59,3 +59,30 @@ def servo_force(v_cmd: float, v: float, err: float, k_p: float, k_v: float,
     if stalled:  # anti-windup: keep the reference just at the relief-force boundary
         err = (f - k_v * (v_cmd - v)) / k_p
     return f, err, stalled
+
+
+def joint_torque_limits(theta, machine: Machine) -> list[tuple[float, float]]:
+    """(max positive, max negative) joint torque magnitudes of boom, arm, bucket at theta (full 4)."""
+    out = []
+    for j, cyl in enumerate(machine.cylinders):
+        r = moment_arm(cyl, theta[j + 1], machine.joint_lower[j + 1])
+        push, pull = force_limits(cyl, machine.relief, machine.p_back)
+        out.append((push * r, pull * r))
+    return out
+
+
+def max_tip_force(theta, machine: Machine, direction=(-1.0, 0.0)) -> float:
+    """Largest static tip force (N) along `direction` (unit, in r-z) that relief allows at theta.
+
+    tau = J^T F for the tip (r, z) rows of the Jacobian; each joint's torque limit caps |F|.
+    Gravity is ignored (it is small beside relief on the lab rig).
+    """
+    from .kinematics import jacobian  # local: kinematics imports nothing of ours but config
+
+    jac = jacobian(theta, machine)[:2]
+    tau_per_newton = jac.T @ np.asarray(direction, dtype=float)
+    best = math.inf
+    for t, (pos, neg) in zip(tau_per_newton, joint_torque_limits(theta, machine)):
+        if abs(t) > 1e-9:
+            best = min(best, (pos if t > 0 else neg) / abs(t))
+    return best

@@ -61,6 +61,8 @@ def ik_or_none(r: float, z: float, pitch: float, machine: Machine = LAB):
     th3 = math.acos(c3)  # the folded-down arm branch, th3 >= 0
     th2 = math.atan2(wz, wr) + math.atan2(la * math.sin(th3), lb + la * math.cos(th3))
     th4 = th2 - th3 - pitch
+    mid = 0.5 * (machine.joint_lower[3] + machine.joint_upper[3])
+    th4 -= 2.0 * math.pi * round((th4 - mid) / (2.0 * math.pi))  # pitch is an angle: pick the turn
     return th2, th3, th4
 
 

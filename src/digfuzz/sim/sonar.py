@@ -16,8 +16,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class SonarConfig:
-    mount_link: str = "arm"  # "arm" or "bucket"
-    mount_offset: tuple[float, float, float] = (0.85, 0.0, 0.0)  # m in the link frame
+    mount_link: str = "bucket"  # "arm" or "bucket"
+    mount_offset: tuple[float, float, float] = (0.2, 0.0, 0.0)  # m in the link frame (mid-chord)
     direction: str = "swing+"  # "swing+" / "swing-": tangential to the swing
     half_angle: float = math.radians(7.5)  # ref 8.1: 7.5-15 deg
     n_rings: int = 2

@@ -1,0 +1,95 @@
+"""Buried rocks: rigid bodies colliding with the bucket only, held by a breakable fixed anchor.
+
+The anchor's reaction is read every physics step (`getConstraintState`, N); when its low-passed
+magnitude exceeds the breakout force the constraint is removed and the rock is free. The soil
+carries the rock's weight while it is embedded (so the anchor feels only the bucket) and drags a
+freed rock that is still in the ground [assumption: viscous drag, ref 3.4 breakable anchor].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet
+
+ANCHOR_TAU = 0.005  # s, low-pass on the anchor force so one contact spike cannot break it
+SOIL_DRAG = 2.0e3  # N s/m per m^2 of rock section in soil [assumption]
+
+
+@dataclass(frozen=True)
+class RockSpec:
+    name: str = "rock"
+    shape: str = "box"  # "box" or "sphere"
+    size: tuple[float, float, float] = (0.2, 0.2, 0.15)  # m: box edges, or (diameter, -, -)
+    density: float = 2650.0  # kg/m^3, granite (ref 3.2)
+    position: tuple[float, float, float] = (1.6, 0.0, -0.15)  # m, world centre
+    breakout: float = math.inf  # N; inf = never lets go
+
+    @property
+    def volume(self) -> float:
+        if self.shape == "sphere":
+            return math.pi * self.size[0] ** 3 / 6.0
+        return self.size[0] * self.size[1] * self.size[2]
+
+    @property
+    def mass(self) -> float:
+        return self.density * self.volume
+
+    @property
+    def half_height(self) -> float:
+        return self.size[0] / 2 if self.shape == "sphere" else self.size[2] / 2
+
+
+class Rock:
+    def __init__(self, client, spec: RockSpec, robot_body: int, bucket_link: int):
+        self.client, self.spec = client, spec
+        if spec.shape == "sphere":
+            col = client.createCollisionShape(pybullet.GEOM_SPHERE, radius=spec.size[0] / 2)
+            vis = client.createVisualShape(pybullet.GEOM_SPHERE, radius=spec.size[0] / 2,
+                                           rgbaColor=[0.5, 0.45, 0.4, 1])
+        elif spec.shape == "box":
+            half = [s / 2 for s in spec.size]
+            col = client.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
+            vis = client.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=[0.5, 0.45, 0.4, 1])
+        else:
+            raise ValueError(f"rock shape must be box or sphere, not {spec.shape!r}")
+        self.body = client.createMultiBody(spec.mass, col, vis, basePosition=list(spec.position))
+        client.changeDynamics(self.body, -1, lateralFriction=0.6, linearDamping=0.0, angularDamping=0.0)
+        for link in range(-1, client.getNumJoints(robot_body)):
+            if link != bucket_link:  # rocks touch the bucket only
+                client.setCollisionFilterPair(robot_body, self.body, link, -1, 0)
+        self.anchor = None
+        if spec.breakout > 0.0:  # breakout 0 = a loose rock lying in the soil
+            self.anchor = client.createConstraint(self.body, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0],
+                                                  [0, 0, 0], list(spec.position))
+            client.changeConstraint(self.anchor, maxForce=1e12)
+        self.pull = 0.0  # low-passed anchor force, N
+        self.peak_pull = 0.0
+        self.freed = False
+
+    def position(self) -> np.ndarray:
+        return np.asarray(self.client.getBasePositionAndOrientation(self.body)[0])
+
+    def physics_step(self, dt: float, surface_z: float) -> None:
+        c, spec = self.client, self.spec
+        pos = c.getBasePositionAndOrientation(self.body)[0]
+        embedded = pos[2] + spec.half_height < surface_z
+        if embedded or self.anchor is not None:
+            force = [0.0, 0.0, spec.mass * 9.81]  # the soil bears the weight
+            if self.anchor is None:
+                vel = c.getBaseVelocity(self.body)[0]
+                k = SOIL_DRAG * spec.size[0] * spec.size[0]
+                force = [-k * vel[0], -k * vel[1], force[2] - k * vel[2]]
+            c.applyExternalForce(self.body, -1, force, pos, pybullet.WORLD_FRAME)
+        if self.anchor is not None:
+            f = c.getConstraintState(self.anchor)
+            mag = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+            a = dt / (ANCHOR_TAU + dt)
+            self.pull += a * (mag - self.pull)
+            self.peak_pull = max(self.peak_pull, self.pull)
+            if self.pull > spec.breakout:
+                c.removeConstraint(self.anchor)
+                self.anchor = None
+                self.freed = True
