@@ -57,7 +57,7 @@ class Kernel:
         return self.ir.output_names
 
     def init_state(self, batch: int) -> dict:
-        return kernel_core.init_state(self.static, batch, self.params, DTYPES[self.dtype])
+        return kernel_core.initial_state(self.static, batch, self.params, DTYPES[self.dtype])
 
     def as_matrix(self, x) -> jnp.ndarray:
         """(N, n_inputs) from a matrix or a dict name -> (N,) (scalars broadcast)."""

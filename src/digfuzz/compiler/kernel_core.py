@@ -24,7 +24,7 @@ NO_RULE_FIRED, SENSOR_FAULT, CLAMPED = 1, 2, 4
 RESET_THRESHOLD = 0.5
 
 
-def init_state(static, batch, params, dtype):
+def initial_state(static, batch, params, dtype):
     n_c, n_o = len(static["counters"]), len(static["outputs"])
     mid = (params["out_lo"] + params["out_hi"]) / 2
     return {

@@ -1,0 +1,120 @@
+"""jax.export artifacts: a serialized step with a JSON header that guards its use.
+
+File layout: one line `DIGFUZZ-EXPORT 1`, one line of JSON header (source SHA-256,
+digfuzz and jax versions, dtype, names), then the bytes of `jax.export.Exported.serialize()`.
+The exported function is `step(state, x) -> (state, outputs (N, n_outputs), trace)` with a
+symbolic batch size and the ruleset's numbers baked in.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+from jax import export as jax_export
+
+from ..errors import CompileError, Diagnostic
+from .kernel import DTYPES, Kernel
+
+MAGIC = b"DIGFUZZ-EXPORT 1\n"
+
+
+def sha256_text(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _versions() -> dict:
+    from .. import __version__
+
+    return {"digfuzz": __version__, "jax": jax.__version__}
+
+
+def export_kernel(kernel: Kernel, source_text: str | None = None):
+    """(header dict, serialized bytes) of the kernel's step for any batch size."""
+    dtype = DTYPES[kernel.dtype]
+    n_c, n_o = len(kernel.static["counters"]), len(kernel.output_names)
+    (n,) = jax_export.symbolic_shape("n")
+    state_spec = {"counts": jax.ShapeDtypeStruct((n, n_c), jnp.int32),
+                  "prev": jax.ShapeDtypeStruct((n, n_c), dtype),
+                  "hold": jax.ShapeDtypeStruct((n, n_o), dtype)}
+    x_spec = jax.ShapeDtypeStruct((n, len(kernel.input_names)), dtype)
+    params = kernel.params
+
+    def step(state, x):
+        return kernel._step(params, state, x)
+
+    exported = jax_export.export(jax.jit(step))(state_spec, x_spec)
+    ir = kernel.ir
+    header = {
+        **_versions(), "dtype": kernel.dtype,
+        "source_sha256": sha256_text(source_text) if source_text is not None else None,
+        "ruleset": ir.name, "inputs": list(ir.input_names), "outputs": list(ir.output_names),
+        "n_counters": n_c,
+    }
+    return header, bytes(exported.serialize())
+
+
+def write_export(kernel: Kernel, path, source_text: str | None = None) -> Path:
+    header, payload = export_kernel(kernel, source_text)
+    path = Path(path)
+    line = json.dumps(header, ensure_ascii=True).encode("ascii") + b"\n"
+    path.write_bytes(MAGIC + line + payload)
+    return path
+
+
+def _refuse(message: str):
+    raise CompileError(Diagnostic("error", message, code="export-mismatch"))
+
+
+@dataclass(frozen=True)
+class LoadedExport:
+    header: dict
+    exported: object
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return tuple(self.header["inputs"])
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return tuple(self.header["outputs"])
+
+    def init_state(self, batch: int) -> dict:
+        dtype = DTYPES[self.header["dtype"]]
+        n_c, n_o = self.header["n_counters"], len(self.output_names)
+        return {"counts": jnp.zeros((batch, n_c), jnp.int32), "prev": jnp.zeros((batch, n_c), dtype),
+                "hold": jnp.zeros((batch, n_o), dtype)}
+
+    def step(self, state, x):
+        return self.exported.call(state, jnp.asarray(x, DTYPES[self.header["dtype"]]))
+
+
+def load_exported(path, source: str | Path | None = None, check_versions: bool = True) -> LoadedExport:
+    """Load an artifact; refuse it (CompileError) when its header does not match the source
+    text given, or this digfuzz/jax."""
+    blob = Path(path).read_bytes()
+    if not blob.startswith(MAGIC):
+        _refuse(f"{path}: not a digfuzz export artifact")
+    head, _, payload = blob[len(MAGIC):].partition(b"\n")
+    try:
+        header = json.loads(head.decode("ascii"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        _refuse(f"{path}: unreadable artifact header")
+    if source is not None:
+        text = Path(source).read_text(encoding="utf-8") if isinstance(source, Path) else source
+        if header.get("source_sha256") != sha256_text(text):
+            _refuse(f"{path}: artifact was compiled from a different source "
+                    f"(sha256 {header.get('source_sha256')}, source has {sha256_text(text)}); "
+                    "recompile it")
+    if check_versions:
+        for key, have in _versions().items():
+            if header.get(key) != have:
+                _refuse(f"{path}: artifact was made with {key} {header.get(key)}, this is {have}; "
+                        "recompile it")
+    if header.get("dtype") == "float64" and not jax.config.read("jax_enable_x64"):
+        _refuse(f"{path}: a float64 artifact needs JAX_ENABLE_X64=1")
+    return LoadedExport(header, jax_export.deserialize(bytearray(payload)))
