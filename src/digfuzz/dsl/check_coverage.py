@@ -7,7 +7,8 @@ inputs' points as an *interval* of degrees: inputs are exact, while facts and co
 "may hold" (a fact is anywhere in [0, 1], a counter any count >= 0), so the upper end is
 the most the premise can reach. `and`/`or` use min/max (any t-norm is <= min, so this is
 an upper bound for every `and` operator). A rule fires somewhere iff its upper degree
-is > 0 at some point (and its weight > 0). For piecewise-linear terms the points include
+is > 0 at some point; a rule `with 0` is switched off on purpose, so it is not
+reported, but it covers nothing. For piecewise-linear terms the points include
 every breakpoint and the midpoint of every piece, so "never fires" on the full grid is
 exact. When a full grid would exceed MAX_POINTS, a fixed-seed sample of MAX_POINTS grid
 combinations is used instead: coverage is then a sample, and "never fires" is not reported.
@@ -135,8 +136,8 @@ def premise_inputs(exprs, scope: Scope) -> list[str]:
     return [v for v in scope.inputs if v in found]
 
 
-def can_fire(rule: ast.Rule, scope: Scope, grid, n: int) -> np.ndarray:
-    if rule.weight is not None and rule.weight <= 0:
+def can_fire(rule: ast.Rule, scope: Scope, grid, n: int, weighted: bool = True) -> np.ndarray:
+    if weighted and rule.weight is not None and rule.weight <= 0:
         return np.zeros(n, dtype=bool)
     return bounds(rule.premise, scope, grid, n)[1] > 0
 
@@ -144,10 +145,10 @@ def can_fire(rule: ast.Rule, scope: Scope, grid, n: int) -> np.ndarray:
 def check_never_fires(ruleset: ast.RuleSet, scope: Scope, sink: DiagnosticSink) -> None:
     for rule in ruleset.rules:
         grid, n, full = make_grid(premise_inputs([rule.premise], scope), scope)
-        if full and not can_fire(rule, scope, grid, n).any():
+        if full and not can_fire(rule, scope, grid, n, weighted=False).any():
             sink.error("never-fires", f"rule {rule.label} can never fire", rule.span,
                        "its premise is 0 for every input (e.g. 'is not any', two disjoint terms "
-                       "of one variable joined by 'and', or weight 0)")
+                       "of one variable joined by 'and')")
 
 
 def check_coverage(ruleset: ast.RuleSet, scope: Scope, sink: DiagnosticSink) -> None:

@@ -82,7 +82,7 @@ def check_blocks(ruleset: ast.RuleSet, scope: Scope, sink: DiagnosticSink, used)
                     continue
                 if key in table:
                     sink.error("duplicate-rule", f"rule '{key}' is defined twice (first at "
-                               f"{table[key].span})", rule.span)
+                               f"line {table[key].span.line})", rule.span)
                 else:
                     table[key] = rule
             if rule.weight is not None and math.isfinite(rule.weight) and \

@@ -56,7 +56,10 @@ def parse_tree(text: str, filename: str = "<string>", start: str = "start"):
         tree = lark_parser().parse(text, start=start)
     except UnexpectedInput as exc:
         raise syntax_error(exc, text, filename, start) from None
-    limits.check_depth(tree, filename)
+    try:
+        limits.check_depth(tree, filename)
+    except DslSyntaxError as err:
+        raise DslSyntaxError(err.diagnostics, text) from None
     return tree
 
 

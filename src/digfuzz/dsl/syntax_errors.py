@@ -124,7 +124,7 @@ def is_keyword(terminal: str, terminals: dict[str, str]) -> bool:
 
 
 def end_span(text: str, filename: str) -> Span:
-    lines = text.split("\n")
+    lines = text.rstrip("\n").split("\n")  # just after the last character, so a caret shows
     line, col = len(lines), len(lines[-1]) + 1
     return Span(filename, line, col, line, col + 1)
 
