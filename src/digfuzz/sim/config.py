@@ -94,13 +94,13 @@ LAB = Machine(
     # ref 8.1 lab row: swing +-2.4; spans of SY19E (jommsy) boom/arm/bucket, zeros remapped to
     # docs/sim-api.md conventions (boom from horizontal, arm fold, bucket curl)
     joint_lower=(-2.4, -0.51, 0.30, -0.50),
-    joint_upper=(2.4, 0.72, 2.85, 2.40),  # bucket: +0.4 rad beyond the SY19E span so it can carry curled [assumption]
+    joint_upper=(2.4, 0.72, 2.85, 2.70),  # bucket span 3.2 rad, inside cencencendi 3.46, so it curls to carry [assumption]
     cylinders=(
         # ref section 2: SY19E bore/rod 63/30, 55/30, 55/30 mm; pins [assumption] chosen so the
         # strokes (0.50, 0.47, 0.34 m) are the SY19E strokes scaled to this rig's link lengths
         Cylinder("boom", 0.063, 0.030, 1, 0.75, 0.45, 0.75, 1.0, _LAB_Q / (math.pi * 0.063**2 / 4)),
         Cylinder("arm", 0.055, 0.030, 1, 0.90, 0.25, 0.35, 1.0, _LAB_Q / (math.pi * 0.055**2 / 4)),
-        Cylinder("bucket", 0.055, 0.030, 1, 0.50, 0.20, 0.50, 0.80, _LAB_Q / (math.pi * 0.055**2 / 4)),
+        Cylinder("bucket", 0.055, 0.030, 1, 0.50, 0.20, 0.50, 0.75, _LAB_Q / (math.pi * 0.055**2 / 4)),
     ),
     relief=24.5 * MPA,  # ref section 2: SY19E pump relief
     p_back=0.3 * MPA,  # [assumption] return-line back pressure

@@ -6,7 +6,8 @@ servo, soil and rock forces applied every physics step, then the sensors are sam
 
 from __future__ import annotations
 
-import math
+import os
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,9 +18,7 @@ from . import kinematics
 from .config import Machine, get_machine
 from .excavator import Excavator
 from .sensors import NoiseConfig, read_angles, read_pressures
-from .sonar import Sonar, SonarConfig
-
-EXTREME = 1.0e6  # any |command| beyond this is treated as garbage and zeroed
+from .sonar import Sonar, SonarConfig, default_offset
 
 
 @dataclass(frozen=True)
@@ -61,13 +60,13 @@ class Observation:
 
 
 def _clean(values, n: int) -> np.ndarray:
-    """NaN/inf/absurd entries become 0 (a dead input must not move the machine)."""
+    """NaN/inf entries become 0 (a dead input must not move the machine); finite ones are clipped later."""
     if values is None:
         return np.zeros(n)
     arr = np.asarray(values, dtype=float).ravel()
     if arr.size != n:
         raise ValueError(f"expected {n} values, got {arr.size}")
-    return np.where(np.isfinite(arr) & (np.abs(arr) < EXTREME), arr, 0.0)
+    return np.where(np.isfinite(arr), arr, 0.0)
 
 
 def cylinder_command(cmd: Command, arms: np.ndarray, machine: Machine) -> np.ndarray:
@@ -87,6 +86,22 @@ def swing_command(cmd: Command, machine: Machine) -> tuple[str, float]:
     return "velocity", float(np.clip(w, -sw.speed_max, sw.speed_max))
 
 
+def _connect(mode: int):
+    """A BulletClient with pybullet's C-level "argv[0]=" banner kept off stdout."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError):  # no real stdout (captured): nothing to hide
+        return bullet_client.BulletClient(connection_mode=mode)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            return bullet_client.BulletClient(connection_mode=mode)
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 class ExcavatorEnv:
     def __init__(self, config: EnvConfig | None = None):
         self.config = config or EnvConfig()
@@ -96,9 +111,10 @@ class ExcavatorEnv:
         self.substeps = self.config.physics_hz // self.config.control_hz
         self.dt = 1.0 / self.config.physics_hz
         mode = pybullet.GUI if self.config.gui else pybullet.DIRECT
-        self.client = bullet_client.BulletClient(connection_mode=mode)
+        self.client = _connect(mode)
         self.robot: Excavator | None = None
         self.sonar = Sonar(self.config.sonar)
+        self._sonar_offset = self.config.sonar.mount_offset or default_offset(self.config.sonar, self.machine)
         self.world = None
         self.rng = np.random.default_rng(0)
         self._obs: Observation | None = None
@@ -165,7 +181,7 @@ class ExcavatorEnv:
         link = {"arm": 2, "bucket": 3}[self.config.sonar.mount_link]
         pos, orn = self.client.getLinkState(self.robot.body, link, computeForwardKinematics=1)[4:6]
         rot = np.array(self.client.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        return np.asarray(pos) + rot @ np.asarray(self.config.sonar.mount_offset)
+        return np.asarray(pos) + rot @ np.asarray(self._sonar_offset)
 
     def info(self) -> dict:
         q, _ = self.robot.joint_state()

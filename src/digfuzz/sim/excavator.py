@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet
 
-from . import hydraulics
+from . import hydraulics, kinematics
 from .config import Machine
-from .urdf import write_urdf
+from .urdf import box_inertia, write_urdf
 
 BULK_MODULUS = 1.0e9  # Pa, effective oil + hose bulk modulus [assumption; mineral oil 1.4-1.8 GPa]
 SERVO_ZETA = 0.8  # damping ratio of the valve/oil loop [assumption]
@@ -73,16 +73,37 @@ class Excavator:
         return np.array([hydraulics.moment_arm(c, theta[j + 1], lo[j + 1])
                          for j, c in enumerate(self.machine.cylinders)])
 
+    def _joint_inertias(self, theta) -> np.ndarray:
+        """Inertia (kg m^2) about the boom, arm and bucket axes of everything distal, at theta."""
+        m = self.machine
+        lb, la, lk = m.lengths
+        pts = kinematics.joint_points(theta, m)  # boom pivot, arm pivot, bucket pivot, tip
+        angles = kinematics.link_angles(theta)
+        depth = m.bucket.depth
+        sections = m.link_section
+        bucket_com = pts[2] + 0.5 * lk * np.array([math.cos(angles[2]), math.sin(angles[2])]) \
+            + depth / 3 * np.array([-math.sin(angles[2] + math.pi), math.cos(angles[2] + math.pi)])
+        links = [  # (mass, com (r, z), own inertia about the y axis)
+            (m.masses[0], 0.5 * (pts[0] + pts[1]), box_inertia(m.masses[0], lb, sections[0], sections[0])[1]),
+            (m.masses[1], 0.5 * (pts[1] + pts[2]), box_inertia(m.masses[1], la, sections[1], sections[1])[1]),
+            (m.masses[2], bucket_com, box_inertia(m.masses[2], lk, m.bucket.width, depth)[1]),
+        ]
+        out = np.zeros(3)
+        for j in range(3):
+            for mass, com, own in links[j:]:
+                out[j] += own + mass * float(np.sum((com - pts[j]) ** 2))
+        return out
+
     def _servo_gains(self, theta) -> np.ndarray:
         """Oil-column stiffness k = beta A^2 / V and a damper for SERVO_ZETA at this pose's inertia."""
-        mass = np.array(self.client.calculateMassMatrix(self.body, [float(t) for t in theta]))
+        inertia = self._joint_inertias(theta)
         arms = self.moment_arms(theta)
         gains = np.zeros((3, 2))
         lo = self.machine.joint_lower
         for i, cyl in enumerate(self.machine.cylinders):
             volume = cyl.area_head * hydraulics.cylinder_length(cyl, theta[i + 1], lo[i + 1])
             k = BULK_MODULUS * cyl.area_head**2 / volume
-            m_eff = mass[i + 1, i + 1] / arms[i] ** 2
+            m_eff = inertia[i] / arms[i] ** 2
             gains[i] = (k, 2.0 * SERVO_ZETA * math.sqrt(k * m_eff))
         return gains
 

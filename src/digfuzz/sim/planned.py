@@ -17,7 +17,7 @@ from . import kinematics
 from .env import Command, ExcavatorEnv, Observation
 
 GAIN = 4.0  # 1/s, joint-space correction of the follower
-CARRY_PITCH = -3.0  # rad, curled bucket that holds its load
+CARRY_PITCH = -3.3  # rad, curled bucket that holds its load
 DUMP_PITCH = -1.3  # rad, bucket opened to dump
 
 

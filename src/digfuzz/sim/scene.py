@@ -24,6 +24,7 @@ class ObstacleSpec:
     size: tuple[float, float, float] = (1.0, 0.018, 1.2)  # m: radial, tangential, height
     base_z: float = 0.0  # m, bottom of the obstacle
     wall: float = 0.02  # m, truck wall thickness
+    yaw: float | None = None  # rad, world yaw of the size-x axis; None = radial (yaw = angle)
 
     def label(self) -> str:
         return self.name or self.kind
@@ -34,7 +35,8 @@ def _pose(spec: ObstacleSpec, dr: float = 0.0, dt: float = 0.0, z: float = 0.0):
     ca, sa = math.cos(spec.angle), math.sin(spec.angle)
     x = (spec.radius + dr) * ca - dt * sa
     y = (spec.radius + dr) * sa + dt * ca
-    return [x, y, z], pybullet.getQuaternionFromEuler([0.0, 0.0, spec.angle])
+    yaw = spec.angle if spec.yaw is None else spec.yaw
+    return [x, y, z], pybullet.getQuaternionFromEuler([0.0, 0.0, yaw])
 
 
 def _box(client, half, pos, orn, rgba, collide: bool = True) -> int:

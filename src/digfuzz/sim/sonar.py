@@ -17,7 +17,9 @@ import numpy as np
 @dataclass(frozen=True)
 class SonarConfig:
     mount_link: str = "bucket"  # "arm" or "bucket"
-    mount_offset: tuple[float, float, float] = (0.2, 0.0, 0.0)  # m in the link frame (mid-chord)
+    # m in the link frame; None = on the outer face of the bucket side plate (or the arm's side)
+    # that faces the swing direction, so the machine itself never blocks the rays
+    mount_offset: tuple[float, float, float] | None = None
     direction: str = "swing+"  # "swing+" / "swing-": tangential to the swing
     half_angle: float = math.radians(7.5)  # ref 8.1: 7.5-15 deg
     n_rings: int = 2
@@ -25,13 +27,28 @@ class SonarConfig:
     min_range: float = 0.02  # ref 8.1
     max_range: float = 4.0
     rate_hz: float = 20.0  # ref 8.1: 10-20 Hz
-    incidence_limit: float = math.radians(7.5 + 10.0)  # ref section 4: half-angle + 5-10 deg
+    # ref section 4 suggests half-angle + 5-10 deg for specular targets. A tangential sensor meets a
+    # radial board at an incidence equal to their angular separation (26 deg at 1 m from a board
+    # at r = 2 m), so a specular limit would blind it beyond ~0.6 m; boards and cartons are
+    # treated as diffuse reflectors up to 40 deg [assumption]. Narrow it to test rejection.
+    incidence_limit: float = math.radians(40.0)
     sigma0: float = 0.01  # m
     sigma_rel: float = 0.005
     bias: float = 0.0  # m, fault mode "+10 cm bias"
     dropout: float = 0.0  # probability of "no echo" per reading
     phantom: float = 0.0  # probability of a phantom echo per reading
     enabled: bool = True
+
+
+def default_offset(cfg: SonarConfig, machine) -> tuple[float, float, float]:
+    sign = 1.0 if cfg.direction == "swing+" else -1.0
+    if cfg.mount_link == "bucket":
+        lk, b = machine.lengths[2], machine.bucket
+        plate = max(0.01, 0.03 * lk)
+        return 0.45 * lk, sign * (b.width / 2 + plate + 0.01), -0.4 * b.depth
+    if cfg.mount_link == "arm":
+        return 0.9 * machine.lengths[1], sign * (machine.link_section[1] / 2 + 0.01), 0.0
+    raise ValueError(f"sonar mount_link must be 'arm' or 'bucket', not {cfg.mount_link!r}")
 
 
 def cone_directions(cfg: SonarConfig) -> np.ndarray:

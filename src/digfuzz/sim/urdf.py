@@ -3,7 +3,7 @@
 Frames (docs/sim-api.md): the swing joint turns about +z; boom, arm and bucket link frames have
 their x axis along the pivot-to-pivot line, so at zero angle the boom is horizontal and the arm
 and bucket continue straight. The bucket is an open scoop: a floor plate on the pivot-tip chord
-(outer side +z), a back plate at the pivot end and two side plates; the mouth faces -z.
+(outer side +z), a back plate at the pivot end, two side plates and a low lip at the tip; the mouth faces -z.
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ def bucket_plates(machine: Machine) -> list[tuple[tuple[float, float, float], tu
         ((t / 2, 0.0, -depth / 2), (t, w, depth)),  # back plate at the pivot end
         ((lk / 2, w / 2 + t / 2, -depth / 2), (lk, t, depth)),  # side plates
         ((lk / 2, -w / 2 - t / 2, -depth / 2), (lk, t, depth)),
+        ((lk - t / 2, 0.0, -0.15 * depth), (t, w, 0.3 * depth)),  # lip behind the cutting edge
     ]
 
 

@@ -1,0 +1,143 @@
+"""Ultrasonic sensor: range to a board, noise level, incidence rejection, latency, fault modes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from digfuzz.sim.env import EnvConfig, ExcavatorEnv
+from digfuzz.sim.scene import ObstacleSpec
+from digfuzz.sim.sonar import SonarConfig, corrupt
+
+from .helpers import QUIET, exact_sonar, hold
+
+
+def board_env(sonar: SonarConfig, gap: float = 1.2, yaw: float = 0.0) -> ExcavatorEnv:
+    """A board facing the sensor squarely, `gap` m ahead of it along +y (theta1 = 0)."""
+    probe = ExcavatorEnv(EnvConfig(noise=QUIET, soil=None, sonar=sonar))
+    probe.reset(0)
+    origin = probe.sonar_origin()
+    probe.close()
+    y = origin[1] + gap + 0.009
+    board = ObstacleSpec(kind="board", angle=math.atan2(y, origin[0]), radius=math.hypot(origin[0], y),
+                         size=(2.0, 0.018, 1.5), yaw=yaw)
+    return ExcavatorEnv(EnvConfig(noise=QUIET, soil=None, sonar=sonar, obstacles=(board,)))
+
+
+def board_distance(env) -> float:
+    """Exact range to the board's near face: the nearest point inside the cone is on the axis."""
+    spec = env.config.obstacles[0]
+    board_y = spec.radius * math.sin(spec.angle) - spec.size[1] / 2
+    return board_y - env.sonar_origin()[1]
+
+
+def readings(env, n: int):
+    out = []
+    for _ in range(n):
+        obs = env.step(_zero())
+        out.append((obs.sonar_range, obs.sonar_valid))
+    return out
+
+
+def _zero():
+    from digfuzz.sim.env import Command
+
+    return Command()
+
+
+def test_exact_sonar_reads_the_board_distance():
+    with board_env(exact_sonar()) as env:
+        env.reset(0)
+        hold(env, 20)
+        d = board_distance(env)
+        assert 0.5 < d < 3.5
+        assert env.info()["sonar_true_range"] == pytest.approx(d, abs=0.01)
+        assert env.observation.sonar_valid
+
+
+def test_noisy_sonar_reads_the_board_within_three_sigma():
+    cfg = SonarConfig()
+    with board_env(cfg) as env:
+        env.reset(0)
+        hold(env, 20)
+        d = board_distance(env)
+        sigma = cfg.sigma0 + cfg.sigma_rel * d
+        values = np.array([r for r, ok in readings(env, 100) if ok])
+        assert values.size >= 95
+        assert np.all(np.abs(values - d) < 3 * sigma + 0.01)  # + the cone's geometric spread
+        assert abs(values.mean() - d) < 0.01
+        assert values.std() == pytest.approx(sigma, rel=0.4)
+
+
+def test_nothing_in_range_is_no_echo():
+    with ExcavatorEnv(EnvConfig(noise=QUIET, soil=None, sonar=exact_sonar())) as env:
+        env.reset(0)
+        obs = hold(env, 10)
+        assert not obs.sonar_valid and obs.sonar_range == env.config.sonar.max_range
+
+
+def test_oblique_board_is_rejected_by_the_incidence_limit():
+    cfg = exact_sonar(half_angle=math.radians(3.0), incidence_limit=math.radians(10.0))
+    with board_env(cfg, yaw=math.radians(30.0)) as env:
+        env.reset(0)
+        assert not hold(env, 10).sonar_valid
+    with board_env(cfg, yaw=math.radians(5.0)) as env:  # same place, nearly square: echoes
+        env.reset(0)
+        assert hold(env, 10).sonar_valid
+
+
+def test_reading_lags_one_sonar_cycle():
+    cfg = exact_sonar(rate_hz=20.0)
+    with board_env(cfg) as env:
+        env.reset(0)
+        obs = hold(env, 30)  # first readings settled
+        truth_before = env.info()["sonar_true_range"]
+        seen = []
+        from digfuzz.sim.env import Command
+
+        for _ in range(15):
+            obs = env.step(Command(swing_velocity=0.3))
+            seen.append((obs.sonar_range, env.info()["sonar_true_range"]))
+        # every reported value equals the truth of the previous sonar cycle, never the current one
+        ranges = [r for r, _ in seen]
+        truths = [t for _, t in seen]
+        assert ranges[0] == pytest.approx(truth_before, abs=1e-9)
+        changes = [i for i in range(1, len(truths)) if truths[i] != truths[i - 1]]
+        assert changes
+        for i in changes[1:]:
+            assert ranges[i] == pytest.approx(truths[i - 1], abs=1e-9)
+
+
+def test_dropout_fault_reads_max_range_and_invalid():
+    cfg = exact_sonar(dropout=0.10, rate_hz=100.0)
+    with board_env(cfg) as env:
+        env.reset(0)
+        out = readings(env, 600)[2:]
+        invalid = [r for r, ok in out if not ok]
+        assert 0.06 < len(invalid) / len(out) < 0.14
+        assert all(r == cfg.max_range for r in invalid)
+
+
+def test_phantom_echo_fault_reports_valid_wrong_ranges():
+    cfg = exact_sonar(phantom=1.0, rate_hz=100.0)
+    with ExcavatorEnv(EnvConfig(noise=QUIET, soil=None, sonar=cfg)) as env:  # nothing there
+        env.reset(0)
+        out = readings(env, 50)[2:]
+        assert all(ok for _, ok in out)
+        assert len({round(r, 6) for r, _ in out}) > 40
+
+
+def test_bias_fault_shifts_the_reading():
+    with board_env(exact_sonar(bias=0.10)) as env:
+        env.reset(0)
+        obs = hold(env, 20)
+        assert obs.sonar_range == pytest.approx(env.info()["sonar_true_range"] + 0.10, abs=1e-9)
+
+
+def test_corrupt_always_draws_the_same_randoms():
+    a, b = np.random.default_rng(1), np.random.default_rng(1)
+    corrupt(None, SonarConfig(dropout=0.5), a)
+    corrupt(1.0, SonarConfig(), b)
+    assert a.random() == b.random()
