@@ -46,7 +46,9 @@ class FakeSwing:
 
 def run_transport(plant: FakeSwing, cfg: tr.TransportConfig, *, goal=2.0, z_goal=0.6,
                   dt=0.01, seconds=30.0, seed=0):
-    """Closed loop on the fake plant; returns a dict of arrays."""
+    """Closed loop on the fake plant; returns a dict of arrays. The planned height stays at
+    the start height (the bucket meets the board low); z_goal is the target height."""
+    z_plan = plant.tip_z
     rng = np.random.default_rng(seed)
     state = tr.init_transport(plant.theta, plant.tip_z, 1)
     rows = []
@@ -55,7 +57,8 @@ def run_transport(plant: FakeSwing, cfg: tr.TransportConfig, *, goal=2.0, z_goal
         state, tau, z_t, trace = tr.transport_step(
             state, theta=np.array([plant.theta]), omega=np.array([plant.omega]),
             sonar=np.array([sonar]), tip_z=np.array([plant.tip_z]),
-            lever=np.array([plant.lever]), theta_goal=goal, z_goal=z_goal, direction=1.0,
+            lever=np.array([plant.lever]), theta_goal=goal, z_goal=z_goal, z_plan=z_plan,
+            direction=1.0,
             dt=dt, cfg=cfg)
         rows.append((k * dt, plant.theta, plant.omega, plant.tip_z, plant.gap(), tau[0],
                      int(trace["phase"][0]), int(trace["raises"][0])))

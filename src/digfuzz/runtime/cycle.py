@@ -14,9 +14,9 @@ DIG, LIFT, SWING, DUMP, SWING_BACK, DONE, STOPPED = range(7)
 PHASES = ("dig", "lift", "swing", "dump", "swing_back", "done", "stopped")
 
 # events a controller reports to the cycle
-DIG_DONE, LIFTED, AT_DUMP, DUMPED, HOME, FAULT = (
-    "dig_done", "lifted", "at_dump", "dumped", "home", "fault")
-EVENTS = (DIG_DONE, LIFTED, AT_DUMP, DUMPED, HOME, FAULT)
+DIG_DONE, LIFTED, AT_DUMP, DUMPED, HOME, FINISH, FAULT = (
+    "dig_done", "lifted", "at_dump", "dumped", "home", "finish", "fault")
+EVENTS = (DIG_DONE, LIFTED, AT_DUMP, DUMPED, HOME, FINISH, FAULT)
 
 TRANSITIONS: dict[tuple[int, str], int] = {
     (DIG, DIG_DONE): LIFT,
@@ -24,6 +24,7 @@ TRANSITIONS: dict[tuple[int, str], int] = {
     (SWING, AT_DUMP): DUMP,
     (DUMP, DUMPED): SWING_BACK,
     (SWING_BACK, HOME): DONE,
+    (LIFT, FINISH): DONE,  # a dig-only cycle (no transport planned) ends after the lift
 }
 # a fault ends every phase but the terminal ones in a safe stop
 TRANSITIONS.update({(p, FAULT): STOPPED for p in (DIG, LIFT, SWING, DUMP, SWING_BACK)})

@@ -35,22 +35,24 @@ class TransportConfig:
     cv: float = 8.0e3  # N*m*s/rad, free-space swing damping
     d0: float = 1.0  # m, depth of the virtual resistance region
     dd: float = 0.15  # m, the high-stiffness surface's distance from the obstacle face
-    gamma: float = 2.0e3  # N*s/m^2 ... per m^2 of lever: tau_r = -gamma l^2 omega
-    wall_k: float = 4.0e5  # N/m, stiffness of the virtual surface (normal direction)
-    wall_c: float = 4.0e4  # N*s/m, its damping
+    gamma: float = 1.0e3  # N*s/m: f_r = -gamma * l * omega, tau_r = f_r * l
+    wall_k: float = 3.0e4  # N/m, stiffness of the virtual surface (normal direction)
+    wall_c: float = 1.0e4  # N*s/m, its damping
     dh: float = 0.10  # m, temporary target-height raise when the obstacle is taller
-    tau_max: float = 4.0e3  # N*m, swing torque saturation
-    omega_plan: float = 0.5  # rad/s, planned swing speed
+    tau_max: float = 8.0e3  # N*m, swing torque saturation (lab swing motor 8.05 kN m)
+    omega_plan: float = 0.3  # rad/s, planned swing speed
     lead_max: float = 0.15  # rad, how far the planned angle may run ahead of the actual one
     climb_speed: float = 0.15  # m/s, tip climb rate along the surface
     clear_margin: float = 0.12  # m, climb this much above the sensed top before going on
-    clear_ticks: int = 3  # echo absent this many ticks = obstacle top passed
+    clear_ticks: int = 30  # ticks without an echo = top passed (longer than sonar dropouts)
     stop_speed: float = 0.05  # rad/s, below this the bucket counts as stopped at the surface
     sonar_alpha: float = 0.5  # low-pass weight of a new sonar sample
     sonar_max: float = 4.0  # m, readings at or beyond this are "no echo"
+    sonar_lead: float = 0.0  # m, how far the bucket's leading face is ahead of the sonar
+    latency: float = 0.0  # s, age of a sonar reading when it arrives
     settle_tol: float = 0.03  # rad, dump angle reached within this
     law: str = "impedance"  # swing law: a key of SWING_LAWS ("impedance" or "apf")
-    apf_eta: float = 60.0  # N*m*m^2... APF repulsion gain (baseline only)
+    apf_eta: float = 7.5  # N*m^2, APF repulsion gain: balances kp*lead_max near dd (baseline only)
     apf_rho0: float = 1.0  # m, APF region of influence (baseline only)
 
 
@@ -107,9 +109,12 @@ SWING_LAWS = {"impedance": impedance_torque, "apf": _apf}
 @dataclass(frozen=True)
 class TransportState:
     theta_d: np.ndarray  # planned swing angle, advanced along the plan
-    d_filt: np.ndarray  # filtered sonar distance (inf: no echo)
+    d_filt: np.ndarray  # estimated distance of the bucket's leading face (inf: nothing seen)
+    d_echo: np.ndarray  # the estimate at the last new sonar sample
+    theta_echo: np.ndarray  # swing angle then (to dead-reckon between samples)
+    last_sample: np.ndarray  # the last raw reading (a new one differs)
     phase: np.ndarray  # int, SWING/CLIMB/PASS/ARRIVED
-    z_target: np.ndarray  # tip height target (m)
+    z_target: np.ndarray  # height floor the climbs have asked for (m); the target is max(plan, floor)
     z_top: np.ndarray  # sensed obstacle top (tip height when the echo vanished), NaN unknown
     no_echo: np.ndarray  # consecutive ticks without an echo
     raises: np.ndarray  # number of dh raises so far
@@ -120,6 +125,9 @@ def init_transport(theta_start, z_start, batch: int) -> TransportState:
     return TransportState(
         theta_d=np.asarray(theta_start, float) * ones,
         d_filt=np.full(batch, np.inf),
+        d_echo=np.full(batch, np.inf),
+        theta_echo=np.asarray(theta_start, float) * ones,
+        last_sample=np.full(batch, np.nan),
         phase=np.zeros(batch, dtype=int),
         z_target=np.asarray(z_start, float) * ones,
         z_top=np.full(batch, np.nan),
@@ -128,12 +136,25 @@ def init_transport(theta_start, z_start, batch: int) -> TransportState:
     )
 
 
-def filter_sonar(d_filt, sample, cfg: TransportConfig):
-    """No echo (>= sonar_max, NaN, inf) resets the filter to inf; a first echo is taken as is."""
+def estimate_distance(state: TransportState, sample, theta, omega, lever, direction,
+                      cfg: TransportConfig):
+    """Distance of the bucket's leading face to the obstacle, from a slow, late sonar.
+
+    Between samples (20 Hz) and through dropouts the estimate is dead-reckoned from the
+    swing angle; a new sample is advanced by the sensor latency and blended in with
+    weight sonar_alpha. Without an echo for clear_ticks the obstacle is forgotten.
+    Returns (d, d_echo, theta_echo, echo, new_sample)."""
     echo = np.isfinite(sample) & (sample < cfg.sonar_max)
-    fresh = ~np.isfinite(d_filt)
-    smoothed = np.where(fresh, sample, low_pass(np.where(fresh, 0.0, d_filt), sample, cfg.sonar_alpha))
-    return np.where(echo, smoothed, np.inf), echo
+    new = echo & (sample != state.last_sample)
+    ahead = direction * lever
+    d_pred = state.d_echo - ahead * (theta - state.theta_echo)  # inf stays inf
+    meas = sample - cfg.sonar_lead - ahead * omega * cfg.latency
+    with np.errstate(invalid="ignore"):  # inf - inf where nothing is seen; masked below
+        blended = np.where(np.isfinite(d_pred), d_pred + cfg.sonar_alpha * (meas - d_pred), meas)
+    d_echo = np.where(new, blended, state.d_echo)
+    theta_echo = np.where(new, theta, state.theta_echo)
+    d = np.where(new, blended, d_pred)
+    return d, d_echo, theta_echo, echo, new
 
 
 def advance_plan(theta_d, theta, theta_goal, direction, dt, cfg: TransportConfig):
@@ -146,38 +167,53 @@ def advance_plan(theta_d, theta, theta_goal, direction, dt, cfg: TransportConfig
     return np.where(past_goal, theta_goal, nxt)
 
 
-def transport_step(state: TransportState, *, theta, omega, sonar, tip_z, lever,
-                   theta_goal, z_goal, direction, dt, cfg: TransportConfig):
-    """One tick: returns (state, tau_swing, z_target, trace). ``direction`` is +1 or -1
-    (sign of theta_goal - theta_start); the sonar looks that way."""
-    d_filt, echo = filter_sonar(state.d_filt, np.asarray(sonar, float), cfg)
+def transport_step(state: TransportState, *, theta, omega, sonar, tip_z, lever, theta_goal,
+                   z_goal, direction, dt, cfg: TransportConfig, z_plan=None, sonar_z=None):
+    """One tick: returns (state, tau_swing, z_target, trace).
+
+    ``direction`` is +1 or -1 (sign of theta_goal - theta_start); the sonar looks that way.
+    Heights are of the part that must clear the obstacle (the scoop's lowest point):
+    ``tip_z`` now, ``z_plan`` the planned height now (default: z_goal), ``z_goal`` the
+    target height. ``sonar_z`` is the sensor's own height (default: tip_z): when the echo
+    disappears the obstacle's top is at most there."""
+    z_plan = z_goal if z_plan is None else z_plan
+    sonar_z = tip_z if sonar_z is None else sonar_z
+    sample = np.asarray(sonar, float)
+    d_filt, d_echo, theta_echo, echo, _ = estimate_distance(
+        state, sample, theta, omega, lever, direction, cfg)
     no_echo = np.where(echo, 0, state.no_echo + 1)
+    # a dropout is not "no obstacle": the estimate lives on for clear_ticks, then is dropped
+    lost = no_echo >= cfg.clear_ticks
+    d_filt = np.where(lost, np.inf, d_filt)
+    d_echo = np.where(lost, np.inf, d_echo)
+    seen = np.isfinite(d_filt)
     phase = state.phase.copy()
-    z_target = state.z_target.copy()
+    floor = state.z_target.copy()  # the height the climbs have asked for so far
     z_top = state.z_top.copy()
     raises = state.raises.copy()
 
     # SWING -> CLIMB: held at the surface (slow, near dd, obstacle seen)
-    at_surface = echo & (d_filt <= 1.1 * cfg.dd) & (np.abs(omega) < cfg.stop_speed)
+    at_surface = seen & (d_filt <= 1.1 * cfg.dd) & (np.abs(omega) < cfg.stop_speed)
     phase = np.where((phase == SWING) & at_surface, CLIMB, phase)
 
     climbing = phase == CLIMB
-    # climb along the surface toward the current target height; raise it by dh when the
-    # bucket is there and the face is still seen (the obstacle is taller than the target)
-    z_target = np.where(climbing, np.maximum(z_target, z_goal), z_target)
-    at_height = tip_z >= z_target - 0.02
-    raise_now = climbing & at_height & echo
-    z_target = np.where(raise_now, z_target + cfg.dh, z_target)
+    # climb along the surface to the target height; raise it by dh when the bucket is
+    # there and the face is still seen (the obstacle is taller than the target height)
+    floor = np.where(climbing, np.maximum(floor, z_goal), floor)
+    raise_now = climbing & (tip_z >= floor - 0.02) & echo
+    floor = np.where(raise_now, floor + cfg.dh, floor)
     raises = raises + raise_now
-    # echo gone for clear_ticks while climbing: the tip has passed the top
+    # echo gone for clear_ticks while climbing: the sonar has passed the top
     top_seen = climbing & (no_echo >= cfg.clear_ticks)
-    z_top = np.where(top_seen & np.isnan(z_top), tip_z, z_top)
-    z_target = np.where(top_seen, np.maximum(z_target, z_top + cfg.clear_margin), z_target)
+    z_top = np.where(top_seen, np.where(np.isnan(z_top), sonar_z, z_top), z_top)
+    floor = np.where(top_seen, np.maximum(floor, z_top + cfg.clear_margin), floor)
     phase = np.where(top_seen, PASS, phase)
-    # PASS: hold the swing (zero impedance) until the tip is clear_margin above the top
-    passing = phase == PASS
-    cleared = passing & (tip_z >= z_top + cfg.clear_margin - 0.02)
+    # PASS: hold the swing (zero impedance) until the scoop is clear_margin above the top
+    cleared = (phase == PASS) & (tip_z >= z_top + cfg.clear_margin - 0.02)
     phase = np.where(cleared, SWING, phase)
+    z_target = np.maximum(z_plan, floor)
+    d_filt = np.where(phase == PASS, np.inf, d_filt)
+    d_echo = np.where(phase == PASS, np.inf, d_echo)
 
     theta_d = advance_plan(state.theta_d, theta, theta_goal, direction, dt, cfg)
     hold = (phase == CLIMB) | (phase == PASS)
@@ -195,7 +231,8 @@ def transport_step(state: TransportState, *, theta, omega, sonar, tip_z, lever,
     arrived = (phase == SWING) & (np.abs(theta - theta_goal) < cfg.settle_tol) & (
         np.abs(omega) < 2 * cfg.stop_speed)
     phase = np.where(arrived, ARRIVED, phase)
-    new = replace(state, theta_d=theta_d, d_filt=d_filt, phase=phase, z_target=z_target,
+    new = replace(state, theta_d=theta_d, d_filt=d_filt, d_echo=d_echo, theta_echo=theta_echo,
+                  last_sample=np.where(echo, sample, np.nan), phase=phase, z_target=floor,
                   z_top=z_top, no_echo=no_echo, raises=raises)
     trace = dict(trace, d=d_filt, phase=phase, raises=raises, z_target=z_target)
     return new, tau, z_target, trace

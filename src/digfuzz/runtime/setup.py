@@ -1,0 +1,65 @@
+"""Build the work-cycle controller for a scenario (duck-typed: the simulator's Scenario
+with its ``dig`` / ``transport`` plans and ``env_config``; nothing of sim.env is imported).
+
+The kernel and its IoSpec are passed in: loading and compiling a ruleset is the caller's
+business (the CLI), so the runtime stays free of the language front end.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from . import transport as tr
+from .arm import ArmConfig
+from .digging import DigPlan, DiggingConfig
+from .kernel_io import IoSpec
+from .loop import LoopConfig
+from .workcycle import CycleConfig, LiftConfig, SonarMount, TransportPlan, WorkCycleController
+from ..sim.config import get_machine
+
+APPROACH_Z = 0.25  # m, the dig starts with the tip this high above the start point
+
+
+LEAD_MARGIN = 0.06  # m, extra lead for the oblique face; calibrated on T-2 (docs/runtime.md)
+
+
+def sonar_lead(machine, mount: SonarMount) -> float:
+    """How far the bucket's leading side plate is ahead of the sonar along the swing: half
+    the bucket width plus the plate, less the sonar's sideways offset."""
+    plate = max(0.01, 0.03 * machine.lengths[2])
+    return machine.bucket.width / 2 + plate - abs(mount.offset[1]) + LEAD_MARGIN
+
+
+def build(scenario, kernel=None, io: IoSpec | None = None, *, sonar_offset, law: str = "impedance",
+          swing: tr.TransportConfig | None = None, dig_overrides: dict | None = None):
+    """(controller, loop config) for one scenario. ``sonar_offset``: the sensor's offset in
+    its link frame (the simulator resolves a default one; the caller passes it in)."""
+    env_cfg = scenario.env_config
+    machine = get_machine(env_cfg.machine)
+    arm = ArmConfig(machine=machine)
+    dt = 1.0 / env_cfg.control_hz
+    mount = SonarMount(link=env_cfg.sonar.mount_link, offset=tuple(float(v) for v in sonar_offset))
+    dig = transport = None
+    if scenario.dig is not None:
+        if kernel is None or io is None:
+            raise ValueError(f"scenario {scenario.name} digs: it needs a compiled ruleset")
+        d = scenario.dig
+        plan = DigPlan(start=(d.start_r, APPROACH_Z), depth=d.depth, length=d.length,
+                       speed=d.speed, pitch=d.pitch, entry=0.0)
+        dig = DiggingConfig(kernel=kernel, io=io, plan=plan, arm=arm, dt=dt,
+                            **(dig_overrides or {}))
+    if scenario.transport is not None:
+        t = scenario.transport
+        transport = TransportPlan(theta_goal=t.dump_angle, z_goal=t.dump_z, r=t.radius,
+                                  theta_home=t.start_angle, pitch=t.carry_pitch)
+        base = swing or tr.TransportConfig()
+        swing = replace(base, law=law, omega_plan=t.swing_speed,
+                        sonar_lead=base.sonar_lead or sonar_lead(machine, mount),
+                        sonar_max=env_cfg.sonar.max_range,
+                        latency=base.latency or 1.0 / env_cfg.sonar.rate_hz)
+    cfg = CycleConfig(arm=arm, dig=dig, lift=LiftConfig(), transport=transport,
+                      swing=swing or tr.TransportConfig(), sonar=mount, dt=dt)
+    lead = cfg.swing.sonar_lead
+    loop = LoopConfig(dt=dt, swing_torque=machine.swing.torque_max, swing_speed=machine.swing.speed_max,
+                      sonar_min=lead + 0.4 * cfg.swing.dd)
+    return WorkCycleController(cfg), loop
