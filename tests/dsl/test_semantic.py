@@ -1,0 +1,140 @@
+"""Every semantic diagnostic code, each from a minimal file, at its line and column."""
+
+from __future__ import annotations
+
+import pytest
+
+from digfuzz.dsl import check, parse, parse_checked
+from digfuzz.errors import SemanticError
+
+HEAD = """ruleset r
+terms lv = uniform S M L
+input x in [0, 1] uses lv
+output y in [-1, 1] default 0 uses lv
+"""  # four lines; the snippets below start on line 5
+OK_RULE = "block b {\n  rule 1: if x is L then y is M\n}\n"
+
+# code -> (text after HEAD, line, col of the diagnostic)
+ERRORS = {
+    "bad-resolution": ("operators { resolution = 1 }\n" + OK_RULE, 5, 13),
+    "bad-threshold": ("event e above 1.5\nblock b {\n  rule 1: if x is L then y is M and e\n}\n", 5, 1),
+    "bad-weight": ("block b {\n  rule 1: if x is L then y is M with 2\n}\n", 6, 3),
+    "default-outside-universe": ("output z in [0, 1] default 3 uses lv\n" + OK_RULE, 5, 1),
+    "defuzzifier-mismatch": ("output z in [0, 1] default 0 defuzzifier weighted_average uses lv\n"
+                             + OK_RULE, 5, 1),
+    "duplicate-block": (OK_RULE + "block b {\n  rule 2: if x is S then y is S\n}\n", 8, 1),
+    "duplicate-name": ("fact x\n" + OK_RULE, 5, 1),
+    "duplicate-operator": ("operators { and = min and = product }\n" + OK_RULE, 5, 23),
+    "duplicate-rule": ("block b {\n  rule 1: if x is L then y is M\n  rule 1: if x is S then y is S\n}\n",
+                       7, 3),
+    "duplicate-term": ("input z in [0, 1] uses lv { M = triangle(0, 0.5, 1) }\n" + OK_RULE, 5, 29),
+    "duplicate-termset": ("terms lv = uniform A B\n" + OK_RULE, 5, 1),
+    "empty-scale": ("input z in [0, 1] from [2, 2] uses lv\n" + OK_RULE, 5, 24),
+    "empty-universe": ("input z in [1, 0] uses lv\n" + OK_RULE, 5, 12),
+    "fact-cycle": ("fact f\nblock b {\n  rule 1: if f then f\n  rule 2: if f then y is M\n}\n", 5, 1),
+    "input-as-conclusion": ("block b {\n  rule 1: if x is L then x is M\n}\n", 6, 26),
+    "linear-arity": ("output z in [0, 1] default 0 { k = linear(1) }\n" + OK_RULE, 5, 32),
+    "missing-default": ("output z in [0, 1] uses lv\n" + OK_RULE, 5, 1),
+    "missing-term": ("block b {\n  rule 1: if x is L then y\n}\n", 6, 26),
+    "mixed-output-kinds": ("output z in [0, 1] default 0 { a = constant(1)  b = triangle(0, 0.5, 1) }\n"
+                           + OK_RULE, 5, 1),
+    "never-concluded": ("fact f\nblock b {\n  rule 1: if f then y is M\n}\n", 5, 1),
+    "never-fires": ("block b {\n  rule 1: if x is S and x is L then y is M\n}\n", 6, 3),
+    "non-finite": ("input z in [0, 1] { a = gaussian(0.5, 1e999) }\n" + OK_RULE, 5, 21),
+    "output-in-premise": ("block b {\n  rule 1: if y is L then y is M\n}\n", 6, 14),
+    "sugeno-on-input": ("input z in [0, 1] { a = constant(1) }\n" + OK_RULE, 5, 21),
+    "term-on-fact": ("fact f\nblock b {\n  rule 1: if x is L then f is M\n  rule 2: if f then y is M\n}\n",
+                     7, 26),
+    "term-outside-universe": ("input z in [0, 1] { a = trapezoid(2, 3, 4, 5) }\n" + OK_RULE, 5, 21),
+    "uniform-too-few": ("terms one = uniform A\n" + OK_RULE, 5, 13),
+    "unknown-counter": ("block b {\n  rule 1: if c > 1 then y is M\n}\n", 6, 14),
+    "unknown-defuzzifier": ("operators { defuzzifier = centriod }\n" + OK_RULE, 5, 13),
+    "unknown-operator": ("operators { or = maks }\n" + OK_RULE, 5, 13),
+    "unknown-operator-key": ("operators { agregation = max }\n" + OK_RULE, 5, 13),
+    "unknown-fact": ("block b {\n  rule 1: if stuck then y is M\n}\n", 6, 14),
+    "unknown-rule": ("counter c counts rule nine\n" + OK_RULE, 5, 1),
+    "unknown-shape": ("input z in [0, 1] { a = gausian(0.5, 0.1) }\n" + OK_RULE, 5, 21),
+    "unknown-term": ("block b {\n  rule 1: if x is LR then y is M\n}\n", 6, 14),
+    "unknown-termset": ("input z in [0, 1] uses levels\n" + OK_RULE, 5, 1),
+    "unknown-variable": ("block b {\n  rule 1: if z is L then y is M\n}\n", 6, 14),
+    "wrong-arity": ("input z in [0, 1] { a = gaussian(0.5) }\n" + OK_RULE, 5, 21),
+    "degenerate-term": ("input z in [0, 1] { a = gaussian(0.5, -1) }\n" + OK_RULE, 5, 21),
+}
+
+WARNINGS = {
+    "uncovered": ("block b {\n  rule 1: if x is L then y is M\n}\n", 4, 1),
+    "unused-fact": ("fact f\nblock b {\n  rule 1: if x is L then f and y is M\n  rule 2: if x is any "
+                    "then y is M\n}\n", 5, 1),
+    "unused-input": ("input z in [0, 1] uses lv\nblock b {\n  rule 1: if x is any then y is M\n}\n",
+                     5, 1),
+    "unused-output": ("output z in [0, 1] default 0 uses lv\nblock b {\n  rule 1: if x is any then "
+                      "y is M\n}\n", 5, 1),
+    "unused-term": ("input z in [0, 1] { a = triangle(0, 0.5, 1)  b = triangle(0, 0.5, 1) }\n"
+                    "block b {\n  rule 1: if x is any and z is a then y is M\n}\n", 5, 46),
+    "unused-termset": ("terms spare = uniform A B\nblock b {\n  rule 1: if x is any then y is M\n}\n",
+                       5, 1),
+}
+
+
+def diagnostics_of(body: str):
+    return check(parse(HEAD + body, "t.fz"))
+
+
+@pytest.mark.parametrize("code", sorted(ERRORS))
+def test_error_code(code):
+    body, line, col = ERRORS[code]
+    found = [d for d in diagnostics_of(body) if d.code == code]
+    assert found, [d.render() for d in diagnostics_of(body)]
+    assert found[0].severity == "error"
+    assert (found[0].span.line, found[0].span.col) == (line, col)
+
+
+@pytest.mark.parametrize("code", sorted(WARNINGS))
+def test_warning_code(code):
+    body, line, col = WARNINGS[code]
+    diags = diagnostics_of(body)
+    # HEAD's own term set may draw warnings too (its unused labels): look at our line
+    found = [d for d in diags if d.code == code and d.span.line == line]
+    assert found, [d.render() for d in diags]
+    assert found[0].severity == "warning"
+    assert (found[0].span.line, found[0].span.col) == (line, col)
+    assert not [d for d in diags if d.severity == "error"]
+
+
+def test_did_you_mean_names_the_close_term():
+    (d,) = [d for d in diagnostics_of(ERRORS["unknown-term"][0]) if d.code == "unknown-term"]
+    assert d.hint == "did you mean 'L'?"
+
+
+def test_one_pass_reports_every_error():
+    body = ("input z in [1, 0] uses nope\nblock b {\n  rule 1: if q is L then y is MM with 3\n}\n")
+    codes = {d.code for d in diagnostics_of(body)}
+    assert {"empty-universe", "unknown-termset", "unknown-variable", "unknown-term",
+            "bad-weight"} <= codes
+
+
+def test_parse_checked_raises_with_all_errors_and_ignores_warnings():
+    with pytest.raises(SemanticError) as info:
+        parse_checked(HEAD + "block b {\n  rule 1: if q is L then y is MM\n}\n", "t.fz")
+    assert [d.code for d in info.value.diagnostics] == ["unknown-variable", "unknown-term"]
+    ruleset = parse_checked(HEAD + "block b {\n  rule 1: if x is L then y is M\n}\n", "t.fz")
+    assert ruleset.name == "r"  # only an `uncovered` warning: no raise
+
+
+def test_coverage_reports_a_real_uncovered_point():
+    (d,) = [d for d in diagnostics_of(WARNINGS["uncovered"][0]) if d.code == "uncovered"]
+    # x is L is the right shoulder triangle(0.5, 1, 1): x = 0 and x = 0.5 get no rule
+    assert "x=0," not in d.message and "e.g. x=0 " not in d.message
+    assert "e.g. x=0" in d.message and "of 5 grid points" in d.message
+
+
+def test_counter_that_can_never_hold_never_fires():
+    body = ("fact f\ncounter c counts rule 1\nblock b {\n  rule 1: if x is L then f\n"
+            "  rule 2: if c < 0 and f then y is M\n}\n")
+    assert "never-fires" in {d.code for d in diagnostics_of(body)}
+
+
+def test_weight_zero_switches_a_rule_off_without_error():
+    body = "block b {\n  rule 1: if x is any then y is M with 0\n}\n"
+    codes = {d.code for d in diagnostics_of(body)}
+    assert "never-fires" not in codes and "uncovered" in codes
