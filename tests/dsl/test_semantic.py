@@ -123,9 +123,8 @@ def test_parse_checked_raises_with_all_errors_and_ignores_warnings():
 
 def test_coverage_reports_a_real_uncovered_point():
     (d,) = [d for d in diagnostics_of(WARNINGS["uncovered"][0]) if d.code == "uncovered"]
-    # x is L is the right shoulder triangle(0.5, 1, 1): x = 0 and x = 0.5 get no rule
-    assert "x=0," not in d.message and "e.g. x=0 " not in d.message
-    assert "e.g. x=0" in d.message and "of 5 grid points" in d.message
+    # x is L = triangle(0.5, 1, 1) on the grid 0, .25, .5, .75, 1: zero at the first three
+    assert d.message == "no rule for 'y' fires at 3 of 5 grid points, e.g. x=0"
 
 
 def test_counter_that_can_never_hold_never_fires():
