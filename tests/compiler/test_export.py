@@ -1,0 +1,70 @@
+"""jax.export artifacts: same numbers as the kernel at any batch size; mismatches refused."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from digfuzz.cli import main
+from digfuzz.compiler import compile_ruleset
+from digfuzz.compiler.export import MAGIC, load_exported, write_export
+from digfuzz.errors import CompileError
+from digfuzz.rulesets import path as ruleset_path
+from tests.compiler.test_kernel import grid_table
+
+SOURCE = "ruleset grid_table  # stands in for the .fz text"
+
+
+@pytest.fixture(scope="module")
+def artifact(tmp_path_factory):
+    kernel = compile_ruleset(grid_table(), dtype="float64")
+    path = tmp_path_factory.mktemp("exp") / "grid.dfx"
+    write_export(kernel, path, SOURCE)
+    return kernel, path
+
+
+def test_exported_step_matches_the_kernel_at_any_batch(artifact):
+    kernel, path = artifact
+    loaded = load_exported(path, source=SOURCE)
+    assert loaded.input_names == kernel.input_names and loaded.output_names == ("y",)
+    for n in (3, 11):
+        x = np.random.default_rng(n).random((n, 2))
+        _, outputs, trace = loaded.step(kernel.init_state(n), x)
+        np.testing.assert_allclose(np.asarray(outputs[:, 0]), np.asarray(kernel(x)["y"]),
+                                   rtol=0, atol=1e-12)
+        assert trace["rules"].shape == (n, 9)
+
+
+def test_a_different_source_is_refused(artifact):
+    _, path = artifact
+    with pytest.raises(CompileError, match="different source"):
+        load_exported(path, source=SOURCE + " edited")
+
+
+def test_a_different_version_is_refused(artifact, tmp_path):
+    _, path = artifact
+    blob = path.read_bytes()
+    head, _, payload = blob[len(MAGIC):].partition(b"\n")
+    header = json.loads(head)
+    header["jax"] = "0.0.1"
+    forged = tmp_path / "old.dfx"
+    forged.write_bytes(MAGIC + json.dumps(header).encode() + b"\n" + payload)
+    with pytest.raises(CompileError, match="jax 0.0.1"):
+        load_exported(forged)
+
+
+def test_not_an_artifact_is_refused(tmp_path):
+    junk = tmp_path / "junk.dfx"
+    junk.write_bytes(b"hello")
+    with pytest.raises(CompileError, match="not a digfuzz export"):
+        load_exported(junk)
+
+
+def test_cli_export_round_trip(tmp_path):
+    fz = ruleset_path("arm_digging")
+    out = tmp_path / "arm.dfx"
+    assert main(["compile", str(fz), "-o", str(out), "--format", "export"]) == 0
+    loaded = load_exported(out, source=fz)
+    assert loaded.header["dtype"] == "float32" and len(loaded.input_names) == 9
