@@ -137,3 +137,21 @@ def test_weight_zero_switches_a_rule_off_without_error():
     body = "block b {\n  rule 1: if x is any then y is M with 0\n}\n"
     codes = {d.code for d in diagnostics_of(body)}
     assert "never-fires" not in codes and "uncovered" in codes
+
+
+@pytest.mark.parametrize("premise, hint", [
+    ("x", "'x' is an input: write 'x is TERM'"),
+    ("c", "'c' is a counter: compare it, e.g. 'c >= 3'"),
+    ("e", "'e' is an event: events are raised, not read"),
+])
+def test_bare_name_of_the_wrong_kind_explains_itself(premise, hint):
+    body = (f"event e\ncounter c counts rule 1\nblock b {{\n  rule 1: if x is L then e\n"
+            f"  rule 2: if {premise} then y is M\n}}\n")
+    (d,) = [d for d in diagnostics_of(body) if d.code == "unknown-fact"]
+    assert d.hint == hint
+
+
+def test_unresolved_include_says_where_includes_are_resolved():
+    text = HEAD.replace("terms lv = uniform S M L\n", 'include "lib.fz"\n') + OK_RULE
+    (d,) = [d for d in check(parse(text)) if d.code == "unknown-termset"][:1]
+    assert "load()" in d.hint

@@ -2,24 +2,24 @@
 
 from __future__ import annotations
 
-import pprint
 import sys
+from pathlib import Path
 
 from ..errors import DslError
 
 
 def stage_tree(path: str) -> str:
-    from ..dsl import parse_tree
+    from ..dsl.inspect import tree_text
     from ..dsl.loader import read_text
-    from pathlib import Path
 
-    return parse_tree(read_text(Path(path)), path).pretty()
+    return tree_text(read_text(Path(path)), path)
 
 
 def stage_ast(path: str) -> str:
     from ..dsl import load
+    from ..dsl.inspect import ast_text
 
-    return pprint.pformat(load(path), width=100, sort_dicts=False)
+    return ast_text(load(path))
 
 
 def compiler_stage(function: str):

@@ -41,7 +41,11 @@ def check_expr(expr, scope: Scope, sink: DiagnosticSink, used: set[tuple[str, st
             used.add((node.name, None))
             if node.name not in scope.facts:
                 hint = (f"'{node.name}' is an input: write '{node.name} is TERM'"
-                        if node.name in scope.inputs else did_you_mean(node.name, names))
+                        if node.name in scope.inputs else
+                        f"'{node.name}' is a counter: compare it, e.g. '{node.name} >= 3'"
+                        if node.name in scope.counters else
+                        f"'{node.name}' is an event: events are raised, not read"
+                        if node.name in scope.events else did_you_mean(node.name, names))
                 sink.error("unknown-fact", f"unknown fact '{node.name}'", node.span, hint)
         elif isinstance(node, ast.CounterCmp):
             if node.counter not in scope.counters:

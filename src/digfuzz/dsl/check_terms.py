@@ -31,6 +31,7 @@ class Scope:
     termsets: dict[str, ast.TermSet] = field(default_factory=dict)
     terms: dict[str, dict[str, ast.Term]] = field(default_factory=dict)  # variable -> terms
     kinds: dict[str, str] = field(default_factory=dict)  # output -> "mamdani" | "sugeno"
+    has_includes: bool = False  # unresolved includes: parse() output, not load()'s
 
     @property
     def variables(self):
@@ -68,7 +69,7 @@ def all_terms(ruleset: ast.RuleSet):
 
 def declare_names(ruleset: ast.RuleSet, sink: DiagnosticSink) -> Scope:
     """Variables, facts, events and counters share one namespace; term sets have their own."""
-    scope = Scope()
+    scope = Scope(has_includes=bool(ruleset.includes))
     seen: dict[str, str] = {}
     groups = (("input", ruleset.inputs, scope.inputs), ("output", ruleset.outputs, scope.outputs),
               ("fact", ruleset.facts, scope.facts), ("event", ruleset.events, scope.events),
@@ -203,8 +204,11 @@ def variable_terms(var, scope: Scope, n_inputs: int, sink: DiagnosticSink) -> di
     for name in var.uses:
         ts = scope.termsets.get(name)
         if ts is None:
+            hint = did_you_mean(name, scope.termsets) or (
+                "includes are resolved by load() and 'digfuzz check', not by parse()"
+                if scope.has_includes else "declare it with 'terms NAME = ...'")
             sink.error("unknown-termset", f"unknown term set '{name}' used by '{var.name}'", var.span,
-                       did_you_mean(name, scope.termsets) or "declare it with 'terms NAME = ...'")
+                       hint)
             continue
         if ts.partition is not None and len(ts.partition.labels) < 2:
             continue  # reported once, at the term set
