@@ -106,3 +106,9 @@ def test_explain_compiler_stages_run_or_say_unavailable(tmp_path, capsys):
         code = main(["explain", str(f), "--stage", stage])
         out = capsys.readouterr()
         assert (code == 0 and out.out.strip()) or (code == 1 and "not available yet" in out.err)
+
+
+def test_fmt_of_a_broken_file_exits_1_with_the_diagnostic(tmp_path, capsys):
+    f = write(tmp_path, "ruleset r\ninput x uses lv\n")
+    assert main(["fmt", str(f)]) == 1
+    assert f"{f}:2:9: error: a variable needs its universe" in capsys.readouterr().err

@@ -70,3 +70,14 @@ def test_shipped_ruleset_loads_clean():
     assert [r.number for r in ruleset.blocks[0].rules] == [1, 2, 3, 4, 5, 6]
     assert {v.name for v in ruleset.inputs} == {"p2", "p3", "p4", "θ2", "θ3", "θ4", "Δp2", "Δp3", "Δp4"}
     assert [c.rule for c in ruleset.counters] == [4]
+
+
+def test_library_that_starts_like_a_ruleset_gets_a_plain_syntax_error(tmp_path):
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "levels.fz").write_text("ruleset lib\n", encoding="utf-8")
+    (tmp_path / "main.fz").write_text(MAIN, encoding="utf-8")
+    with pytest.raises(DslError) as info:
+        load(tmp_path / "main.fz")
+    d = info.value.first
+    assert d.code == "syntax" and d.message.startswith("unexpected keyword 'ruleset'; expected")
+    assert d.span.file.endswith("levels.fz")

@@ -69,7 +69,15 @@ EXAMPLES: dict[tuple[str, str, str | None], list[str]] = {
     ],
     ("rule-outside-block", "a rule must be inside a block", "wrap it: block NAME { rule ... }"): [
         "ruleset r rule 1: if x is A then y is B",
+        'ruleset r "d" rule 1: if x is A then y is B',
         "ruleset r input x in [0, 1] rule 1: if x is A then y is B",
+        "ruleset r input x in [0, 1] uses t rule 1: if x is A then y is B",
+        "ruleset r input x in [0, 1] from [0, 1] rule 1: if x is A then y is B",
+        "ruleset r input x in [0, 1] { a = triangle(0, 1, 2) } rule 1: if x is A then y is B",
+        "ruleset r output y in [0, 1] default 0 rule 1: if x is A then y is B",
+        "ruleset r output y in [0, 1] default hold rule 1: if x is A then y is B",
+        "ruleset r fact f rule 1: if x is A then y is B",
+        "ruleset r block b { } rule 1: if x is A then y is B",
     ],
     ("missing-header", "a ruleset file starts with 'ruleset NAME'",
      'e.g. ruleset arm_digging "description"'): [
@@ -153,7 +161,7 @@ def classify(exc, start: str):
     also fails on the same kind of token. Like lark's `match_examples`, but keyed on the
     LALR state alone: that compares whole stacks, so it would miss the same mistake
     made one parenthesis deeper."""
-    if exc.state is None:
+    if exc.state is None or start != "start":  # the examples are whole ruleset files
         return None
     token = getattr(getattr(exc, "token", None), "type", "")
     same_state = [(t, label) for pos, t, label in example_states(start)
