@@ -22,12 +22,14 @@ from dataclasses import dataclass, field
 
 from hypothesis import strategies as st
 
+from digfuzz.compiler import reference_math as rm
 from digfuzz.dsl import vocabulary as voc
 from digfuzz.dsl.ast import (
     HOLD, And, Block, Conclusion, CounterCmp, CounterDecl, EventDecl, FactDecl, FactRef,
     InputVar, Is, Not, OperatorSetting, Or, OutputVar, Range, Rule, RuleSet, Term, TermSet,
     UniformPartition,
 )
+from digfuzz.dsl.expand import expand_variable
 
 KEYWORDS = frozenset(
     "ruleset include operators terms uniform input output in from uses default hold "
@@ -182,6 +184,8 @@ class _Ctx:
     inputs: list[InputVar] = field(default_factory=list)
     outputs: list[OutputVar] = field(default_factory=list)
     term_names: dict[str, list[str]] = field(default_factory=dict)  # expanded, per variable
+    terms: dict[str, dict[str, Term]] = field(default_factory=dict)  # expanded inputs' terms
+    axis: dict[str, list[float]] = field(default_factory=dict)  # inputs' checker grid points
     fact_layer: dict[str, int] = field(default_factory=dict)
     events: list[str] = field(default_factory=list)
     counters: list[str] = field(default_factory=list)
@@ -303,10 +307,57 @@ def _targets(ctx: _Ctx):
     return out
 
 
+def _axis_points(var: InputVar, terms: Sequence[Term]) -> list[float]:
+    """Universe ends, term parameters inside it and the midpoints between: where the
+    checker looks for a firing (its grid), so a witness taken here is one it sees."""
+    lo, hi = var.universe.lo, var.universe.hi
+    marks = sorted({lo, hi, *(v for t in terms for v in t.params if lo <= v <= hi)})
+    return sorted(set(marks) | {(a + b) / 2 for a, b in zip(marks, marks[1:])})
+
+
+def _bounds(e, ctx: _Ctx, w: Mapping[str, float]) -> tuple[float, float]:
+    """(lowest, highest) degree of e at input point w when facts may be anything in
+    [0, 1] and counters any count >= 0."""
+    if isinstance(e, Is):
+        if e.term is None:
+            mu = 1.0
+        else:
+            t = ctx.terms[e.var][e.term]
+            mu = rm.membership(t.shape, t.params, w[e.var])
+        return (rm.apply_hedges(e.hedges, mu),) * 2
+    if isinstance(e, FactRef):
+        return 0.0, 1.0
+    if isinstance(e, CounterCmp):
+        v = e.value
+        always = {">=": v <= 0, ">": v < 0, "<=": False, "<": False, "==": False}[e.op]
+        some = {">=": True, ">": True, "<=": v >= 0, "<": v > 0, "==": v >= 0}[e.op]
+        return float(always), float(some)
+    if isinstance(e, Not):
+        lo, hi = _bounds(e.operand, ctx, w)
+        return 1.0 - hi, 1.0 - lo
+    parts = [_bounds(o, ctx, w) for o in e.operands]
+    pick = min if isinstance(e, And) else max
+    return pick(p[0] for p in parts), pick(p[1] for p in parts)
+
+
+@st.composite
+def _fireable_premise(draw, ctx: _Ctx, layer: int, stateful: bool, depth: int):
+    """A premise that is > 0 somewhere on the checker's grid (a rule that can never fire
+    is an error). Tries a few random premises at a random grid point, then falls back
+    to ``x is T`` at a point where T is positive (every term has one on the grid)."""
+    for _ in range(4):
+        w = {v.name: _pick(draw, ctx.axis[v.name]) for v in ctx.inputs}
+        premise = draw(_exprs(ctx, layer, stateful, depth))
+        if _bounds(premise, ctx, w)[1] > 0.0:
+            return premise
+    var = _pick(draw, ctx.inputs)
+    return Is(var.name, _pick(draw, ctx.term_names[var.name]))
+
+
 @st.composite
 def _rule(draw, ctx: _Ctx, conclusions, stateful: bool, max_depth: int) -> Rule:
     layer = min(layer for _, _, layer in conclusions)
-    premise = draw(_exprs(ctx, layer, stateful, max_depth))
+    premise = draw(_fireable_premise(ctx, layer, stateful, max_depth))
     weight = draw(st.none() | st.none() | _NUMBER)
     return Rule(premise, tuple(Conclusion(t, term) for t, term, _ in conclusions), weight=weight)
 
@@ -404,8 +455,12 @@ def rulesets(
         u = draw(universes())
         uses, terms, tnames = draw(_variable_terms(u, tsets, in_shapes, 1))
         desc, scale, unit = draw(_var_common(u))
-        ctx.inputs.append(InputVar(nm, u, desc, scale, unit, uses, terms))
+        var = InputVar(nm, u, desc, scale, unit, uses, terms)
+        ctx.inputs.append(var)
         ctx.term_names[nm] = tnames
+        expanded = expand_variable(var, {ts.name: ts for ts, _ in tsets}).terms
+        ctx.terms[nm] = {t.name: t for t in expanded}
+        ctx.axis[nm] = _axis_points(var, expanded)
 
     kinds = ["mamdani"] if mamdani_only else ["sugeno"] if sugeno_only else ["mamdani", "sugeno"]
     out_shapes = PIECEWISE_MAMDANI_SHAPES + (() if piecewise_linear_only else SMOOTH_SHAPES)
@@ -471,9 +526,10 @@ def rulesets(
     blocks = tuple(Block(block_names[k], tuple(rules[bounds[k]:bounds[k + 1]]))
                    for k in range(len(bounds) - 1))
 
+    used_sets = {u for v in (*ctx.inputs, *ctx.outputs) for u in v.uses}  # unused: a warning
     return RuleSet(
         name=rs_name, description=draw(descriptions()), operators=ops,
-        termsets=tuple(ts for ts, _ in tsets), inputs=tuple(ctx.inputs), outputs=tuple(ctx.outputs),
+        termsets=tuple(ts for ts, _ in tsets if ts.name in used_sets), inputs=tuple(ctx.inputs), outputs=tuple(ctx.outputs),
         facts=tuple(fact_decls), events=tuple(event_decls), counters=tuple(counters), blocks=blocks,
     )
 
@@ -483,8 +539,6 @@ def rulesets(
 
 def _breakpoints(var: InputVar, termsets: Mapping[str, TermSet]) -> list[float]:
     """Term parameters that are positions on the axis (where pieces meet)."""
-    from digfuzz.dsl.expand import expand_variable
-
     pts = []
     for t in expand_variable(var, dict(termsets)).terms:
         if t.shape == "points":
