@@ -6,6 +6,7 @@ servo, soil and rock forces applied every physics step, then the sensors are sam
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from dataclasses import dataclass, field
@@ -17,7 +18,7 @@ from pybullet_utils import bullet_client
 from . import kinematics
 from .config import Machine, get_machine
 from .excavator import Excavator
-from .sensors import NoiseConfig, read_angles, read_pressures
+from .sensors import NoiseConfig, read_sensors, sigma_vector
 from .sonar import Sonar, SonarConfig, default_offset
 
 
@@ -25,6 +26,9 @@ from .sonar import Sonar, SonarConfig, default_offset
 class EnvConfig:
     machine: str = "lab"
     physics_hz: int = 1000
+    # cylinder servo/soil/rock forces are recomputed at this rate and held over the physics
+    # substeps in between (pybullet numSubSteps keeps applied forces across them); None = physics_hz
+    actuation_hz: int | None = None
     control_hz: int = 100
     sonar: SonarConfig = field(default_factory=SonarConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
@@ -106,14 +110,18 @@ class ExcavatorEnv:
     def __init__(self, config: EnvConfig | None = None):
         self.config = config or EnvConfig()
         self.machine = get_machine(self.config.machine)
-        if self.config.physics_hz % self.config.control_hz:
-            raise ValueError("physics_hz must be a multiple of control_hz")
-        self.substeps = self.config.physics_hz // self.config.control_hz
-        self.dt = 1.0 / self.config.physics_hz
+        cfg = self.config
+        act = cfg.actuation_hz or cfg.physics_hz
+        if cfg.physics_hz % act or act % cfg.control_hz:
+            raise ValueError("need physics_hz = k * actuation_hz and actuation_hz = m * control_hz")
+        self.inner = cfg.physics_hz // act  # physics steps per actuation step
+        self.substeps = act // cfg.control_hz  # actuation steps per control step
+        self.dt = 1.0 / act
         mode = pybullet.GUI if self.config.gui else pybullet.DIRECT
         self.client = _connect(mode)
         self.robot: Excavator | None = None
         self.sonar = Sonar(self.config.sonar)
+        self._sigma = sigma_vector(self.machine, self.config.noise)
         self._sonar_offset = self.config.sonar.mount_offset or default_offset(self.config.sonar, self.machine)
         self.world = None
         self.rng = np.random.default_rng(0)
@@ -131,18 +139,20 @@ class ExcavatorEnv:
     def reset(self, seed: int = 0) -> Observation:
         c = self.client
         c.resetSimulation()
-        c.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0, deterministicOverlappingPairs=1)
+        c.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=self.inner if self.inner > 1 else 0,
+                                    deterministicOverlappingPairs=1)
         c.setGravity(0.0, 0.0, -9.81)
         self.rng = np.random.default_rng(seed)
         self.robot = Excavator(c, self.machine)
         theta = self.config.initial_theta or self.machine.home
-        self.robot.reset(theta)
+        self.robot.reset(theta, self.dt)
         from .world import World  # soil, rocks and obstacles around the robot
 
         self.world = World(c, self.robot, self.config, self.rng)
         self.sonar.reset()
         self.t = 0.0
-        self.arms = self.robot.moment_arms(np.asarray(theta))
+        self._q, self._qd = self.robot.joint_state()
+        self.arms = self.robot.moment_arms(self._q)
         self._obs = self._observe()
         return self._obs
 
@@ -151,37 +161,34 @@ class ExcavatorEnv:
             raise RuntimeError("call reset() before step()")
         v_cmd = cylinder_command(command, self.arms, self.machine)
         swing = swing_command(command, self.machine)
-        self.robot.begin_control_period(v_cmd, swing, self.arms)
+        self.robot.begin_control_period(v_cmd, swing, self.arms, self._q)
+        world_step, robot_step, dt = self.world.before_physics_step, self.robot.physics_step, self.dt
         for _ in range(self.substeps):
-            self.world.before_physics_step(self.dt)
-            self.robot.physics_step(self.dt)
-        self.t += self.substeps * self.dt
-        q, _ = self.robot.joint_state()
-        self.arms = self.robot.moment_arms(q)
-        self.world.after_control_step(self.t)
+            robot_step(dt, world_step)
+        self.robot.end_control_period()
+        self.t += self.substeps * dt
+        self._q, self._qd = self.robot.joint_state()
+        self.arms = self.robot.moment_arms(self._q)
+        self.world.after_control_step(self.t, self._q)
         self._obs = self._observe(period_mean=True)
         return self._obs
 
     def _observe(self, period_mean: bool = False) -> Observation:
-        q, qd = self.robot.joint_state()
+        q, qd = self._q, self._qd
         servo = self.robot.servo
         force = servo.force_sum / self.substeps if period_mean else servo.force.copy()
-        noise = self.config.noise
-        p_head, p_rod = read_pressures(force, self.machine, noise, self.rng)
-        th, thd = read_angles(q, qd, noise, self.rng)
-        tip = kinematics.tip_world(q, self.machine)
+        p_head, p_rod, th, thd = read_sensors(force, q, qd, self.machine, self.config.noise, self._sigma, self.rng)
         r, z, _ = kinematics.fk(q, self.machine)
-        rng_, valid = self.sonar.update(self.t, self.client, self.sonar_origin(), float(q[0]),
+        tip = np.array([r * math.cos(q[0]), r * math.sin(q[0]), z])
+        rng_, valid = self.sonar.update(self.t, self.client, self.sonar_origin, float(q[0]),
                                         self.robot.body, self.rng)
         return Observation(t=self.t, p_head=p_head, p_rod=p_rod, theta=th, theta_dot=thd, tip=tip,
                            tip_rz=np.array([r, z]), sonar_range=float(rng_), sonar_valid=bool(valid),
                            fill=float(self.world.fill))
 
     def sonar_origin(self) -> np.ndarray:
-        link = {"arm": 2, "bucket": 3}[self.config.sonar.mount_link]
-        pos, orn = self.client.getLinkState(self.robot.body, link, computeForwardKinematics=1)[4:6]
-        rot = np.array(self.client.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        return np.asarray(pos) + rot @ np.asarray(self._sonar_offset)
+        return np.array(kinematics.link_point(self._q, self.machine, self.config.sonar.mount_link,
+                                              self._sonar_offset))
 
     def info(self) -> dict:
         q, _ = self.robot.joint_state()

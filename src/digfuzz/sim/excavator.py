@@ -21,6 +21,7 @@ from .urdf import box_inertia, write_urdf
 
 BULK_MODULUS = 1.0e9  # Pa, effective oil + hose bulk modulus [assumption; mineral oil 1.4-1.8 GPa]
 SERVO_ZETA = 0.8  # damping ratio of the valve/oil loop [assumption]
+SERVO_OMEGA_DT = 0.15  # cap on (loop natural frequency x actuation step): explicit-step stability
 JOINTS = (0, 1, 2, 3)  # swing, boom, arm, bucket
 LIMIT_MARGIN = 0.005  # rad: the valve closes toward a joint limit inside this margin
 
@@ -53,15 +54,16 @@ class Excavator:
         self._step = client.stepSimulation
 
     # --- state -------------------------------------------------------------------------------
-    def reset(self, theta) -> None:
+    def reset(self, theta, dt: float = 1e-3) -> None:
         for j, angle in zip(JOINTS, theta):
             self.client.resetJointState(self.body, j, float(angle), 0.0)
         self.client.setJointMotorControlArray(self.body, JOINTS, pybullet.VELOCITY_CONTROL, forces=[0.0] * 4)
         self.servo = ServoState()
-        self.gains = self._servo_gains(theta)
+        self.gains = self._servo_gains(theta, dt)
         self._kp = [float(k) for k in self.gains[:, 0]]
         self._kv = [float(k) for k in self.gains[:, 1]]
         self._err = [0.0, 0.0, 0.0]
+        self._last = [0.0, 0.0, 0.0]
         self.begin_control_period(np.zeros(3), ("velocity", 0.0), self.moment_arms(theta))
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -94,8 +96,12 @@ class Excavator:
                 out[j] += own + mass * float(np.sum((com - pts[j]) ** 2))
         return out
 
-    def _servo_gains(self, theta) -> np.ndarray:
-        """Oil-column stiffness k = beta A^2 / V and a damper for SERVO_ZETA at this pose's inertia."""
+    def _servo_gains(self, theta, dt: float) -> np.ndarray:
+        """Oil-column stiffness k = beta A^2 / V and a damper for SERVO_ZETA at this pose's inertia.
+
+        k is capped so the loop's natural frequency stays below SERVO_OMEGA_DT / dt: the force is
+        an explicit function of the last state, and a stiffer loop would ring at the step rate.
+        """
         inertia = self._joint_inertias(theta)
         arms = self.moment_arms(theta)
         gains = np.zeros((3, 2))
@@ -104,46 +110,67 @@ class Excavator:
             volume = cyl.area_head * hydraulics.cylinder_length(cyl, theta[i + 1], lo[i + 1])
             k = BULK_MODULUS * cyl.area_head**2 / volume
             m_eff = inertia[i] / arms[i] ** 2
+            k = min(k, m_eff * (SERVO_OMEGA_DT / dt) ** 2)
             gains[i] = (k, 2.0 * SERVO_ZETA * math.sqrt(k * m_eff))
         return gains
 
     # --- actuation ---------------------------------------------------------------------------
-    def begin_control_period(self, v_cmd, swing_cmd: tuple[str, float], arms) -> None:
-        """Latch this period's commands; per-step work is kept to plain floats (it runs 1 kHz)."""
-        s = self.servo
-        s.force_sum[:] = 0.0
-        s.stalled[:] = False
-        self._v_cmd = [float(v) for v in v_cmd]
-        self._arms = [float(a) for a in arms]
-        self._swing = (swing_cmd[0] == "velocity", float(swing_cmd[1]))
-
-    def physics_step(self, dt: float) -> None:
-        """Apply cylinder + swing torques for one physics step and step the world."""
-        states = self._get_states(self.body, JOINTS)
-        s = self.servo
+    def begin_control_period(self, v_cmd, swing_cmd: tuple[str, float], arms, q=None) -> None:
+        """Latch this period's commands. The per-step loop below runs at 1 kHz, so it works on
+        plain floats and tuples prepared here."""
         lo, hi = self.machine.joint_lower, self.machine.joint_upper
-        torques = [0.0, 0.0, 0.0, 0.0]
-        forces = [0.0, 0.0, 0.0]
-        for i in range(3):
-            q, qd = states[i + 1][0], states[i + 1][1]
-            v_i = self._v_cmd[i]
-            if (q <= lo[i + 1] + LIMIT_MARGIN and v_i < 0) or (q >= hi[i + 1] - LIMIT_MARGIN and v_i > 0):
-                v_i = 0.0  # end of stroke
-            arm = self._arms[i]
-            v = arm * qd
-            err = self._err[i] + (v_i - v) * dt
-            f, self._err[i], stalled = hydraulics.servo_force(v_i, v, err, self._kp[i], self._kv[i],
-                                                              self.limits[i])
-            forces[i] = f
-            if stalled:
-                s.stalled[i] = True
-            torques[i + 1] = f * arm
+        v = [float(x) for x in v_cmd]
+        if q is not None:
+            for i in range(3):  # end of stroke: the valve cannot push further into the stop
+                if (q[i + 1] <= lo[i + 1] + LIMIT_MARGIN and v[i] < 0) or (q[i + 1] >= hi[i + 1] - LIMIT_MARGIN and v[i] > 0):
+                    v[i] = 0.0
+        self._period = [(v[i], float(arms[i]), self._kp[i], self._kv[i], self.limits[i][0], self.limits[i][1])
+                        for i in range(3)]
         sw = self.machine.swing
-        is_vel, value = self._swing
-        tau = sw.gain * (value - states[0][1]) if is_vel else value
-        torques[0] = min(max(tau, -sw.torque_max), sw.torque_max)
-        s.swing_torque = torques[0]
+        self._swing = (swing_cmd[0] == "velocity", float(swing_cmd[1]), sw.gain, sw.torque_max)
+        self._f_sum = [0.0, 0.0, 0.0]
+        self._stalled = [False, False, False]
+        self._n = 0
+
+    def physics_step(self, dt: float, world_step=None) -> None:
+        """Apply cylinder + swing torques for one physics step and step the world.
+
+        `world_step(q, qd, dt)` applies the external (soil, payload, rock) forces for this step
+        from the same joint state.
+        """
+        states = self._get_states(self.body, JOINTS)
+        if world_step is not None:
+            world_step([st[0] for st in states], [st[1] for st in states], dt)
+        torques = [0.0, 0.0, 0.0, 0.0]
+        err, f_sum, stalled, last = self._err, self._f_sum, self._stalled, self._last
+        for i, (v_cmd, arm, kp, kv, push, pull) in enumerate(self._period):
+            dv = v_cmd - arm * states[i + 1][1]
+            e = err[i] + dv * dt
+            f = kp * e + kv * dv  # valve + oil column toward the integrated flow reference
+            if f > push or f < -pull:  # relief opens: saturate, and hold the reference there
+                f = push if f > push else -pull
+                e = (f - kv * dv) / kp
+                stalled[i] = True
+            err[i] = e
+            last[i] = f
+            f_sum[i] += f
+            torques[i + 1] = f * arm
+        is_vel, value, gain, tau_max = self._swing
+        tau = gain * (value - states[0][1]) if is_vel else value
+        torques[0] = tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)
         self._set_torques(self.body, JOINTS, pybullet.TORQUE_CONTROL, forces=torques)
         self._step()
-        s.force[:] = forces
-        s.force_sum += s.force
+        self._n += 1
+
+    def end_control_period(self) -> None:
+        """Publish the period's forces to `servo` (last value, mean, stall flags)."""
+        s = self.servo
+        s.force[:] = self._last
+        s.force_sum[:] = self._f_sum
+        s.stalled[:] = self._stalled
+        s.swing_torque = self._swing_torque_now()
+
+    def _swing_torque_now(self) -> float:
+        is_vel, value, gain, tau_max = self._swing
+        tau = gain * (value - self.joint_state()[1][0]) if is_vel else value
+        return float(min(max(tau, -tau_max), tau_max))

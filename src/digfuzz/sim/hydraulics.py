@@ -1,7 +1,7 @@
-"""Cylinder geometry (triangle law), force limits, pressures and the servo-valve force law.
+"""Cylinder geometry (triangle law), force limits, pressures and the tip force relief allows.
 
-All functions are pure over floats/arrays; the servo state (the valve's reference extension) is
-passed in and returned explicitly.
+Pure functions over floats/arrays. The servo-valve force law itself runs inside
+`Excavator.physics_step` (inlined there: it executes every physics step).
 """
 
 from __future__ import annotations
@@ -35,30 +35,22 @@ def force_limits(cyl: Cylinder, relief: float, p_back: float) -> tuple[float, fl
     return push, pull
 
 
-def pressures(force: np.ndarray, machine: Machine) -> tuple[np.ndarray, np.ndarray]:
-    """Head and rod pressures (Pa) that produce the net cylinder forces `force` (3,)."""
-    a_h = np.array([c.area_head for c in machine.cylinders])
-    a_r = np.array([c.area_rod for c in machine.cylinders])
-    pb = machine.p_back
-    p_head = np.where(force >= 0.0, (force + pb * a_r) / a_h, pb)
-    p_rod = np.where(force >= 0.0, pb, (pb * a_h - force) / a_r)
-    return np.clip(p_head, 0.0, machine.relief), np.clip(p_rod, 0.0, machine.relief)
+def pressures(force, machine: Machine) -> tuple[np.ndarray, np.ndarray]:
+    """Head and rod pressures (Pa) that produce the net cylinder forces `force` (3,).
 
-
-def servo_force(v_cmd: float, v: float, err: float, k_p: float, k_v: float,
-                limits: tuple[float, float]) -> tuple[float, float, bool]:
-    """Valve + oil column as a stiff spring-damper toward the integrated flow reference.
-
-    `err` = reference extension minus actual extension (m). Returns (force, new err clipped for
-    anti-windup, stalled). The force saturates at the relief force: then the cylinder stalls.
+    Pushing: the rod side sits at back pressure; pulling: the head side does. Clipped at relief.
     """
-    f = k_p * err + k_v * (v_cmd - v)
-    push, pull = limits
-    stalled = f > push or f < -pull
-    f = min(max(f, -pull), push)
-    if stalled:  # anti-windup: keep the reference just at the relief-force boundary
-        err = (f - k_v * (v_cmd - v)) / k_p
-    return f, err, stalled
+    pb, relief = machine.p_back, machine.relief
+    head, rod = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    for i, cyl in enumerate(machine.cylinders):
+        f = float(force[i])
+        if f >= 0.0:
+            head[i], rod[i] = (f + pb * cyl.area_rod) / cyl.area_head, pb
+        else:
+            head[i], rod[i] = pb, (pb * cyl.area_head - f) / cyl.area_rod
+        head[i] = min(max(head[i], 0.0), relief)
+        rod[i] = min(max(rod[i], 0.0), relief)
+    return np.array(head), np.array(rod)
 
 
 def joint_torque_limits(theta, machine: Machine) -> list[tuple[float, float]]:

@@ -94,3 +94,35 @@ def tip_world(theta, machine: Machine = LAB) -> np.ndarray:
     t = np.asarray(theta, dtype=float).ravel()
     r, z, _ = fk(t, machine)
     return np.array([r * math.cos(t[0]), r * math.sin(t[0]), z])
+
+
+def tip_state(q, qd, machine: Machine = LAB) -> tuple[float, float, float, float, float]:
+    """(r, z, pitch, dr/dt, dz/dt) of the tip from joint angles/rates (full 4), plain floats.
+
+    Runs every physics step for the soil force, hence no numpy.
+    """
+    r0, z0 = machine.boom_pivot
+    lb, la, lk = machine.lengths
+    pb, wb = q[1], qd[1]
+    pa, wa = q[1] - q[2], qd[1] - qd[2]
+    pk, wk = pa - q[3], wa - qd[3]
+    cb, sb, ca, sa, ck, sk = math.cos(pb), math.sin(pb), math.cos(pa), math.sin(pa), math.cos(pk), math.sin(pk)
+    r = r0 + lb * cb + la * ca + lk * ck
+    z = z0 + lb * sb + la * sa + lk * sk
+    dr = -(lb * sb * wb + la * sa * wa + lk * sk * wk)
+    dz = lb * cb * wb + la * ca * wa + lk * ck * wk
+    return r, z, pk, dr, dz
+
+
+def link_point(q, machine: Machine, link: str, offset) -> tuple[float, float, float]:
+    """World position of a point given in the arm or bucket link frame (x along the link line,
+    y horizontal = the joint axes, z the in-plane normal), for the full (th1..th4)."""
+    pts = joint_points(q, machine)
+    angles = link_angles(q)
+    k = {"arm": 1, "bucket": 2}[link]
+    (pr, pz), a = pts[k], angles[k]
+    ox, oy, oz = offset
+    r = pr + ox * math.cos(a) - oz * math.sin(a)
+    z = pz + ox * math.sin(a) + oz * math.cos(a)
+    c1, s1 = math.cos(q[0]), math.sin(q[0])
+    return r * c1 - oy * s1, r * s1 + oy * c1, z

@@ -2,8 +2,9 @@
 
 The anchor's reaction is read every physics step (`getConstraintState`, N); when its low-passed
 magnitude exceeds the breakout force the constraint is removed and the rock is free. The soil
-carries the rock's weight while it is embedded (so the anchor feels only the bucket) and drags a
-freed rock that is still in the ground [assumption: viscous drag, ref 3.4 breakable anchor].
+carries an anchored rock's weight (so the anchor feels only the bucket); a freed rock is borne in
+proportion to how deep it sits (it rests half-buried) and dragged viscously by the soil it moves
+through [assumption; ref 3.4 breakable anchor].
 """
 
 from __future__ import annotations
@@ -75,14 +76,17 @@ class Rock:
     def physics_step(self, dt: float, surface_z: float) -> None:
         c, spec = self.client, self.spec
         pos = c.getBasePositionAndOrientation(self.body)[0]
-        embedded = pos[2] + spec.half_height < surface_z
-        if embedded or self.anchor is not None:
-            force = [0.0, 0.0, spec.mass * 9.81]  # the soil bears the weight
-            if self.anchor is None:
-                vel = c.getBaseVelocity(self.body)[0]
-                k = SOIL_DRAG * spec.size[0] * spec.size[0]
-                force = [-k * vel[0], -k * vel[1], force[2] - k * vel[2]]
-            c.applyExternalForce(self.body, -1, force, pos, pybullet.WORLD_FRAME)
+        h = 2.0 * spec.half_height
+        embedded = min(max((surface_z - (pos[2] - spec.half_height)) / h, 0.0), 1.0)  # fraction in soil
+        if self.anchor is not None:  # the soil bears the weight: the anchor feels only the bucket
+            c.applyExternalForce(self.body, -1, [0.0, 0.0, spec.mass * 9.81], pos, pybullet.WORLD_FRAME)
+        elif embedded > 0.0:
+            # a freed rock rests half-buried and is dragged by the soil it moves through
+            vel = c.getBaseVelocity(self.body)[0]
+            k = SOIL_DRAG * spec.size[0] * spec.size[0] * embedded
+            up = spec.mass * 9.81 * min(1.0, 2.0 * embedded)
+            c.applyExternalForce(self.body, -1, [-k * vel[0], -k * vel[1], up - k * vel[2]], pos,
+                                 pybullet.WORLD_FRAME)
         if self.anchor is not None:
             f = c.getConstraintState(self.anchor)
             mag = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])

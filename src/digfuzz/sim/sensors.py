@@ -22,19 +22,18 @@ class NoiseConfig:
         return NoiseConfig(enabled=False)
 
 
-def read_pressures(force: np.ndarray, machine: Machine, noise: NoiseConfig,
-                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def sigma_vector(machine: Machine, noise: NoiseConfig) -> np.ndarray:
+    """Noise sigma for the 14 readings (p_head[3], p_rod[3], theta[4], theta_dot[4])."""
+    sp = machine.sensor_sigma_p if noise.pressure_sigma is None else noise.pressure_sigma
+    return np.array([sp] * 6 + [noise.angle_sigma] * 4 + [noise.rate_sigma] * 4)
+
+
+def read_sensors(force: np.ndarray, q, qd, machine: Machine, noise: NoiseConfig, sigma: np.ndarray,
+                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pressures from the actuator forces plus angles and rates, with one seeded noise draw."""
     p_head, p_rod = hydraulics.pressures(force, machine)
-    if noise.enabled:
-        sigma = machine.sensor_sigma_p if noise.pressure_sigma is None else noise.pressure_sigma
-        p_head = p_head + rng.normal(0.0, sigma, 3)
-        p_rod = p_rod + rng.normal(0.0, sigma, 3)
+    exact = np.concatenate([p_head, p_rod, q, qd])
+    noisy = exact + sigma * rng.standard_normal(14) if noise.enabled else exact
     # a transducer cannot read below zero; relief is the physical ceiling
-    return np.clip(p_head, 0.0, machine.relief), np.clip(p_rod, 0.0, machine.relief)
-
-
-def read_angles(q: np.ndarray, qd: np.ndarray, noise: NoiseConfig,
-                rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    if not noise.enabled:
-        return q.copy(), qd.copy()
-    return q + rng.normal(0.0, noise.angle_sigma, 4), qd + rng.normal(0.0, noise.rate_sigma, 4)
+    p = np.clip(noisy[:6], 0.0, machine.relief)
+    return p[:3], p[3:], noisy[6:10], noisy[10:]

@@ -87,11 +87,17 @@ def fee_magnitude(depth: float, alpha: float, width: float, soil: SoilParams, su
     return width * max(per_width, 0.0)
 
 
+@functools.lru_cache(maxsize=64)
+def _bearing_factors(phi: float) -> tuple[float, float]:
+    tp = math.tan(phi)
+    n_q = math.exp(math.pi * tp) * math.tan(math.pi / 4 + phi / 2) ** 2
+    n_c = (n_q - 1.0) / tp if tp > 1e-6 else 2.0 + math.pi
+    return n_c, n_q
+
+
 def bearing_pressure(depth: float, soil: SoilParams) -> float:
     """Prandtl/Reissner strip bearing capacity (Pa) resisting the edge pushed down [assumption]."""
-    tp = math.tan(soil.phi)
-    n_q = math.exp(math.pi * tp) * math.tan(math.pi / 4 + soil.phi / 2) ** 2
-    n_c = (n_q - 1.0) / tp if tp > 1e-6 else 2.0 + math.pi
+    n_c, n_q = _bearing_factors(soil.phi)
     return soil.cohesion * n_c + soil.gamma * max(depth, 0.0) * n_q
 
 
@@ -107,8 +113,11 @@ def tool_force(depth: float, v_r: float, v_z: float, blade_r: float, blade_z: fl
         return 0.0, 0.0, 0.0
     sign = 1.0 if v_r >= 0.0 else -1.0
     alpha = rake_angle(blade_r, blade_z, sign)
-    p = fee_magnitude(depth, alpha, width, soil, surcharge) * math.tanh(abs(v_r) / soil.v_t)
     a = min(max(alpha, ALPHA_MIN), ALPHA_MAX)
+    ng, nc, nq, na, _ = _n_factors_cached(int(round(a * 1000.0)), soil.phi, soil.delta)
+    per_width = (soil.gamma * depth * depth * ng + soil.cohesion * depth * nc
+                 + surcharge * depth * nq + soil.adhesion * depth * na)
+    p = width * max(per_width, 0.0) * math.tanh(abs(v_r) / soil.v_t)
     f_r = -sign * p * math.sin(a + soil.delta)
     f_z = -p * math.cos(a + soil.delta)
     if v_z < 0.0:  # pushing the edge down into the ground

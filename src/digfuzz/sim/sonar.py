@@ -78,19 +78,17 @@ def true_range(client, origin: np.ndarray, rot: np.ndarray, dirs: np.ndarray, cf
     starts = origin + world * cfg.min_range
     ends = origin + world * cfg.max_range
     hits = client.rayTestBatch(starts.tolist(), ends.tolist())
-    best = None
-    span = cfg.max_range - cfg.min_range
-    cos_limit = math.cos(cfg.incidence_limit)
-    for d, hit in zip(world, hits):
-        body, frac, normal = hit[0], hit[2], hit[4]
-        if body < 0 or body == ignore_body:
-            continue
-        if -float(np.dot(d, normal)) < cos_limit:  # specular: the echo misses the receiver
-            continue
-        rng_ = cfg.min_range + frac * span
-        if best is None or rng_ < best:
-            best = rng_
-    return best
+    body = np.array([h[0] for h in hits])
+    ok = (body >= 0) & (body != ignore_body)
+    if not ok.any():
+        return None
+    frac = np.array([h[2] for h in hits])
+    normal = np.array([h[4] for h in hits])
+    # specular rejection: the echo misses the receiver beyond the incidence limit
+    ok &= -np.einsum("ij,ij->i", world, normal) >= math.cos(cfg.incidence_limit)
+    if not ok.any():
+        return None
+    return float(cfg.min_range + frac[ok].min() * (cfg.max_range - cfg.min_range))
 
 
 def corrupt(distance: float | None, cfg: SonarConfig, rng: np.random.Generator) -> tuple[float, bool]:
@@ -118,12 +116,14 @@ class Sonar:
         self.output = (self.cfg.max_range, False)
         self.truth: float | None = None
 
-    def update(self, t: float, client, origin, swing_angle: float, ignore_body: int,
+    def update(self, t: float, client, origin_fn, swing_angle: float, ignore_body: int,
                rng: np.random.Generator) -> tuple[float, bool]:
+        """`origin_fn()` gives the sensor position; it is only asked when the sonar fires."""
         if not self.cfg.enabled:
             return self.cfg.max_range, False
         if t + 1e-9 >= self.next_t:
             self.next_t += 1.0 / self.cfg.rate_hz
+            origin = origin_fn()
             rot = sensor_frame(np.asarray(origin), swing_angle, self.cfg)
             self.truth = true_range(client, np.asarray(origin), rot, self.dirs, self.cfg, ignore_body)
             self.output = self.pending  # one-cycle latency

@@ -13,6 +13,7 @@ import pybullet
 
 from . import rocks as rocks_mod
 from . import scene
+from .kinematics import fk, tip_state
 from .soil import Ground, get_soil, tool_force
 
 BUCKET = 3
@@ -20,16 +21,6 @@ NEAR_GROUND = 0.05  # m: the soil force is evaluated when the tip is this close 
 LOOKAHEAD = 0.03  # m: read the uncut surface ahead of the blade, not the just-cut profile
 CLEARANCE_RANGE = 3.0  # m: beyond this the clearance query reports "far" (inf)
 DUMP_RATE = 2.0  # bucket capacities per second while the bucket is tipped out [assumption]
-
-
-def _x_axis(q) -> tuple[float, float, float]:
-    x, y, z, w = q
-    return 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + z * w), 2.0 * (x * z - y * w)
-
-
-def _z_axis(q) -> tuple[float, float, float]:
-    x, y, z, w = q
-    return 2.0 * (x * z + y * w), 2.0 * (y * z - x * w), 1.0 - 2.0 * (x * x + y * y)
 
 
 class World:
@@ -55,51 +46,51 @@ class World:
         self._soil_active = False
         self._tip_prev: tuple[float, float, float] | None = None
         self._get_link = client.getLinkState
+        self.machine = m
+        self._edge = max(0.01, 0.03 * self.lk)  # cutting-edge thickness for the bearing term
         self._apply = client.applyExternalForce
-        self.after_control_step(0.0)
+        self.after_control_step(0.0, None)
 
     @property
     def fill(self) -> float:
         return self.fill_volume / self.bucket.capacity
 
     # --- per physics step --------------------------------------------------------------------
-    def before_physics_step(self, dt: float) -> None:
+    def before_physics_step(self, q, qd, dt: float) -> None:
+        """External forces for one physics step, from the joint state (q, qd) of this step."""
+        if not (self._soil_active or self.fill_volume > 0.0 or self.rocks):
+            return  # free air: nothing to apply
         if self._soil_active or self.fill_volume > 0.0:
-            st = self._get_link(self.robot.body, BUCKET, computeLinkVelocity=1, computeForwardKinematics=1)
-            com, pivot, orn, v, w = st[0], st[4], st[5], st[6], st[7]
+            r, z, pitch, dr, dz = tip_state(q, qd, self.machine)
+            c1, s1 = math.cos(q[0]), math.sin(q[0])
+            cp, sp = math.cos(pitch), math.sin(pitch)
             if self._soil_active:
-                self._apply_soil(com, pivot, orn, v, w)
+                self._apply_soil(r, z, cp, sp, dr, dz, c1, s1)
             if self.fill_volume > 0.0:  # payload weight at the cavity centre
-                zb = _z_axis(orn)
-                xb = _x_axis(orn)
-                c = [pivot[k] + 0.5 * self.lk * xb[k] - 0.4 * self.bucket.depth * zb[k] for k in range(3)]
+                # cavity centre: half-way along the chord, 0.4 depth toward the mouth (-z_bucket)
+                cr = r - 0.5 * self.lk * cp + 0.4 * self.bucket.depth * sp
+                cz = z - 0.5 * self.lk * sp - 0.4 * self.bucket.depth * cp
                 weight = self.fill_volume * (self.soil.gamma if self.soil else 15e3)
-                self._apply(self.robot.body, BUCKET, [0.0, 0.0, -weight], c, pybullet.WORLD_FRAME)
+                self._apply(self.robot.body, BUCKET, [0.0, 0.0, -weight], [cr * c1, cr * s1, cz],
+                            pybullet.WORLD_FRAME)
         for rock in self.rocks:
             p = rock.position()
             rock.physics_step(dt, self.ground.height(p[0], p[1]))
 
-    def _apply_soil(self, com, pivot, orn, v, w) -> None:
-        xb = _x_axis(orn)
-        tip = [pivot[k] + self.lk * xb[k] for k in range(3)]
-        rel = [tip[k] - com[k] for k in range(3)]
-        vt = [v[0] + w[1] * rel[2] - w[2] * rel[1], v[1] + w[2] * rel[0] - w[0] * rel[2],
-              v[2] + w[0] * rel[1] - w[1] * rel[0]]
-        rho = math.hypot(tip[0], tip[1]) or 1.0
-        er = (tip[0] / rho, tip[1] / rho)
-        v_r = vt[0] * er[0] + vt[1] * er[1]
+    def _apply_soil(self, r, z, cp, sp, v_r, v_z, c1, s1) -> None:
+        x, y = r * c1, r * s1
         ahead = LOOKAHEAD if v_r >= 0 else -LOOKAHEAD
-        depth = self.ground.height(tip[0] + ahead * er[0], tip[1] + ahead * er[1]) - tip[2]
+        depth = self.ground.height(x + ahead * c1, y + ahead * s1) - z
         if depth <= 0.0:
             self.soil_force[:] = 0.0
             return
-        b_r = -self.lk * (xb[0] * er[0] + xb[1] * er[1])
-        b_z = -self.lk * xb[2]
         surcharge = self.soil.gamma * self.fill_volume / (self.bucket.width * self.lk)
-        edge = max(0.01, 0.03 * self.lk)
-        f_r, f_z, _ = tool_force(depth, v_r, vt[2], b_r, b_z, self.bucket.width, edge, self.soil, surcharge)
-        self.soil_force[:] = (f_r * er[0], f_r * er[1], f_z)
-        self._apply(self.robot.body, BUCKET, self.soil_force.tolist(), tip, pybullet.WORLD_FRAME)
+        # blade = tip -> pivot = -lk (cos pitch, sin pitch) in the dig plane
+        f_r, f_z, _ = tool_force(depth, v_r, v_z, -self.lk * cp, -self.lk * sp, self.bucket.width,
+                                 self._edge, self.soil, surcharge)
+        force = [f_r * c1, f_r * s1, f_z]
+        self.soil_force[:] = force
+        self._apply(self.robot.body, BUCKET, force, [x, y, z], pybullet.WORLD_FRAME)
 
     # --- per control step --------------------------------------------------------------------
     def bucket_pose(self):
@@ -108,9 +99,11 @@ class World:
         rot = np.array(self.client.getMatrixFromQuaternion(orn)).reshape(3, 3)
         return pivot, rot
 
-    def after_control_step(self, t: float) -> None:
-        pivot, rot = self.bucket_pose()
-        tip = pivot + self.lk * rot[:, 0]
+    def after_control_step(self, t: float, q=None) -> None:
+        if q is None:
+            q = [s[0] for s in self.client.getJointStates(self.robot.body, (0, 1, 2, 3))]
+        r, z, pitch = fk(q, self.machine)
+        tip = np.array([r * math.cos(q[0]), r * math.sin(q[0]), z])
         surface = self.ground.height(tip[0], tip[1])
         self._soil_active = self.soil is not None and tip[2] < surface + NEAR_GROUND
         if not self._soil_active:
@@ -119,13 +112,13 @@ class World:
             cut = self.ground.cut(self._tip_prev[0], tip[0], tip[2], tip[1], self.bucket.width)
             self.fill_volume = min(self.bucket.capacity, self.fill_volume + cut)  # excess spills aside
         elif tip[2] > surface + NEAR_GROUND and self.fill_volume > 0.0:
-            self._dump(rot, tip, 1.0 / self.config.control_hz)
+            self._dump(pitch, tip, 1.0 / self.config.control_hz)
         self._tip_prev = (float(tip[0]), float(tip[1]), float(tip[2]))
         self._update_obstacles()
 
-    def _dump(self, rot: np.ndarray, tip: np.ndarray, dt: float) -> None:
-        chord_down = -rot[2, 0]  # > 0: the open tip end points down
-        mouth_down = rot[2, 2]  # the mouth faces -z_bucket; > 0 means it faces down
+    def _dump(self, pitch: float, tip: np.ndarray, dt: float) -> None:
+        chord_down = -math.sin(pitch)  # > 0: the open tip end points down
+        mouth_down = math.cos(pitch)  # the mouth faces -z_bucket; > 0 means it faces down
         tilt = max(chord_down - 0.5, mouth_down + 0.2, 0.0)
         if tilt > 0.0:
             out = min(self.fill_volume, DUMP_RATE * self.bucket.capacity * min(tilt, 1.0) * dt)
@@ -143,7 +136,8 @@ class World:
                 if c.getContactPoints(body, oid):
                     touching.append(spec.label())
                 for pt in c.getClosestPoints(body, oid, CLEARANCE_RANGE):
-                    nearest = min(nearest, pt[8])
+                    if pt[3] != -1:  # the fixed undercarriage never moves: clearance is the swinging parts'
+                        nearest = min(nearest, pt[8])
         self.contacts = sorted(set(touching))
         if self.contacts:
             self.contact_count += 1
