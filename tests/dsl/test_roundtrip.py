@@ -20,10 +20,7 @@ def test_format_then_parse_is_identity(ruleset):
 @settings(max_examples=30)
 @given(rulesets())
 def test_generated_rulesets_check_without_errors(ruleset):
-    # The strategy emits premises such as `x is not any`, which the checker must
-    # reject as never firing (tests/dsl/test_semantic.py); every other error is a bug.
-    errors = [d for d in check(parse(format_ruleset(ruleset)))
-              if d.severity == "error" and d.code != "never-fires"]
+    errors = [d for d in check(parse(format_ruleset(ruleset))) if d.severity == "error"]
     assert errors == []
 
 
