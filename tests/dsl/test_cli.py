@@ -78,8 +78,10 @@ def test_fmt_prints_canonical_text_and_check_mode(tmp_path, capsys):
     assert canonical == GOOD
     assert main(["fmt", "--check", str(f)]) == 1
     assert f.read_text(encoding="utf-8") != GOOD  # never rewritten without --write
+    f.chmod(0o644)
     assert main(["fmt", "--write", str(f)]) == 0
     assert f.read_text(encoding="utf-8") == GOOD
+    assert f.stat().st_mode & 0o777 == 0o644
     assert main(["fmt", "--check", str(f)]) == 0
     assert [p.name for p in tmp_path.iterdir()] == ["r.fz"]  # no temporary file left
 
