@@ -141,3 +141,21 @@ def test_the_20t_machine_holds_its_pose():
         obs = hold(env, 100)
         assert np.all(np.abs(obs.theta_dot) < 1e-2)
         assert np.all(obs.p_head < env.machine.relief)
+
+
+def test_truck_body_is_solid_and_the_dump_marker_is_not(tmp_path):
+    truck = ObstacleSpec(kind="truck", name="truck", angle=0.9, radius=2.0, size=(1.2, 0.8, 0.5))
+    target = ObstacleSpec(kind="target", name="dump", angle=0.2, radius=2.0, base_z=0.25)
+    with quiet_env(obstacles=(truck, target)) as env:
+        env.reset(0)
+        truck_ids = env.world.obstacles[0][1]
+        assert len(truck_ids) == 5  # floor and four walls
+        hold(env, 60, swing_velocity=0.4)  # passes through the marker's place without a contact
+        assert env.info()["contacts"] == []
+        for _ in range(300):
+            env.step(Command(swing_velocity=0.5))
+            if env.info()["contacts"]:
+                break
+        assert env.info()["contacts"] == ["truck"]
+        env.render_png(str(tmp_path / "cam.png"))
+        assert (tmp_path / "cam.png").stat().st_size > 5_000

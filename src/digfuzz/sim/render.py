@@ -21,8 +21,8 @@ def camera_png(env, path: str, width: int = 640, height: int = 480) -> None:
 
     c = env.client
     reach = sum(env.machine.lengths)
-    view = c.computeViewMatrixFromYawPitchRoll(cameraTargetPosition=[0.5 * reach, 0.3 * reach, 0.0],
-                                               distance=2.2 * reach, yaw=35.0, pitch=-25.0, roll=0.0,
+    view = c.computeViewMatrixFromYawPitchRoll(cameraTargetPosition=[0.45 * reach, 0.25 * reach, 0.1 * reach],
+                                               distance=1.6 * reach, yaw=30.0, pitch=-22.0, roll=0.0,
                                                upAxisIndex=2)
     proj = c.computeProjectionMatrixFOV(fov=50.0, aspect=width / height, nearVal=0.05, farVal=20.0 * reach)
     img = c.getCameraImage(width, height, view, proj, renderer=pybullet.ER_TINY_RENDERER)

@@ -68,3 +68,10 @@ def build(client, spec: ObstacleSpec) -> list[int]:
         vis = client.createVisualShape(pybullet.GEOM_SPHERE, radius=0.05, rgbaColor=[0.1, 0.9, 0.1, 0.8])
         return [client.createMultiBody(0.0, -1, vis, basePosition=pos)]
     raise ValueError(f"unknown obstacle kind {spec.kind!r}; known: {KINDS}")
+
+
+def ground_visual(client, half: float) -> int:
+    """A thin soil-coloured slab under z = 0 for pictures only: the soil has no collision shape."""
+    vis = client.createVisualShape(pybullet.GEOM_BOX, halfExtents=[half, half, 0.01],
+                                   rgbaColor=[0.55, 0.45, 0.33, 1])
+    return client.createMultiBody(0.0, -1, vis, basePosition=[0.0, 0.0, -0.011])

@@ -38,6 +38,7 @@ class World:
         self.soil_force = np.zeros(3)
         self.rocks = [rocks_mod.Rock(client, spec, robot.body, BUCKET) for spec in config.rocks]
         self.obstacles = [(spec, scene.build(client, spec)) for spec in config.obstacles]
+        scene.ground_visual(client, 1.5 * reach)
         self.start = [r.position() for r in self.rocks]
         self.contact_count = 0
         self.contacts: list[str] = []
