@@ -35,19 +35,23 @@ RETURN_EVENT = "return_to_start"
 
 @dataclass(frozen=True)
 class DigPlan:
-    """Start point on the surface (r, z), depth below it, drag length, speed, bucket pitch."""
+    """Start point (r, z) above the ground, depth below the surface, drag length, speed,
+    bucket pitch. The path goes down from the start point to the dig depth, then drags
+    toward the machine."""
 
     start: tuple[float, float]
     depth: float
     length: float
     speed: float = 0.10  # m/s along the path
     pitch: float = -2.0  # rad, bucket pitch while dragging
-    entry: float = 0.15  # m, horizontal run of the entry from the start point down to depth
+    entry: float = 0.0  # m, horizontal run of the entry from the start point down to depth
+    surface: float = 0.0  # m, ground height
 
     def waypoints(self) -> np.ndarray:
         r0, z0 = self.start
-        return np.array([[r0, z0], [r0 - self.entry, z0 - self.depth],
-                         [r0 - self.entry - self.length, z0 - self.depth]])
+        bottom = self.surface - self.depth
+        return np.array([[r0, z0], [r0 - self.entry, bottom],
+                         [r0 - self.entry - self.length, bottom]])
 
 
 def path_point(points: np.ndarray, s: np.ndarray):
@@ -81,11 +85,11 @@ class DiggingConfig:
     dt: float = 0.01
     # output gains when the ruleset gives no physical scale: value at universe 1.0
     gains: dict[str, float] = field(default_factory=lambda: {
-        "dx": 0.002, "dz": 0.004, "dvx": 0.002, "dv": 0.002, "dvz": 0.002})
-    relax_tau: float = 3.0  # s, decay of the path correction when no rule pushes
+        "dx": 0.03, "dz": 0.03, "dvx": 0.002, "dv": 0.002, "dvz": 0.002})
+    relax_tau: float = 1.5  # s, decay of the path correction when no rule pushes
     dz_range: tuple[float, float] = (-0.25, 0.45)  # m, bounds of the vertical correction
     speed_range: tuple[float, float] = (0.03, 0.25)  # m/s
-    lead_max: float = 0.05  # m, the target waits when the tip lags more than this
+    lead_max: float = 0.02  # m, the target waits when the tip lags more than this
     fill_full: float = 0.95
     return_speed: float = 0.2  # m/s
     return_tol: float = 0.03  # m
@@ -175,7 +179,10 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
 
     points = cfg.plan.waypoints()
     total = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
-    lag = np.linalg.norm(obs.tip_rz - state.target, axis=1)
+    # the plan waits while the tip lags *along* the path (held back by a stall); a
+    # vertical lag (resting on something) must not stop it, or the dig could never go on
+    _, tangent_now = path_point(points, state.s)
+    lag = np.sum((state.target - obs.tip_rz) * tangent_now, axis=1)
     s = state.s + np.where(digging & (lag < cfg.lead_max), speed * dt, 0.0)
     base, tangent = path_point(points, s)
     dig_target = base + tangent * dx[:, None] + np.stack([zero, dz], axis=1)

@@ -106,8 +106,8 @@ def _var(v) -> VarSpec:
 
 def _canonical(name: str) -> str:
     """'Δp3', 'dp3', 'delta_p3' -> 'dp3'; 'θ3', 'theta3', 'th3' -> 'th3'; 'p3' -> 'p3'."""
-    n = name.lower().replace("_", "")
-    for prefix in ("Δ", "delta", "d"):
+    n = name.replace("Δ", "d").lower().replace("δ", "d").replace("_", "")
+    for prefix in ("delta", "d"):
         if n.startswith(prefix) and n[len(prefix):].startswith("p"):
             return "dp" + n[len(prefix) + 1:]
     for prefix in ("θ", "theta", "th"):
@@ -142,5 +142,5 @@ def kernel_inputs(io: IoSpec, obs: Obs, dp: np.ndarray) -> dict[str, np.ndarray]
 
 def effect_of(name: str) -> str | None:
     """Which tip effect an output drives: 'dx', 'dz', 'dvx', 'dvz' (None: not a motion)."""
-    n = name.lower().replace("_", "").replace("Δ", "d").replace("delta", "d")
+    n = name.replace("Δ", "d").lower().replace("δ", "d").replace("_", "").replace("delta", "d")
     return n if n in ("dx", "dz", "dvx", "dvz", "dv") else None
