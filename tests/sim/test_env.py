@@ -120,7 +120,7 @@ def test_contacts_and_clearance_with_an_obstacle():
                 break
         info = env.info()
         assert info["contacts"] == ["wall"]
-        assert info["min_clearance"] == 0.0 and info["contact_count"] >= 1
+        assert info["min_clearance"] < 1e-3 and info["contact_count"] >= 1  # touching (contact margin)
 
 
 def test_step_before_reset_is_an_error():

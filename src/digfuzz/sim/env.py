@@ -63,31 +63,38 @@ class Observation:
     fill: float
 
 
-def _clean(values, n: int) -> np.ndarray:
+def _clean(values, n: int) -> list[float]:
     """NaN/inf entries become 0 (a dead input must not move the machine); finite ones are clipped later."""
     if values is None:
-        return np.zeros(n)
-    arr = np.asarray(values, dtype=float).ravel()
-    if arr.size != n:
-        raise ValueError(f"expected {n} values, got {arr.size}")
-    return np.where(np.isfinite(arr), arr, 0.0)
+        return [0.0] * n
+    if isinstance(values, (int, float)):
+        values = [values]
+    out = [float(v) for v in np.asarray(values, dtype=float).ravel()] if not isinstance(values, (list, tuple)) \
+        else [float(v) for v in values]
+    if len(out) != n:
+        raise ValueError(f"expected {n} values, got {len(out)}")
+    return [v if math.isfinite(v) else 0.0 for v in out]
 
 
-def cylinder_command(cmd: Command, arms: np.ndarray, machine: Machine) -> np.ndarray:
+def _clip(x: float, limit: float) -> float:
+    return limit if x > limit else (-limit if x < -limit else x)
+
+
+def cylinder_command(cmd: Command, arms, machine: Machine) -> list[float]:
+    """Cylinder speeds (m/s) from either command form, clipped to the flow limit."""
     if cmd.cylinder_velocity is not None:
-        v = _clean(cmd.cylinder_velocity, 3)
+        v = list(_clean(cmd.cylinder_velocity, 3))
     else:
-        v = _clean(cmd.joint_velocity, 3) * arms
-    v_max = np.array([c.v_max for c in machine.cylinders])
-    return np.clip(v, -v_max, v_max)
+        v = [w * a for w, a in zip(_clean(cmd.joint_velocity, 3), arms)]
+    return [_clip(float(x), c.v_max) for x, c in zip(v, machine.cylinders)]
 
 
 def swing_command(cmd: Command, machine: Machine) -> tuple[str, float]:
     sw = machine.swing
     if cmd.swing_torque is not None:
-        return "torque", float(np.clip(_clean([cmd.swing_torque], 1)[0], -sw.torque_max, sw.torque_max))
+        return "torque", _clip(float(_clean([cmd.swing_torque], 1)[0]), sw.torque_max)
     w = _clean([cmd.swing_velocity], 1)[0] if cmd.swing_velocity is not None else 0.0
-    return "velocity", float(np.clip(w, -sw.speed_max, sw.speed_max))
+    return "velocity", _clip(float(w), sw.speed_max)
 
 
 def _connect(mode: int):

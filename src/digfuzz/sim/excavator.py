@@ -16,7 +16,7 @@ import numpy as np
 import pybullet
 
 from . import hydraulics, kinematics
-from .config import Machine
+from .config import G, Machine
 from .urdf import box_inertia, write_urdf
 
 BULK_MODULUS = 1.0e9  # Pa, effective oil + hose bulk modulus [assumption; mineral oil 1.4-1.8 GPa]
@@ -64,7 +64,16 @@ class Excavator:
         self._kv = [float(k) for k in self.gains[:, 1]]
         self._err = [0.0, 0.0, 0.0]
         self._last = [0.0, 0.0, 0.0]
-        self.begin_control_period(np.zeros(3), ("velocity", 0.0), self.moment_arms(theta))
+        self._tau_swing = 0.0
+        arms = self.moment_arms(theta)
+        # pre-load the oil columns with the gravity load: no sag or pressure jump after reset
+        for i, f in enumerate(self._gravity_torques(theta) / arms):
+            push, pull = self.limits[i]
+            f = min(max(float(f), -pull), push)
+            self._err[i] = self._last[i] = f
+            self._err[i] /= self._kp[i]
+        self.servo.force[:] = self._last
+        self.begin_control_period(np.zeros(3), ("velocity", 0.0), arms)
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         states = self.client.getJointStates(self.body, JOINTS)
@@ -75,8 +84,8 @@ class Excavator:
         return np.array([hydraulics.moment_arm(c, theta[j + 1], lo[j + 1])
                          for j, c in enumerate(self.machine.cylinders)])
 
-    def _joint_inertias(self, theta) -> np.ndarray:
-        """Inertia (kg m^2) about the boom, arm and bucket axes of everything distal, at theta."""
+    def _links(self, theta):
+        """(mass, COM (r, z), own inertia about y) of boom, arm, bucket, and the joint points."""
         m = self.machine
         lb, la, lk = m.lengths
         pts = kinematics.joint_points(theta, m)  # boom pivot, arm pivot, bucket pivot, tip
@@ -90,10 +99,28 @@ class Excavator:
             (m.masses[1], 0.5 * (pts[1] + pts[2]), box_inertia(m.masses[1], la, sections[1], sections[1])[1]),
             (m.masses[2], bucket_com, box_inertia(m.masses[2], lk, m.bucket.width, depth)[1]),
         ]
+        return links, pts
+
+    def _joint_inertias(self, theta) -> np.ndarray:
+        """Inertia (kg m^2) about the boom, arm and bucket axes of everything distal, at theta."""
+        links, pts = self._links(theta)
         out = np.zeros(3)
         for j in range(3):
             for mass, com, own in links[j:]:
                 out[j] += own + mass * float(np.sum((com - pts[j]) ** 2))
+        return out
+
+    def _gravity_torques(self, theta) -> np.ndarray:
+        """Joint torques (N m, our sign convention) that hold the links against gravity:
+        d(potential energy)/d(theta_j), by central differences of the link COM heights."""
+        out = np.zeros(3)
+        base = np.asarray(theta, dtype=float)
+        for j in range(3):
+            d = np.zeros(4)
+            d[j + 1] = 1e-6
+            hi, _ = self._links(base + d)
+            lo, _ = self._links(base - d)
+            out[j] = sum(G * mass * (a[1][1] - b[1][1]) for (mass, *_), a, b in zip(hi, hi, lo)) / 2e-6
         return out
 
     def _servo_gains(self, theta, dt: float) -> np.ndarray:
@@ -140,7 +167,7 @@ class Excavator:
         """
         states = self._get_states(self.body, JOINTS)
         if world_step is not None:
-            world_step([st[0] for st in states], [st[1] for st in states], dt)
+            world_step(states, dt)
         torques = [0.0, 0.0, 0.0, 0.0]
         err, f_sum, stalled, last = self._err, self._f_sum, self._stalled, self._last
         for i, (v_cmd, arm, kp, kv, push, pull) in enumerate(self._period):
@@ -158,6 +185,7 @@ class Excavator:
         is_vel, value, gain, tau_max = self._swing
         tau = gain * (value - states[0][1]) if is_vel else value
         torques[0] = tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)
+        self._tau_swing = torques[0]
         self._set_torques(self.body, JOINTS, pybullet.TORQUE_CONTROL, forces=torques)
         self._step()
         self._n += 1
@@ -168,9 +196,4 @@ class Excavator:
         s.force[:] = self._last
         s.force_sum[:] = self._f_sum
         s.stalled[:] = self._stalled
-        s.swing_torque = self._swing_torque_now()
-
-    def _swing_torque_now(self) -> float:
-        is_vel, value, gain, tau_max = self._swing
-        tau = gain * (value - self.joint_state()[1][0]) if is_vel else value
-        return float(min(max(tau, -tau_max), tau_max))
+        s.swing_torque = self._tau_swing

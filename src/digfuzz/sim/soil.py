@@ -50,7 +50,9 @@ def get_soil(name: str, overrides=()) -> SoilParams:
     return replace(base, **dict(overrides)) if overrides else base
 
 
-ALPHA_MIN, ALPHA_MAX = math.radians(5.0), math.radians(100.0)  # beyond ~100 deg D(beta) -> 0
+# McKyes tables span 20-90 deg: flatter, the soil rides inside the bucket rather than being cut;
+# steeper, the heel leads. Outside, the nearest bound is used.
+ALPHA_MIN, ALPHA_MAX = math.radians(20.0), math.radians(90.0)
 
 
 @functools.lru_cache(maxsize=4096)

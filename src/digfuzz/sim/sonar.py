@@ -65,10 +65,9 @@ def cone_directions(cfg: SonarConfig) -> np.ndarray:
 def sensor_frame(origin: np.ndarray, swing_angle: float, cfg: SonarConfig) -> np.ndarray:
     """3x3 rotation whose first column is the boresight: tangential to the swing circle."""
     sign = 1.0 if cfg.direction == "swing+" else -1.0
-    fwd = sign * np.array([-math.sin(swing_angle), math.cos(swing_angle), 0.0])
-    up = np.array([0.0, 0.0, 1.0])
-    side = np.cross(up, fwd)
-    return np.stack([fwd, side, up], axis=1)
+    fx, fy = -sign * math.sin(swing_angle), sign * math.cos(swing_angle)
+    # columns: boresight (tangential), side = up x boresight, up
+    return np.array([[fx, -fy, 0.0], [fy, fx, 0.0], [0.0, 0.0, 1.0]])
 
 
 def true_range(client, origin: np.ndarray, rot: np.ndarray, dirs: np.ndarray, cfg: SonarConfig,

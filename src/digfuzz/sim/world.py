@@ -57,12 +57,13 @@ class World:
         return self.fill_volume / self.bucket.capacity
 
     # --- per physics step --------------------------------------------------------------------
-    def before_physics_step(self, q, qd, dt: float) -> None:
-        """External forces for one physics step, from the joint state (q, qd) of this step."""
+    def before_physics_step(self, states, dt: float) -> None:
+        """External forces for one physics step, from this step's pybullet joint states."""
         if not (self._soil_active or self.fill_volume > 0.0 or self.rocks):
             return  # free air: nothing to apply
         if self._soil_active or self.fill_volume > 0.0:
-            r, z, pitch, dr, dz = tip_state(q, qd, self.machine)
+            q = [st[0] for st in states]
+            r, z, pitch, dr, dz = tip_state(q, [st[1] for st in states], self.machine)
             c1, s1 = math.cos(q[0]), math.sin(q[0])
             cp, sp = math.cos(pitch), math.sin(pitch)
             if self._soil_active:
