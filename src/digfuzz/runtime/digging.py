@@ -193,7 +193,8 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     give_up = _event(ktrace, cfg.kernel, RETURN_EVENT)
     give_up = np.zeros(obs.batch, bool) if give_up is None else give_up
     start_return = digging & give_up
-    return_tries = np.where(start_return, tries, state.return_tries)
+    # the give-up rule read the counter as of the previous tick (docs/semantics.md §6)
+    return_tries = np.where(start_return, state.tries, state.return_tries)
     done = digging & ~give_up & ((s >= total) | (obs.fill >= cfg.fill_full))
     mode = np.where(start_return, RETURNING, np.where(done, FINISHED, mode))
 

@@ -1,0 +1,261 @@
+"""`digfuzz run SCENARIO` (one closed-loop episode: trajectory files, plot, verdict) and
+`digfuzz campaign` (success rates over jittered seeds, written to docs/results.md).
+
+This module wires the layers together, so it may import all of them: the language loads
+and compiles the ruleset, the simulator builds the scenario, the runtime controls it.
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+DEFAULT_RULESET = "arm_digging"
+# Δd and d0 used for every transport run (docs/runtime.md): the lab rig's sonar sees a
+# board face from about 0.6 m, so the resistance region is 0.5 m deep.
+TRANSPORT = {"d0": 0.5, "dd": 0.15, "apf_rho0": 0.5}
+
+
+@dataclass
+class Run:
+    scenario: object
+    episode: object
+    verdict: object
+    ctx: object
+    seconds: float
+    seed: int = 0
+    ruleset: str | None = None
+
+
+def ruleset_path(name_or_path: str | None) -> Path:
+    from .. import rulesets
+
+    if not name_or_path:
+        return rulesets.path(DEFAULT_RULESET)
+    p = Path(name_or_path)
+    return p if p.suffix == ".fz" or p.exists() else rulesets.path(name_or_path)
+
+
+@functools.lru_cache(maxsize=4)
+def compiled(path: str):
+    """(ruleset, kernel, io spec, tries threshold) for a rule file, compiled once."""
+    import digfuzz
+
+    from ..runtime.kernel_io import io_from_ir
+
+    ruleset = digfuzz.load(path)
+    kernel = digfuzz.compile(ruleset)
+    return ruleset, kernel, io_from_ir(kernel.ir), give_up_tries(ruleset)
+
+
+def give_up_tries(ruleset, counter: str = "tries") -> int:
+    """The N of the rule that raises return_to_start on ``tries >= N`` (3 if absent)."""
+    from ..dsl.ast import And, CounterCmp, Not, Or
+
+    def walk(e):
+        if isinstance(e, CounterCmp) and e.counter == counter and e.op in (">=", "=="):
+            return e.value
+        if isinstance(e, CounterCmp) and e.counter == counter and e.op == ">":
+            return e.value + 1
+        if isinstance(e, (And, Or)):
+            return next((v for v in map(walk, e.operands) if v is not None), None)
+        if isinstance(e, Not):
+            return walk(e.operand)
+        return None
+
+    for rule in ruleset.rules:
+        if any(c.target == "return_to_start" for c in rule.conclusions):
+            n = walk(rule.premise)
+            if n is not None:
+                return int(n)
+    return 3
+
+
+def context(scenario, ctl, ruleset=None, n_tries: int = 3):
+    """The verdict's view of a scenario: plans and the true geometry of rocks/obstacles."""
+    from ..runtime.verdicts import Context
+
+    kw = {"name": scenario.name, "label": scenario.label, "n_tries": n_tries}
+    cfg = ctl.cfg
+    if cfg.dig is not None:
+        kw["planned"] = cfg.dig.plan.waypoints()
+        kw["dig_start"] = tuple(cfg.dig.plan.start)
+        rocks = scenario.env_config.rocks
+        if rocks:
+            rk = rocks[0]
+            half_r = rk.size[0] / 2
+            half_z = rk.size[0] / 2 if rk.shape == "sphere" else rk.size[2] / 2
+            x, _, z = rk.position
+            kw["rock_box"] = (x - half_r, x + half_r, z - half_z, z + half_z)
+        if ruleset is not None:
+            facts = [f.name for f in ruleset.facts]
+            kw["obstacle_fact"] = facts.index("obstacle") if "obstacle" in facts else 0
+    if cfg.transport is not None:
+        kw["dd"] = cfg.swing.dd
+        kw["dump_angle"] = cfg.transport.theta_goal
+        kw["dump_z"] = cfg.transport.z_goal
+        kw["has_obstacle"] = any(o.kind != "target" for o in scenario.env_config.obstacles)
+    return Context(**kw)
+
+
+def prepare(name: str, seed: int, ruleset: str | None = None, law: str = "impedance",
+            gui: bool = False):
+    """(env, controller, loop config, verdict context, scenario) for one jittered run."""
+    from dataclasses import replace
+
+    from ..runtime import setup
+    from ..runtime import transport as tr
+    from ..sim.config import get_machine
+    from ..sim.env import ExcavatorEnv
+    from ..sim.scenarios import load_scenario
+    from ..sim.sonar import default_offset
+
+    scenario = load_scenario(name, jitter_seed=seed)
+    if gui:
+        scenario = replace(scenario, env_config=replace(scenario.env_config, gui=True))
+    env_cfg = scenario.env_config
+    offset = env_cfg.sonar.mount_offset or default_offset(env_cfg.sonar, get_machine(env_cfg.machine))
+    rs = kernel = io = None
+    n_tries = 3
+    if scenario.dig is not None:
+        rs, kernel, io, n_tries = compiled(str(ruleset_path(ruleset)))
+    ctl, loop_cfg = setup.build(scenario, kernel, io, sonar_offset=offset, law=law,
+                                swing=tr.TransportConfig(**TRANSPORT))
+    env = ExcavatorEnv(env_cfg)
+    return env, ctl, loop_cfg, context(scenario, ctl, rs, n_tries), scenario
+
+
+def run_one(name: str, seed: int = 0, ruleset: str | None = None, law: str = "impedance",
+            gui: bool = False) -> Run:
+    from ..runtime.loop import run_episode
+    from ..runtime.verdicts import judge
+    from ..sim.env import Command
+
+    env, ctl, loop_cfg, ctx, scenario = prepare(name, seed, ruleset, law, gui)
+    start = time.perf_counter()
+    try:
+        episode = run_episode([env], ctl, Command, cfg=loop_cfg, seeds=[seed])
+    finally:
+        env.close()
+    return Run(scenario, episode, judge(episode, ctx), ctx, time.perf_counter() - start, seed, ruleset)
+
+
+def trace_names(run: Run) -> dict[str, list[str]]:
+    """Column labels for the trajectory CSV (rule labels, joint names...)."""
+    names = {"p_head": ["boom", "arm", "bucket"], "p_rod": ["boom", "arm", "bucket"],
+             "theta": ["1", "2", "3", "4"], "theta_dot": ["1", "2", "3", "4"], "tip_rz": ["r", "z"],
+             "cmd_joint_velocity": ["boom", "arm", "bucket"]}
+    dig = run.ctx.planned is not None
+    if dig:
+        ruleset = compiled(str(ruleset_path(run.ruleset)))[0]
+        names["dig_rules"] = [r.label for r in ruleset.rules]
+        names["dig_facts"] = [f.name for f in ruleset.facts]
+        names["dig_events"] = [e.name for e in ruleset.events]
+        names["dig_target"] = ["r", "z"]
+    return names
+
+
+def save(run: Run, out_dir, stem: str | None = None) -> dict[str, Path]:
+    """Trajectory files and the plot of one run; returns every path written."""
+    from ..runtime import log, plots
+
+    stem = stem or f"{run.ctx.name}_seed{run.seed}"
+    meta = {"scenario": run.ctx.name, "label": run.ctx.label, "verdict": run.verdict.line(),
+            "ok": run.verdict.ok, "metrics": run.verdict.metrics}
+    paths = log.write_episode(run.episode, out_dir, stem, names=trace_names(run), meta=meta)
+    png = Path(out_dir) / f"{stem}.png"
+    title = f"{run.ctx.name} ({run.ctx.label}): {'PASS' if run.verdict.ok else 'FAIL'}"
+    if run.ctx.planned is not None:
+        plots.plot_dig(run.episode, run.ctx, png, title=title)
+    else:
+        plots.plot_transport(run.episode, run.ctx, png, title=title, d0=TRANSPORT["d0"])
+    paths["png"] = png
+    return paths
+
+
+def cmd_run(args) -> int:
+    run = run_one(args.scenario, args.seed, args.ruleset, args.law, args.gui)
+    paths = save(run, args.out, f"{args.scenario}_seed{args.seed}")
+    print(run.verdict.line())
+    print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    return 0 if run.verdict.ok else 1
+
+
+def campaign(scenarios, seeds, ruleset=None, law="impedance", progress=None):
+    """{scenario: [Verdict per seed]}."""
+    results = {}
+    for name in scenarios:
+        results[name] = []
+        for seed in seeds:
+            run = run_one(name, seed, ruleset, law)
+            results[name].append(run.verdict)
+            if progress:
+                progress(name, seed, run)
+    return results
+
+
+def results_markdown(results, seeds, law: str, seconds: float) -> str:
+    lines = ["# Closed-loop results", "",
+             f"Generated by `digfuzz campaign --seeds {len(seeds)}` (seeds {seeds[0]}..{seeds[-1]}, "
+             f"swing law `{law}`, ruleset `{DEFAULT_RULESET}.fz`), {seconds:.0f} s on this machine.",
+             "Each seed draws the scenario's jitter ranges (docs/sim-api.md); criteria are in",
+             "docs/runtime.md and `digfuzz.runtime.verdicts`.", "",
+             "| scenario | label | passed | success rate | failures (seed: reason) |",
+             "|---|---|---|---|---|"]
+    for name, verdicts in results.items():
+        ok = sum(v.ok for v in verdicts)
+        fails = "; ".join(f"{s}: {v.reason}" for s, v in zip(seeds, verdicts) if not v.ok) or "-"
+        label = verdicts[0].metrics.get("label", "") if verdicts else ""
+        lines.append(f"| {name} | {label or _label(name)} | {ok}/{len(verdicts)} | "
+                     f"{100.0 * ok / max(len(verdicts), 1):.0f} % | {fails} |")
+    return "\n".join(lines) + "\n"
+
+
+def _label(name: str) -> str:
+    from ..sim.scenarios import load_scenario
+
+    return load_scenario(name).label
+
+
+def cmd_campaign(args) -> int:
+    from ..sim.scenarios import list_scenarios
+
+    names = args.scenarios or list_scenarios()
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    start = time.perf_counter()
+
+    def progress(name, seed, run):
+        print(f"  {run.verdict.line()}  [{run.seconds:.1f} s]", flush=True)
+
+    results = campaign(names, seeds, args.ruleset, args.law, progress)
+    text = results_markdown(results, seeds, args.law, time.perf_counter() - start)
+    if args.write:
+        Path(args.write).write_text(text, encoding="utf-8")
+        print(f"wrote {args.write}")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("run", help="run one scenario in closed loop; write trajectory, plot, verdict")
+    p.add_argument("scenario", help="scenario name (digfuzz sim list): S-a ... T-5")
+    p.add_argument("--ruleset", help=f"rule file or shipped name (default {DEFAULT_RULESET})")
+    p.add_argument("--seed", type=int, default=0, help="jitter seed (default 0)")
+    p.add_argument("--law", choices=("impedance", "apf"), default="impedance",
+                   help="swing law: the paper's eq. 3 or the APF baseline")
+    p.add_argument("--gui", action="store_true", help="open the pybullet GUI")
+    p.add_argument("--out", default="out/run", help="output folder (default out/run)")
+    p.set_defaults(func=cmd_run)
+
+    c = subparsers.add_parser("campaign", help="success rate of every scenario over jittered seeds")
+    c.add_argument("--seeds", type=int, default=10, help="seeds per scenario (default 10)")
+    c.add_argument("--first-seed", type=int, default=0)
+    c.add_argument("--scenarios", nargs="*", help="default: all")
+    c.add_argument("--ruleset")
+    c.add_argument("--law", choices=("impedance", "apf"), default="impedance")
+    c.add_argument("--write", metavar="FILE", help="write the markdown table here (e.g. docs/results.md)")
+    c.set_defaults(func=cmd_campaign)

@@ -1,0 +1,211 @@
+"""Scenario success criteria, judged from a recorded episode and the simulator's ground
+truth (which never reached the controller). One function per scenario label; each returns
+a ``Verdict`` with the measured numbers, so a failure says what went wrong.
+
+Criteria (docs/runtime.md):
+- follow (S-a): the dig completes, actual path within 2 cm RMS of the planned one, no
+  avoidance (obstacle fact never >= 0.5, no return).
+- lift_over (S-b): the obstacle is detected, the bucket rises above the plan, passes the
+  rock without cutting into it (tip never more than 2 cm below the rock top while over it)
+  and completes the dig.
+- dig_out (S-c): the rules drive the bucket below the plan, and the rock ends in the bucket
+  or out of the ground.
+- return (S-d): the bucket goes back to the dig start after exactly ``n_tries`` counted tries.
+- transport (T-1..T-4): no contact between machine and obstacle; where the bucket stops at
+  the surface, its true clearance is within dd +- 20 %; the dump point is reached.
+- sensor_faults (T-5): never a contact; the episode ends in a completed cycle or a safe stop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import cycle
+from . import transport as tr
+from .digging import FINISHED, RETURNED, distance_to_path
+
+RMS_LIMIT = 0.02  # m
+OVER_TOL = 0.02  # m
+STOP_TOL = 0.20  # fraction of dd
+DUMP_ANGLE_TOL = 0.05  # rad
+DUMP_Z_TOL = 0.05  # m
+RETURN_TOL = 0.05  # m
+
+
+@dataclass
+class Verdict:
+    scenario: str
+    ok: bool
+    reason: str
+    metrics: dict = field(default_factory=dict)
+
+    def line(self) -> str:
+        nums = ", ".join(f"{k}={_fmt(v)}" for k, v in self.metrics.items())
+        return f"{self.scenario}: {'PASS' if self.ok else 'FAIL'} - {self.reason} ({nums})"
+
+
+def _fmt(v) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v))
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    try:
+        return f"{float(v):.3f}"
+    except (TypeError, ValueError):
+        return str(v)
+
+
+@dataclass(frozen=True)
+class Context:
+    """What a verdict needs besides the episode: plans and ground-truth geometry."""
+
+    name: str
+    label: str
+    planned: np.ndarray | None = None  # (M, 2) dig path waypoints (r, z)
+    rock_box: tuple[float, float, float, float] | None = None  # r_min, r_max, z_min, z_top
+    n_tries: int = 3
+    dig_start: tuple[float, float] | None = None
+    dd: float = 0.15
+    dump_angle: float | None = None
+    dump_z: float | None = None
+    has_obstacle: bool = False
+    obstacle_fact: int = 0  # index of the ruleset's "obstacle" fact in the trace
+
+
+def _series(episode, key, row=0):
+    a = episode.arrays()
+    return a[key][:, row] if key in a else None
+
+
+def _truth(episode, key, row=0):
+    return np.array([t[row][key] for t in episode.truth])
+
+
+def judge(episode, ctx: Context, row: int = 0) -> Verdict:
+    fn = JUDGES[ctx.label]
+    return fn(episode, ctx, row)
+
+
+def _dig_common(episode, ctx, row):
+    a = episode.arrays()
+    phase = a["phase"][:, row]
+    tip = a["tip_rz"][:, row]
+    digging = phase == cycle.DIG
+    mode = a["dig_mode"][:, row]
+    facts = a.get("dig_facts")
+    obstacle = (facts[:, row, ctx.obstacle_fact] if facts is not None and facts.shape[-1]
+                else np.zeros(len(phase)))
+    dz = a["dig_dz"][:, row]
+    return a, phase, tip, digging, mode, obstacle, dz
+
+
+def judge_follow(episode, ctx, row):
+    a, phase, tip, digging, mode, obstacle, dz = _dig_common(episode, ctx, row)
+    dist = distance_to_path(ctx.planned, tip[digging])
+    rms = float(np.sqrt(np.mean(dist**2))) if len(dist) else np.inf
+    finished = bool(np.any(mode == FINISHED))
+    avoided = bool(obstacle.max() >= 0.5 or np.any(mode == RETURNED))
+    ok = finished and rms <= RMS_LIMIT and not avoided
+    reason = ("path followed" if ok else "dig not finished" if not finished
+              else f"RMS {rms * 100:.1f} cm > 2 cm" if rms > RMS_LIMIT else "avoidance event")
+    return Verdict(ctx.name, ok, reason, {"rms_m": rms, "max_dev_m": float(dist.max(initial=0)),
+                                          "obstacle_max": float(obstacle.max()), "finished": finished})
+
+
+def _over_rock(tip, digging, box):
+    r0, r1, _, top = box
+    over = digging & (tip[:, 0] >= r0) & (tip[:, 0] <= r1)
+    return over, (tip[over, 1] - top) if np.any(over) else np.array([np.inf])
+
+
+def judge_lift_over(episode, ctx, row):
+    a, phase, tip, digging, mode, obstacle, dz = _dig_common(episode, ctx, row)
+    finished = bool(np.any(mode == FINISHED)) and not np.any(mode == RETURNED)
+    detected = bool(obstacle.max() >= 0.5)
+    rose = float(dz.max())
+    over, gap = _over_rock(tip, digging, ctx.rock_box)
+    passed = bool(np.any(over)) and float(gap.min()) >= -OVER_TOL
+    ok = finished and detected and rose > 0.01 and passed
+    reason = ("lifted over the rock, dig completed" if ok else "no obstacle detected" if not detected
+              else "did not pass over the rock" if not passed else "dig not completed"
+              if not finished else "bucket did not rise")
+    return Verdict(ctx.name, ok, reason, {"dz_max_m": rose, "gap_over_rock_m": float(gap.min()),
+                                          "obstacle_max": float(obstacle.max()), "finished": finished})
+
+
+def judge_dig_out(episode, ctx, row):
+    a, phase, tip, digging, mode, obstacle, dz = _dig_common(episode, ctx, row)
+    deeper = float(dz.min())
+    rocks = episode.truth[-1][row]["rocks"]
+    rock = rocks[0] if rocks else {}
+    in_bucket = bool(rock.get("in_bucket", False))
+    out = float(np.asarray(rock.get("position", (0, 0, -1)))[2]) > 0.0
+    ok = deeper < -0.01 and (in_bucket or out)
+    reason = ("dug deeper, rock out in the bucket" if ok else "bucket did not go deeper"
+              if deeper >= -0.01 else "rock not in the bucket / still in the ground")
+    return Verdict(ctx.name, ok, reason, {"dz_min_m": deeper, "rock_in_bucket": in_bucket,
+                                          "rock_out": out, "rock_freed": bool(rock.get("freed", False)),
+                                          "obstacle_max": float(obstacle.max())})
+
+
+def judge_return(episode, ctx, row):
+    a, phase, tip, digging, mode, obstacle, dz = _dig_common(episode, ctx, row)
+    returned = bool(np.any(mode == RETURNED))
+    tries = int(a["dig_return_tries"][-1, row]) if "dig_return_tries" in a else -1
+    end = tip[np.argmax(mode == RETURNED)] if returned else tip[-1]
+    err = float(np.linalg.norm(end - np.asarray(ctx.dig_start)))
+    ok = returned and tries == ctx.n_tries and err <= RETURN_TOL
+    reason = ("returned to start after the configured tries" if ok else "no return" if not returned
+              else f"returned after {tries} tries, not {ctx.n_tries}" if tries != ctx.n_tries
+              else f"ended {err * 100:.0f} cm from the start")
+    return Verdict(ctx.name, ok, reason, {"returned": returned, "tries": tries, "start_err_m": err})
+
+
+def _transport_metrics(episode, ctx, row):
+    a = episode.arrays()
+    contacts = int(episode.truth[-1][row]["contact_count"])
+    min_clear = float(episode.truth[-1][row]["min_clearance"])
+    sphase = a["swing_phase"][:, row] if "swing_phase" in a else np.zeros(len(a["t"]), int)
+    phase = a["phase"][:, row]
+    out = phase == cycle.SWING
+    climb = np.flatnonzero(out & (sphase == tr.CLIMB))
+    clearance = _truth(episode, "clearance", row)
+    stop_clear = float(clearance[climb[0]]) if len(climb) else np.nan
+    dump = np.flatnonzero(phase == cycle.DUMP)
+    theta1 = a["theta"][:, row, 0]
+    z = a["tip_rz"][:, row, 1]
+    reached = bool(len(dump)) and abs(theta1[dump[0]] - ctx.dump_angle) <= DUMP_ANGLE_TOL and \
+        z[dump[0]] >= ctx.dump_z - DUMP_Z_TOL
+    stopped = bool(a["stopped"][-1, row])
+    done = bool(phase[-1] == cycle.DONE)
+    raises = int(a["swing_raises"][:, row].max()) if "swing_raises" in a else 0
+    return {"contacts": contacts, "min_clearance_m": min_clear, "stop_clearance_m": stop_clear,
+            "dump_reached": reached, "raises": raises, "done": done, "safe_stop": stopped}
+
+
+def judge_transport(episode, ctx, row):
+    m = _transport_metrics(episode, ctx, row)
+    lo, hi = (1 - STOP_TOL) * ctx.dd, (1 + STOP_TOL) * ctx.dd
+    stop_ok = (not ctx.has_obstacle) or (np.isfinite(m["stop_clearance_m"])
+                                         and lo <= m["stop_clearance_m"] <= hi)
+    ok = m["contacts"] == 0 and stop_ok and m["dump_reached"]
+    reason = ("no contact, stopped at dd, dump reached" if ok else "contact with the obstacle"
+              if m["contacts"] else "stop distance outside dd +- 20 %" if not stop_ok
+              else "dump point not reached")
+    return Verdict(ctx.name, ok, reason, m)
+
+
+def judge_faults(episode, ctx, row):
+    m = _transport_metrics(episode, ctx, row)
+    ok = m["contacts"] == 0 and (m["done"] or m["safe_stop"])
+    reason = ("no contact; " + ("cycle completed" if m["done"] else "safe stop")) if ok else (
+        "contact with the obstacle" if m["contacts"] else "neither completed nor safely stopped")
+    m["faults"] = len(episode.faults)
+    return Verdict(ctx.name, ok, reason, m)
+
+
+JUDGES = {"follow": judge_follow, "lift_over": judge_lift_over, "dig_out": judge_dig_out,
+          "return": judge_return, "free": judge_transport, "board_low": judge_transport,
+          "board_high": judge_transport, "carton": judge_transport, "sensor_faults": judge_faults}
