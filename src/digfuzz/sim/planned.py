@@ -8,7 +8,6 @@ reacts to obstacles, so a rock stalls it and a board gets hit. Used by `run-all`
 from __future__ import annotations
 
 import hashlib
-import math
 from dataclasses import dataclass
 
 import numpy as np
