@@ -72,3 +72,13 @@ def test_transport_faults_are_configured():
 def test_unknown_scenario_is_a_clear_error():
     with pytest.raises(ValueError, match="unknown scenario"):
         load_scenario("S-z")
+
+
+def test_an_unknown_jitter_key_is_rejected(tmp_path, monkeypatch):
+    from digfuzz.sim import scenarios
+
+    text = (scenarios.SCENARIO_DIR / "T-1.toml").read_text(encoding="utf-8")
+    (tmp_path / "X-1.toml").write_text(text.replace('"transport.dump_angle"', '"transport.dump_angel"'))
+    monkeypatch.setattr(scenarios, "SCENARIO_DIR", tmp_path)
+    with pytest.raises(ValueError, match="unknown jitter keys"):
+        scenarios.load_scenario("X-1")

@@ -23,6 +23,11 @@ from .scene import ObstacleSpec
 from .sonar import SonarConfig
 
 SCENARIO_DIR = Path(__file__).with_name("scenarios")
+# every jitter key a scenario file may use (additive offsets unless named *_scale / *_factor)
+JITTER_KEYS = frozenset({
+    "rock.along", "rock.size_scale", "rock.breakout_factor", "soil.cohesion_scale", "soil.gamma_scale",
+    "dig.start_r", "obstacle.angle", "obstacle.radius", "obstacle.height_scale", "transport.dump_angle",
+})
 
 
 @dataclass(frozen=True)
@@ -119,6 +124,9 @@ def load_scenario(name: str, jitter_seed: int | None = None) -> Scenario:
     raw = tomllib.loads(path.read_text(encoding="utf-8"))
     head = raw["scenario"]
     jitter = {k: tuple(v) for k, v in raw.get("jitter", {}).items()}
+    unknown = sorted(set(jitter) - JITTER_KEYS)
+    if unknown:
+        raise ValueError(f"{path.name}: unknown jitter keys {unknown}; known: {sorted(JITTER_KEYS)}")
     j = _sample_jitter(jitter, jitter_seed)
     machine = get_machine(raw.get("machine", "lab"))
     soil = raw.get("soil", "sandy_loam")
