@@ -79,7 +79,7 @@ def _rock(raw: dict, plan: DigPlan, j: dict, tip_force: float) -> RockSpec:
     size = tuple(float(s) * scale for s in raw["size"])
     along = float(raw["along"]) + j.get("rock.along", 0.0)
     near_face_r = plan.start_r - along * plan.length
-    half = size[0] / 2 if raw.get("shape", "box") == "sphere" else size[0] / 2
+    half = size[0] / 2  # radial half-size (sphere: radius)
     top_z = -float(raw["top_depth"])
     half_h = size[0] / 2 if raw.get("shape", "box") == "sphere" else size[2] / 2
     breakout = str(raw["breakout"])
