@@ -159,3 +159,18 @@ def test_truck_body_is_solid_and_the_dump_marker_is_not(tmp_path):
         assert env.info()["contacts"] == ["truck"]
         env.render_png(str(tmp_path / "cam.png"))
         assert (tmp_path / "cam.png").stat().st_size > 5_000
+
+
+def test_two_envs_in_one_process_do_not_interfere():
+    def run(envs):
+        obs = {id(e): [e.reset(seed=3)] for e in envs}
+        for k in range(40):
+            for e in envs:
+                obs[id(e)].append(e.step(Command(joint_velocity=(0.1, 0.2 * (k % 2), -0.1))))
+        return [observation_hash(obs[id(e)]) for e in envs]
+
+    cfg = EnvConfig(soil="loam")
+    with ExcavatorEnv(cfg) as alone:
+        (single,) = run([alone])
+    with ExcavatorEnv(cfg) as a, ExcavatorEnv(cfg) as b:
+        assert run([a, b]) == [single, single]
