@@ -97,3 +97,13 @@ def test_no_soil_means_no_force():
         env.reset(0)
         hold(env, 20, joint_velocity=(0.0, 0.15, 0.0))
         assert np.all(env.info()["soil_force"] == 0.0)
+
+
+def test_digging_outside_the_profile_still_fills_the_bucket():
+    start = (0.9, *ik(2.0, -0.1, -2.05, LAB))  # swung out of the dig corridor
+    with quiet_env(soil="sandy_loam", initial_theta=start) as env:
+        env.reset(0)
+        before = env.world.ground.h.copy()
+        hold(env, 60, joint_velocity=(0.0, 0.2, 0.0))
+        assert env.observation.fill > 0.1
+        assert np.array_equal(env.world.ground.h, before)  # the 1-D profile is the dig plane's only

@@ -111,7 +111,11 @@ class World:
         if not self._soil_active:
             self.soil_force[:] = 0.0
         if self.soil is not None and self._tip_prev is not None and tip[2] < surface:
-            cut = self.ground.cut(self._tip_prev[0], tip[0], tip[2], tip[1], self.bucket.width)
+            if abs(tip[1]) <= self.ground.corridor:
+                cut = self.ground.cut(self._tip_prev[0], tip[0], tip[2], tip[1], self.bucket.width)
+            else:  # outside the profile the ground stays flat: count the swept volume only
+                step = math.hypot(tip[0] - self._tip_prev[0], tip[1] - self._tip_prev[1])
+                cut = self.bucket.width * (surface - tip[2]) * step
             self.fill_volume = min(self.bucket.capacity, self.fill_volume + cut)  # excess spills aside
         elif tip[2] > surface + NEAR_GROUND and self.fill_volume > 0.0:
             self._dump(pitch, tip, 1.0 / self.config.control_hz)
