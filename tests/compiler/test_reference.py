@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import math
+import os
 
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 
 from digfuzz.compiler import reference as ref
@@ -404,9 +405,12 @@ def _has_interior_jump(rs) -> bool:
     return False
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# Each example costs a 10^5-point Python integral: few examples, and no long shrinking.
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+          phases=[Phase.explicit, Phase.reuse, Phase.generate, Phase.target])
 @given(st.data())
 def test_exact_centroid_matches_a_dense_integral(data):
+    """The closed-form centroid against a brute-force 10^5-point midpoint integral."""
     rs = data.draw(rulesets(mamdani_only=True, piecewise_linear_only=True, stateful=False,
                             max_outputs=1, max_inputs=2,
                             operators={"defuzzifier": ["centroid"], "implication": ["min", "product"],
@@ -420,6 +424,7 @@ def test_exact_centroid_matches_a_dense_integral(data):
     assume(not trace["status"][0] & ref.NO_RULE_FIRED)
     mu = ref.output_membership(rs, row, var.name)  # NSUM's scale does not move the centroid
     dense = rd.dense_centroid(mu, var.universe.lo, var.universe.hi)
+    assume(math.isfinite(dense))
     width = var.universe.hi - var.universe.lo
     assert abs(outputs[var.name] - dense) <= 1e-6 * width
 
@@ -433,7 +438,8 @@ def _check():
 
 
 @pytest.mark.skipif(_check() is None, reason="digfuzz.dsl.check not available yet")
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=200 if os.environ.get("CI") else 60, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(rulesets())
 def test_generated_rulesets_check_clean(rs):
     errors = [d for d in _check()(rs) if getattr(d, "severity", "error") == "error"]

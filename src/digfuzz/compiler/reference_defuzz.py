@@ -244,4 +244,4 @@ def dense_centroid(mu: Callable[[float], float], lo: float, hi: float,
         m = mu(y)
         num += y * m
         den += m
-    return num / den
+    return num / den if den > 0.0 else math.nan  # the set is thinner than a grid cell
