@@ -5,6 +5,7 @@
     parse_checked(text, filename)  parse + check; raises SemanticError on any error
     load(path)                     read a .fz file, resolve includes, check; raises DslError
     format_ruleset(ruleset)        canonical text
+    format_source(text, filename)  canonical text of a file, its comments kept
     expand(ruleset)                term sets materialised on every variable
     parse_tree(text, filename)     the lark parse tree (for `digfuzz explain`)
 
@@ -52,3 +53,9 @@ def format_ruleset(ruleset) -> str:
     from .format import format_ruleset as _format
 
     return _format(ruleset)
+
+
+def format_source(text: str, filename: str = "<string>") -> str:
+    from .format import format_source as _format_source
+
+    return _format_source(text, filename)

@@ -1,5 +1,6 @@
 """AST -> canonical text. `parse(format_ruleset(r)) == r` for every valid RuleSet, and
-formatting formatted text changes nothing.
+formatting formatted text changes nothing. `format_source(text)` also keeps the text's
+comments, each beside the item it was written beside (placement: format_comments.py).
 
 Numbers: whole floats print as integers (`0`, `24`), the rest with `repr`, which
 round-trips exactly. Nested `and`/`or` operands are always parenthesised, so the
@@ -10,8 +11,10 @@ from __future__ import annotations
 
 import re
 import unicodedata
+from collections import Counter
 
 from . import ast
+from .format_comments import END, HEADER, OPERATORS, Notes
 from .vocabulary import EVENT_THRESHOLD
 
 LINE_WIDTH = 96
@@ -66,24 +69,77 @@ def term(t: ast.Term) -> str:
     return f"{t.name} = {t.shape}({', '.join(number(p) for p in t.params)})"
 
 
-def term_body(terms: tuple[ast.Term, ...], head: str) -> str:
+# --- comments around items -----------------------------------------------------------------
+
+
+def key(node):
+    """How Notes name an AST node: the start of its span (the span of its parse-tree node)."""
+    return (node.span.line, node.span.col)
+
+
+def leading(notes: Notes, k, indent: str, first: bool) -> list[str]:
+    run = notes.leading.get(k, ())
+    if not run:
+        return []
+    detached = k in notes.detached
+    out = [""] if detached and not first else []
+    for i, c in enumerate(run):
+        if i and c.gap_before:
+            out.append("")
+        out.append(indent + c.text)
+    return out + ([""] if detached else [])
+
+
+def dangling(notes: Notes, k, indent: str, after_items: bool) -> list[str]:
+    out: list[str] = []
+    for i, c in enumerate(notes.dangling.get(k, ())):
+        if c.gap_before and (i or after_items):
+            out.append("")
+        out.append(indent + c.text)
+    return out
+
+
+def annotated(lines: list[str], notes: Notes, k, indent: str = "", first: bool = False):
+    """`lines` of one item with its leading, opening-line and trailing comments."""
+    lines = list(lines)
+    if k in notes.head:
+        lines[0] += "  " + notes.head[k].text
+    if k in notes.trailing:
+        lines[-1] += "  " + notes.trailing[k].text
+    return leading(notes, k, indent, first) + lines
+
+
+def listed(head: str, items, render, notes: Notes, k) -> list[str]:
+    """`head {`, one item a line (indented, with comments), `}`."""
+    lines = [head + " {"]
+    for i, item in enumerate(items):
+        lines += annotated(["  " + render(item)], notes, key(item), "  ", i == 0)
+    return lines + dangling(notes, k, "  ", bool(items)) + ["}"]
+
+
+# --- items ---------------------------------------------------------------------------------
+
+
+def term_body(terms: tuple[ast.Term, ...], head: str, notes: Notes, k) -> list[str]:
     if not terms:
-        return head
+        return [head]
     inline = head + " { " + "  ".join(term(t) for t in terms) + " }"
-    if len(inline) <= LINE_WIDTH:
-        return inline
-    return head + " {\n" + "".join(f"  {term(t)}\n" for t in terms) + "}"
+    if len(inline) <= LINE_WIDTH and not notes.inside(k, [key(t) for t in terms]):
+        return [inline]
+    return listed(head, terms, term, notes, k)
 
 
-def termset(ts: ast.TermSet) -> str:
+def termset(ts: ast.TermSet, notes: Notes) -> list[str]:
     head = f"terms {ts.name}"
     if ts.partition is not None:
         head += " = uniform " + " ".join(ts.partition.labels)
-        return term_body(ts.terms, head)
-    return head + " {" + ("\n" + "".join(f"  {term(t)}\n" for t in ts.terms) if ts.terms else " ") + "}"
+        return term_body(ts.terms, head, notes, key(ts))
+    if not ts.terms:
+        return [head + " { }"]
+    return listed(head, ts.terms, term, notes, key(ts))
 
 
-def variable(var) -> str:
+def variable(var, notes: Notes) -> list[str]:
     kind = "input" if isinstance(var, ast.InputVar) else "output"
     parts = [kind, var.name]
     if var.description is not None:
@@ -100,7 +156,7 @@ def variable(var) -> str:
             parts.append(f"defuzzifier {var.defuzzifier}")
     if var.uses:
         parts.append("uses " + ", ".join(var.uses))
-    return term_body(var.terms, " ".join(parts))
+    return term_body(var.terms, " ".join(parts), notes, key(var))
 
 
 def described(head: str, description: str | None) -> str:
@@ -129,23 +185,80 @@ def rule(r: ast.Rule) -> str:
     return text if r.weight is None else f"{text} with {number(r.weight)}"
 
 
-def block(b: ast.Block) -> str:
-    return f"block {b.name} {{\n" + "".join(f"  {rule(r)}\n" for r in b.rules) + "}"
+def block(b: ast.Block, notes: Notes) -> list[str]:
+    return listed(f"block {b.name}", b.rules, rule, notes, key(b))
 
 
-def operators(settings: tuple[ast.OperatorSetting, ...]) -> str:
-    lines = "".join(f"  {s.key} = {s.value}\n" for s in settings)
-    return "operators {\n" + lines + "}"
+def operators(settings: tuple[ast.OperatorSetting, ...], notes: Notes) -> list[str]:
+    if settings:
+        return annotated(listed("operators", settings, lambda s: f"{s.key} = {s.value}", notes,
+                                OPERATORS), notes, OPERATORS, first=True)
+    # No settings to print, only comments (of empty groups): they stand on their own.
+    found = [*notes.leading.get(OPERATORS, ()), *notes.dangling.get(OPERATORS, ())]
+    found += [n[OPERATORS] for n in (notes.head, notes.trailing) if OPERATORS in n]
+    out: list[str] = []
+    for i, c in enumerate(sorted(found, key=lambda c: c.pos)):
+        out += ([""] if i and c.gap_before else []) + [c.text]
+    return out
 
 
-def format_ruleset(r: ast.RuleSet) -> str:
-    sections = [[described(f"ruleset {r.name}", r.description)]]
-    sections.append([f"include {string(i.path)}" for i in r.includes])
-    sections.append([operators(r.operators)] if r.operators else [])
-    sections.append([termset(ts) for ts in r.termsets])
-    sections.append([variable(v) for v in r.inputs])
-    sections.append([variable(v) for v in r.outputs])
-    sections.append([described(f"fact {f.name}", f.description) for f in r.facts]
-                    + [event(e) for e in r.events] + [counter(c) for c in r.counters])
-    sections.append(["\n\n".join(block(b) for b in r.blocks)] if r.blocks else [])
-    return "\n\n".join("\n".join(s) for s in sections if s) + "\n"
+def section(items, notes: Notes, apart: bool = False) -> list[str]:
+    """(item, render) pairs one after the other (`apart`: a blank line between items)."""
+    lines: list[str] = []
+    for i, (item, render) in enumerate(items):
+        if apart and i:
+            lines.append("")
+        lines += annotated(render(item, notes), notes, key(item), first=apart or i == 0)
+    return lines
+
+
+def of(items, render, one_line: bool = True):
+    return [(item, (lambda x, _: [render(x)]) if one_line else render) for item in items]
+
+
+def fact(f: ast.FactDecl) -> str:
+    return described(f"fact {f.name}", f.description)
+
+
+def include(i: ast.Include) -> str:
+    return f"include {string(i.path)}"
+
+
+def format_ruleset(r: ast.RuleSet, notes: Notes | None = None) -> str:
+    """Canonical text of `r`; with `notes` (see format_source), its comments too."""
+    notes = notes if notes is not None else Notes()
+    header = described(f"ruleset {r.name}", r.description)
+    sections = [
+        annotated([header], notes, HEADER, first=True),
+        section(of(r.includes, include), notes),
+        operators(r.operators, notes),
+        section(of(r.termsets, termset, False), notes),
+        section(of(r.inputs, variable, False), notes),
+        section(of(r.outputs, variable, False), notes),
+        section(of(r.facts, fact) + of(r.events, event) + of(r.counters, counter), notes),
+        section(of(r.blocks, block, False), notes, apart=True),
+    ]
+    text = "\n\n".join("\n".join(s) for s in sections if s) + "\n"
+    tail = dangling(notes, END, "", True)
+    return text + "".join(line + "\n" for line in tail)
+
+
+def format_source(text: str, filename: str = "<string>") -> str:
+    """Canonical text of a ruleset file, with every comment of `text` kept."""
+    from .format_comments import attach
+    from .parser import parse_with_comments
+
+    tree, ruleset, comments = parse_with_comments(text, filename)
+    return format_ruleset(ruleset, attach(tree, comments, text))
+
+
+def lost_in_formatting(text: str, canonical: str, filename: str = "<string>") -> str | None:
+    """What `canonical` fails to keep of `text` (None: nothing): a guard before a rewrite."""
+    from .parser import parse_with_comments
+
+    _, before, old = parse_with_comments(text, filename)
+    _, after, new = parse_with_comments(canonical, filename)
+    if before != after:
+        return "the declarations differ"
+    missing = Counter(c.rstrip() for c in old) - Counter(c.rstrip() for c in new)
+    return f"comment {next(iter(missing))!r} is missing" if missing else None

@@ -6,6 +6,7 @@ The Lark object is built once, on first use, so `import digfuzz.dsl` never loads
 from __future__ import annotations
 
 import re
+from contextvars import ContextVar
 from functools import lru_cache
 
 from ..errors import Diagnostic, DslSyntaxError
@@ -16,6 +17,17 @@ from . import limits
 BIDI_CONTROLS = re.compile("[\u202a-\u202e\u2066-\u2069\u200e\u200f\u061c]")
 
 
+# Where the lexer reports COMMENT tokens while `parse_with_comments` runs; None otherwise.
+_comment_sink: ContextVar[list | None] = ContextVar("comment_sink", default=None)
+
+
+def _on_comment(tok):
+    sink = _comment_sink.get()
+    if sink is not None:
+        sink.append(tok)
+    return tok
+
+
 @lru_cache(maxsize=1)
 def lark_parser():
     from lark import Lark
@@ -23,6 +35,7 @@ def lark_parser():
     return Lark.open(
         "grammar.lark", rel_to=__file__, parser="lalr", strict=True,
         propagate_positions=True, start=["start", "library"], cache=False,
+        lexer_callbacks={"COMMENT": _on_comment},
     )
 
 
@@ -65,11 +78,26 @@ def parse_tree(text: str, filename: str = "<string>", start: str = "start"):
 
 def parse(text: str, filename: str = "<string>", start: str = "start"):
     """Syntax only: text -> RuleSet (names are not resolved; see check.py)."""
+    return tree_to_ruleset(parse_tree(text, filename, start), text, filename)
+
+
+def parse_with_comments(text: str, filename: str = "<string>", start: str = "start"):
+    """(lark tree, RuleSet, COMMENT tokens in source order), from one parse."""
+    sink: list = []
+    reset = _comment_sink.set(sink)
+    try:
+        tree = parse_tree(text, filename, start)
+    finally:
+        _comment_sink.reset(reset)
+    return tree, tree_to_ruleset(tree, text, filename), sink
+
+
+def tree_to_ruleset(tree, text: str, filename: str):
+    """The transformer over a tree of `parse_tree`, with its errors made positioned."""
     from lark.exceptions import VisitError
 
     from .transform import ToAst
 
-    tree = parse_tree(text, filename, start)
     try:
         ruleset = ToAst(filename).transform(tree)
     except VisitError as exc:  # an error raised inside a transformer method
