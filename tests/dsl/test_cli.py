@@ -86,12 +86,11 @@ def test_fmt_prints_canonical_text_and_check_mode(tmp_path, capsys):
     assert [p.name for p in tmp_path.iterdir()] == ["r.fz"]  # no temporary file left
 
 
-def test_fmt_write_refuses_to_drop_comments(tmp_path, capsys):
-    text = GOOD.replace("block b {", "# why\nblock b {")
+def test_fmt_write_keeps_comments(tmp_path, capsys):
+    text = GOOD.replace("block b {", "# why\nblock b {").replace("  rule", "rule     ")
     f = write(tmp_path, text)
-    assert main(["fmt", "--write", str(f)]) == 1
-    assert f.read_text(encoding="utf-8") == text
-    assert "comment" in capsys.readouterr().err
+    assert main(["fmt", "--write", str(f)]) == 0
+    assert f.read_text(encoding="utf-8") == GOOD.replace("block b {", "# why\nblock b {")
 
 
 def test_explain_tree_and_ast(tmp_path, capsys):

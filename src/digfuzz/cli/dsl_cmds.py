@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+import difflib
 import os
-import re
 import sys
 import tempfile
 from pathlib import Path
@@ -58,35 +58,37 @@ def write_atomically(path: Path, text: str) -> None:
         raise
 
 
-def count_comments(text: str) -> int:
-    """Comment tokens in the text: the formatter does not keep comments."""
-    return sum(1 for line in text.splitlines() if "#" in STRING.sub("", line))
-
-
-STRING = re.compile(r'"(?:[^"\\\n]|\\.)*"')
+def short_diff(text: str, canonical: str, name: str, limit: int = 40) -> str:
+    lines = list(difflib.unified_diff(text.splitlines(keepends=True),
+                                      canonical.splitlines(keepends=True),
+                                      f"{name}", f"{name} (canonical)", n=1))
+    shown = "".join(line if line.endswith("\n") else line + "\n" for line in lines[:limit])
+    more = len(lines) - limit
+    return shown + (f"... {more} more diff line(s)\n" if more > 0 else "")
 
 
 def run_fmt(args) -> int:
-    from ..dsl import format_ruleset, parse
+    from ..dsl.format import format_source, lost_in_formatting
     from ..dsl.loader import read_text
 
     path = Path(args.file)
     text = read_text(path)
-    canonical = format_ruleset(parse(text, str(path)))
+    canonical = format_source(text, str(path))
     if args.check:
         if text != canonical:
+            sys.stdout.write(short_diff(text, canonical, str(path)))
             print(f"{path}: not in canonical form (run 'digfuzz fmt --write {path}')",
                   file=sys.stderr)
             return 1
         return 0
     if args.write:
-        comments = count_comments(text)
-        if comments:
-            print(f"{path}: not rewritten: the canonical form would drop its {comments} "
-                  "comment line(s)", file=sys.stderr)
+        if text == canonical:
+            return 0
+        lost = lost_in_formatting(text, canonical, str(path))
+        if lost:  # a formatter bug: never let it cost the file anything
+            print(f"{path}: not rewritten: {lost} after formatting", file=sys.stderr)
             return 1
-        if text != canonical:
-            write_atomically(path, canonical)
+        write_atomically(path, canonical)
         return 0
     sys.stdout.write(canonical)
     return 0
