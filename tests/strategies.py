@@ -80,20 +80,25 @@ def descriptions() -> st.SearchStrategy[str | None]:
     return st.none() | text
 
 
+def _floats(lo: float, hi: float) -> st.SearchStrategy[float]:
+    # No subnormals: XLA on CPU flushes them to zero, a platform detail, not a semantic one.
+    return st.floats(lo, hi, allow_subnormal=False)
+
+
 def _pick(draw, seq):
     """draw(st.sampled_from(seq)) without building a new strategy per call (much faster)."""
     return seq[draw(st.integers(0, len(seq) - 1))]
 
 
 def _unit_fractions() -> st.SearchStrategy[float]:
-    return st.sampled_from(_GRID) | st.floats(0.0, 1.0, allow_nan=False)
+    return st.sampled_from(_GRID) | _floats(0.0, 1.0)
 
 
 def universes() -> st.SearchStrategy[Range]:
     """A few shared universes (so term sets with explicit terms can be shared) and some arbitrary ones."""
     common = st.sampled_from(((0.0, 1.0), (-1.0, 1.0), (0.0, 10.0), (-5.0, 20.0), (0.0, 100.0)))
-    lo = st.integers(-50, 50).map(float) | st.floats(-100.0, 100.0)
-    width = st.sampled_from((1.0, 2.0, 4.0, 10.0, 50.0)) | st.floats(0.5, 200.0)
+    lo = st.integers(-50, 50).map(float) | _floats(-100.0, 100.0)
+    width = st.sampled_from((1.0, 2.0, 4.0, 10.0, 50.0)) | _floats(0.5, 200.0)
     arbitrary = st.tuples(lo, width).map(lambda t: (t[0], t[0] + t[1]))
     return (common | arbitrary).map(lambda t: Range(t[0], t[1]))
 
@@ -130,7 +135,7 @@ def membership_terms(draw, name: str, u: Range, shape: str) -> Term:
     elif shape == "points":
         n = draw(st.integers(2, 5))
         xs = draw(_sorted_points(u, n, strict=True))
-        ys = draw(st.lists(st.sampled_from((0.0, 0.25, 0.5, 1.0)) | st.floats(0.0, 1.0),
+        ys = draw(st.lists(st.sampled_from((0.0, 0.25, 0.5, 1.0)) | _floats(0.0, 1.0),
                            min_size=n, max_size=n))
         if max(ys) == 0.0:
             ys[draw(st.integers(0, n - 1))] = 1.0  # a term that is never true is a checker warning
@@ -138,12 +143,12 @@ def membership_terms(draw, name: str, u: Range, shape: str) -> Term:
     elif shape == "singleton":
         p = [_at(u, draw(_unit_fractions()))]
     elif shape == "gaussian":
-        p = [_at(u, draw(_unit_fractions())), span * draw(st.floats(0.02, 0.5))]
+        p = [_at(u, draw(_unit_fractions())), span * draw(_floats(0.02, 0.5))]
     elif shape == "bell":
-        p = [span * draw(st.floats(0.02, 0.5)), draw(st.sampled_from((0.5, 1.0, 2.0, 3.0))),
+        p = [span * draw(_floats(0.02, 0.5)), draw(st.sampled_from((0.5, 1.0, 2.0, 3.0))),
              _at(u, draw(_unit_fractions()))]
     elif shape == "sigmoid":
-        slope = draw(st.floats(0.5, 20.0)) / span * draw(st.sampled_from((-1.0, 1.0)))
+        slope = draw(_floats(0.5, 20.0)) / span * draw(st.sampled_from((-1.0, 1.0)))
         p = [slope, _at(u, draw(_unit_fractions()))]
     elif shape == "pi_shape":
         p = draw(_sorted_points(u, 4))
@@ -164,13 +169,13 @@ def sugeno_terms(draw, name: str, u: Range, input_universes: Sequence[Range]) ->
     share = (u.hi - u.lo) / max(n, 1)
     coefs = []
     for iu in input_universes:
-        s = draw(st.sampled_from((0.0, 0.5, -0.5, 1.0, -1.0)) | st.floats(-1.0, 1.0))
+        s = draw(st.sampled_from((0.0, 0.5, -0.5, 1.0, -1.0)) | _floats(-1.0, 1.0))
         coefs.append(s * share / (iu.hi - iu.lo))
     # The extremes of c0 + sum(c_i x_i) over the box, then a c0 that keeps them in u.
     lo_sum = sum(min(c * iu.lo, c * iu.hi) for c, iu in zip(coefs, input_universes))
     hi_sum = sum(max(c * iu.lo, c * iu.hi) for c, iu in zip(coefs, input_universes))
     slack = (u.hi - u.lo) - (hi_sum - lo_sum)
-    c0 = u.lo - lo_sum + max(slack, 0.0) * draw(st.floats(0.05, 0.95))
+    c0 = u.lo - lo_sum + max(slack, 0.0) * draw(_floats(0.05, 0.95))
     return Term(name, "linear", (c0, *coefs))
 
 
@@ -238,8 +243,8 @@ def _var_common(draw, u: Range):
     scale = None
     unit = None
     if draw(st.booleans()):
-        s0 = draw(st.integers(-1000, 1000).map(float) | st.floats(-1e4, 1e4))
-        s1 = s0 + draw(st.sampled_from((1.0, 10.0, 100.0)) | st.floats(0.01, 1e4)) * draw(
+        s0 = draw(st.integers(-1000, 1000).map(float) | _floats(-1e4, 1e4))
+        s1 = s0 + draw(st.sampled_from((1.0, 10.0, 100.0)) | _floats(0.01, 1e4)) * draw(
             st.sampled_from((1.0, -1.0)))
         if s1 != s0:
             scale = Range(s0, s1)
@@ -247,7 +252,7 @@ def _var_common(draw, u: Range):
     return draw(descriptions()), scale, unit
 
 
-_NUMBER = st.floats(0.0, 1.0) | st.sampled_from(_GRID)
+_NUMBER = _floats(0.0, 1.0) | st.sampled_from(_GRID)
 
 
 @st.composite
@@ -471,7 +476,7 @@ def rulesets(
         sugeno_inputs = [v.universe for v in ctx.inputs] if kind == "sugeno" else None
         uses, terms, tnames = draw(_variable_terms(u, tsets, out_shapes, 1, sugeno_inputs))
         desc, scale, unit = draw(_var_common(u))
-        defaults = [st.floats(0.0, 1.0).map(lambda f, u=u: _at(u, f))]
+        defaults = [_floats(0.0, 1.0).map(lambda f, u=u: _at(u, f))]
         if stateful:
             defaults.append(st.just(HOLD))
         default = draw(st.one_of(defaults))
@@ -499,7 +504,7 @@ def rulesets(
     fact_decls = [FactDecl(nm, draw(descriptions())) for nm in next_names(n_fact)]
     for k, f in enumerate(fact_decls):
         ctx.fact_layer[f.name] = draw(st.integers(1, k + 1))
-    event_decls = [EventDecl(nm, draw(st.sampled_from((0.5, 0.25, 1.0)) | st.floats(0.05, 1.0)),
+    event_decls = [EventDecl(nm, draw(st.sampled_from((0.5, 0.25, 1.0)) | _floats(0.05, 1.0)),
                              draw(descriptions())) for nm in next_names(n_event)]
     ctx.events = [e.name for e in event_decls]
     counter_names = next_names(n_counter)
@@ -515,7 +520,7 @@ def rulesets(
         r = _pick(draw, labelled)
         ref = r.number if r.number is not None and (r.name is None or draw(st.booleans())) else r.name
         reset = draw(st.none() | _exprs(ctx, 99, True, 1))
-        counters.append(CounterDecl(nm, ref, draw(st.sampled_from((0.5, 0.3, 0.9)) | st.floats(0.05, 1.0)),
+        counters.append(CounterDecl(nm, ref, draw(st.sampled_from((0.5, 0.3, 0.9)) | _floats(0.05, 1.0)),
                                     reset))
 
     block_names = next_names(3)
@@ -554,10 +559,10 @@ def input_values(var: InputVar, termsets: Mapping[str, TermSet] | None = None,
     u = var.universe
     width = u.hi - u.lo
     choices = [
-        st.floats(u.lo, u.hi),
-        st.floats(u.lo, u.hi),
+        _floats(u.lo, u.hi),
+        _floats(u.lo, u.hi),
         st.sampled_from((u.lo, u.hi, 0.5 * (u.lo + u.hi))),
-        st.floats(u.lo - 2 * width, u.lo) | st.floats(u.hi, u.hi + 2 * width),
+        _floats(u.lo - 2 * width, u.lo) | _floats(u.hi, u.hi + 2 * width),
     ]
     bps = _breakpoints(var, termsets or {})
     if bps:

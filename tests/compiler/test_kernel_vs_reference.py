@@ -1,0 +1,156 @@
+"""Differential tests: the JAX kernel against the plain-Python reference interpreter.
+
+Compiling a kernel costs seconds, so the rulesets come from a fixed pool, drawn once
+from ``tests.strategies`` with a derandomised hypothesis run, and each kernel is
+compiled once; hypothesis then draws (pool ruleset, batch of input rows) examples,
+200 per property when CI is set. float64 must agree within 1e-9, float32 within
+1e-5, both relative to the output's range.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import strategies as st
+
+from digfuzz.compiler import reference as ref
+from tests.strategies import input_rows, rows_to_array, rulesets
+
+compiler = pytest.importorskip("digfuzz.compiler")
+EXAMPLES = 200 if os.environ.get("CI") else 30
+ROWS = 20
+
+# (strategy options, how many rulesets): the pool mixes what the kernel does differently.
+POOL_SPEC = [
+    ({}, 3),
+    ({"mamdani_only": True, "piecewise_linear_only": True, "stateful": False}, 3),
+    ({"mamdani_only": True, "stateful": False}, 2),
+    ({"sugeno_only": True}, 2),
+    ({"min_rules": 3, "max_depth": 3}, 2),
+]
+
+
+def _draw_pool(options: dict, n: int) -> list:
+    found: list = []
+
+    @settings(max_examples=n, derandomize=True, database=None, deadline=None,
+              phases=[Phase.generate], suppress_health_check=list(HealthCheck))
+    @given(rulesets(**options))
+    def collect(rs):
+        found.append(rs)
+
+    collect()
+    return found[:n]
+
+
+POOL = [rs for options, n in POOL_SPEC for rs in _draw_pool(options, n)]
+STATEFUL_POOL = [k for k, rs in enumerate(POOL) if rs.counters or any(
+    o.default == "hold" for o in rs.outputs)]
+
+
+@functools.lru_cache(maxsize=None)
+def kernel(index: int, dtype: str):
+    return compiler.compile_ruleset(POOL[index], dtype=dtype)
+
+
+def examples(indices, n_rows=ROWS, nonfinite=True):
+    return st.sampled_from(indices).flatmap(
+        lambda i: st.tuples(st.just(i), input_rows(POOL[i], n_rows, allow_nonfinite=nonfinite)))
+
+
+def _widths(rs):
+    return {v.name: v.universe.hi - v.universe.lo for v in rs.outputs}
+
+
+def _close(a: float, b: float, tol: float) -> bool:
+    return math.isfinite(a) and abs(a - b) <= tol
+
+
+def compare_tick(rs, k_out, k_trace, rows, ref_results, rel: float, full_trace: bool) -> list[str]:
+    """Every disagreement, as a readable line (empty when they agree)."""
+    bad = []
+    widths = _widths(rs)
+    for j, (row, (_, r_out, r_trace)) in enumerate(zip(rows, ref_results)):
+        for name, width in widths.items():
+            kv = float(np.asarray(k_out[name])[j])
+            if not _close(kv, r_out[name], rel * width):
+                bad.append(f"row {j} {row}: output {name} kernel {kv!r} reference {r_out[name]!r} "
+                           f"(status ref {r_trace['status']})")
+        if not full_trace:
+            continue
+        for key in ("rules", "facts"):
+            kv = np.asarray(k_trace[key])[j].tolist()
+            if any(not _close(float(a), b, rel) for a, b in zip(kv, r_trace[key])):
+                bad.append(f"row {j} {row}: {key} kernel {kv} reference {r_trace[key]}")
+        for key in ("events", "counters", "status"):
+            kv = [type(b)(a) for a, b in zip(np.asarray(k_trace[key])[j].tolist(), r_trace[key])]
+            if kv != list(r_trace[key]):
+                bad.append(f"row {j} {row}: {key} kernel {kv} reference {r_trace[key]}")
+    return bad
+
+
+def _fail(index, bad):
+    pytest.fail(f"pool ruleset {index} ({POOL[index].name}): {len(bad)} disagreements\n"
+                + "\n".join(bad[:8]) + f"\nruleset: {POOL[index]!r}")
+
+
+_SETTINGS = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck))
+
+
+@_SETTINGS
+@given(examples(range(len(POOL))))
+def test_float64_single_step_matches_reference(example):
+    index, rows = example
+    rs, k = POOL[index], kernel(index, "float64")
+    state, out, trace = k.step(k.init_state(len(rows)), rows_to_array(rs, rows))
+    results = [ref.evaluate(rs, row) for row in rows]
+    bad = compare_tick(rs, out, trace, rows, results, 1e-9, full_trace=True)
+    if bad:
+        _fail(index, bad)
+
+
+@_SETTINGS
+@given(examples(range(len(POOL))))
+def test_float32_single_step_matches_reference(example):
+    index, rows = example
+    rs, k = POOL[index], kernel(index, "float32")
+    x = rows_to_array(rs, rows).astype(np.float32)
+    # The reference sees the same float32-rounded inputs: only the arithmetic differs.
+    rows32 = [{v.name: float(x[j, c]) for c, v in enumerate(rs.inputs)} for j in range(len(rows))]
+    _, out, trace = k.step(k.init_state(len(rows)), x)
+    results = [ref.evaluate(rs, row) for row in rows32]
+    bad = compare_tick(rs, out, trace, rows32, results, 1e-5, full_trace=False)
+    if bad:
+        _fail(index, bad)
+
+
+@pytest.mark.skipif(not STATEFUL_POOL, reason="no stateful ruleset in the pool")
+@settings(max_examples=max(EXAMPLES // 4, 10), deadline=None, suppress_health_check=list(HealthCheck))
+@given(st.sampled_from(STATEFUL_POOL or [0]).flatmap(lambda i: st.tuples(
+    st.just(i), st.lists(input_rows(POOL[i], 8, allow_nonfinite=True), min_size=3, max_size=6))))
+def test_float64_tick_sequences_match_reference(example):
+    """Counters, previous-tick reads and hold carried over several ticks, row by row."""
+    index, ticks = example
+    rs, k = POOL[index], kernel(index, "float64")
+    k_state = k.init_state(len(ticks[0]))
+    r_states = [None] * len(ticks[0])
+    for t, rows in enumerate(ticks):
+        k_state, out, trace = k.step(k_state, rows_to_array(rs, rows))
+        results = [ref.evaluate(rs, row, s) for row, s in zip(rows, r_states)]
+        r_states = [r[0] for r in results]
+        bad = compare_tick(rs, out, trace, rows, results, 1e-9, full_trace=True)
+        held = [o.default == "hold" for o in rs.outputs]  # only these outputs read it
+        for j, s in enumerate(r_states):
+            for key in ("counts", "hold"):
+                kv = np.asarray(k_state[key])[j].tolist()
+                pairs = [(a, b) for m, a, b in zip(held if key == "hold" else [True] * len(kv), kv,
+                                                   s[key]) if m]
+                if any(not _close(float(a), b, 1e-9 * max(1.0, abs(b))) for a, b in pairs):
+                    bad.append(f"row {j}: state {key} kernel {kv} reference {s[key]}")
+        if bad:
+            _fail(index, [f"tick {t}: {b}" for b in bad])
