@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from digfuzz.compiler import exact, kernel_core
-from digfuzz.compiler.lower import exact_tables, overlapping_pairs
+from digfuzz.compiler.lower import cell_layout, exact_tables, overlapping_pairs
 from digfuzz.dsl import ast as A
 
 LO, HI = -1.0, 1.0
@@ -31,6 +31,20 @@ def random_terms(rng, n):
             xs = np.sort(rng.uniform(LO, HI, 4)) + [0, 0.01, 0.02, 0.03]
             p = np.ravel(np.column_stack([xs, rng.uniform(0, 1, 4)]))
         terms.append(A.Term(f"t{i}", kind, tuple(float(v) for v in p)))
+    return terms
+
+
+def chained_terms(rng, n):
+    """Irregular terms where at most three overlap: each spans a few consecutive random
+    breakpoints, shoulders at both ends (the shape of a hand-made partition)."""
+    pts = np.sort(rng.uniform(LO + 0.05, HI - 0.05, n + 3))
+    terms = [A.Term("t0", "left_shoulder", (float(pts[0]), float(pts[2])))]
+    for i in range(1, n - 1):
+        a, b, c, d = pts[i:i + 4] if i % 2 else (pts[i], pts[i + 1], pts[i + 1], pts[i + 2])
+        shape = "trapezoid" if i % 2 else "triangle"
+        params = (a, b, c, d) if shape == "trapezoid" else (a, b, d)
+        terms.append(A.Term(f"t{i}", shape, tuple(float(v) for v in params)))
+    terms.append(A.Term(f"t{n - 1}", "right_shoulder", (float(pts[-3]), float(pts[-1]))))
     return terms
 
 
@@ -79,7 +93,7 @@ def test_closed_form_matches_dense_integration(aggregation, implication):
 
     @jax.jit
     def run(alpha):
-        piece_term, strength = kernel_core.exact_pieces(out, alpha, aggregation, implication)
+        piece_term, strength = kernel_core.exact_pieces(out, alpha.T, aggregation, implication)
         iv = exact.intervals(tuple(np.asarray(t) for t in tables), piece_term, strength, spec,
                              np.float64(LO), np.float64(HI))
         return {m: exact.defuzzify(iv, m, LO, HI)[0] for m in ("centroid", "bisector")}
@@ -110,3 +124,34 @@ def test_a_crossing_of_two_clipped_terms_is_exact():
     area = float(np.sum(iv["area"]))
     assert area == pytest.approx(mu.sum() * 2e-6, abs=1e-9)
     assert float(np.sum(iv["moment"])) / area == pytest.approx((mu * y).sum() / mu.sum(), abs=1e-9)
+
+
+@pytest.mark.parametrize("implication", ["min", "product"])
+def test_cell_fast_path_matches_dense_integration(implication):
+    """Max aggregation runs per cell between breakpoints; it must agree with the dense sum."""
+    rng = np.random.default_rng(7 if implication == "min" else 8)
+    terms = chained_terms(rng, 5)
+    tables = exact_tables(terms)
+    spec = {"implication": implication, "cells": cell_layout(*tables, LO, HI)}
+    assert len(spec["cells"]["terms"][0]) <= 3
+    n_rows = 32
+    beta = rng.uniform(0, 1, (len(terms), n_rows)) * (rng.uniform(size=(len(terms), n_rows)) < 0.8)
+    tab = tuple(np.asarray(t) for t in tables)
+
+    @jax.jit
+    def run(beta):
+        return {m: exact.cell_defuzzify(tab, beta, spec, np.float64(LO), np.float64(HI), m)[0]
+                for m in ("centroid", "bisector")}
+
+    got = run(beta)
+    y = LO + (np.arange(DENSE) + 0.5) * (HI - LO) / DENSE
+    mu = dense_mu(tables, y)
+    checked = 0
+    for row in range(n_rows):
+        mu_y = dense_set(mu, range(len(terms)), beta[:, row], implication, "max")
+        if mu_y.sum() == 0:
+            continue
+        checked += 1
+        for method in ("centroid", "bisector"):
+            assert abs(float(got[method][row]) - dense_defuzz(mu_y, y, method)) <= 1e-6
+    assert checked > n_rows // 2

@@ -13,7 +13,9 @@ the values left of x0 and right of x_{K-1}.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
+import numpy as np
 
 _GAUSS = 0.5 / 3**0.5  # Gauss-Legendre nodes at mid +- len/(2 sqrt 3)
 
@@ -113,7 +115,8 @@ def _cross_one(points, value_at):
 
 
 def intervals(terms, piece_term, strength, spec, lo, hi):
-    """The set as linear intervals: dict of (N, C-1) arrays x0, x1, area, moment, vl, vr."""
+    """The set as linear intervals: dict of (C-1, N) arrays x0, x1, area, moment, vl, vr.
+    strength is (N, P), batch first (this general path sorts per row)."""
     implication, how = spec["implication"], spec["combine"]
     n = strength.shape[0]
     dtype = strength.dtype
@@ -134,12 +137,19 @@ def intervals(terms, piece_term, strength, spec, lo, hi):
         points = _tidy(jnp.concatenate([points, _cross_one(points, raw)], axis=1), lo, hi)
     x0, x1, length, g = _gauss(points)
     vals = combine(piece_values(g.reshape(n, -1), terms, piece_term, strength, implication), how)
-    vals = vals.reshape(g.shape)
+    vals = jnp.moveaxis(vals.reshape(g.shape), -1, 0)  # -> batch last, like cell_intervals
+    return summarize(x0.T, x1.T, length.T, jnp.moveaxis(g, -1, 0).transpose(0, 2, 1),
+                     vals.transpose(0, 2, 1))
+
+
+def summarize(x0, x1, length, g, vals):
+    """Per interval: area, moment and end values from the two Gauss values of a line.
+    x0, x1, length (I, N); g, vals (2, I, N)."""
     live = length > 0
-    area = jnp.where(live, length * (vals[..., 0] + vals[..., 1]) / 2, 0)
-    moment = jnp.where(live, length * (g[..., 0] * vals[..., 0] + g[..., 1] * vals[..., 1]) / 2, 0)
-    slope = (vals[..., 1] - vals[..., 0]) / _safe(g[..., 1] - g[..., 0])
-    mean = (vals[..., 0] + vals[..., 1]) / 2
+    area = jnp.where(live, length * (vals[0] + vals[1]) / 2, 0)
+    moment = jnp.where(live, length * (g[0] * vals[0] + g[1] * vals[1]) / 2, 0)
+    slope = (vals[1] - vals[0]) / _safe(g[1] - g[0])
+    mean = (vals[0] + vals[1]) / 2
     vl = jnp.where(live, mean - slope * length / 2, 0)
     vr = jnp.where(live, mean + slope * length / 2, 0)
     return {"x0": x0, "x1": x1, "len": length, "area": area, "moment": moment,
@@ -188,16 +198,16 @@ def _maxima(iv, lo, hi):
 
 
 def defuzzify(iv, method, lo, hi):
-    """(value, fires) of the set described by its intervals."""
-    total = jnp.sum(iv["area"], axis=-1)
+    """(value, fires) of the set described by its intervals, batch last: (I, N) arrays."""
+    total = jnp.sum(iv["area"], axis=0)
     fires = total > 0
     safe_total = jnp.where(fires, total, 1)
     if method == "centroid":
-        value = jnp.sum(iv["moment"], axis=-1) / safe_total
+        value = jnp.sum(iv["moment"], axis=0) / safe_total
     elif method == "bisector":
-        value = _bisector(iv, safe_total)
+        value = _bisector({k: v.T for k, v in iv.items()}, safe_total)
     else:
-        _, mom, som, lom = _maxima(iv, lo, hi)
+        _, mom, som, lom = _maxima({k: v.T for k, v in iv.items()}, lo, hi)
         value = {"mean_of_maximum": mom, "smallest_of_maximum": som,
                  "largest_of_maximum": lom}[method]
     value = jnp.where(fires, jnp.clip(value, lo, hi), (lo + hi) / 2)
@@ -209,7 +219,143 @@ def sampled_set(grid, terms, piece_term, strength, spec, iv):
     vals = combine(piece_values(grid, terms, piece_term, strength, spec["implication"]),
                    spec["combine"])
     if spec["aggregation"] == "normalized_sum":
-        sup = jnp.maximum(jnp.max(iv["vl"], axis=-1), jnp.max(iv["vr"], axis=-1))
+        sup = jnp.maximum(jnp.max(iv["vl"], axis=0), jnp.max(iv["vr"], axis=0))
         vals = vals / jnp.maximum(1, sup)[:, None]
     return vals
 
+
+
+# --- the fast path for max aggregation: cells between consecutive breakpoints ---------------
+#
+# Between two consecutive breakpoints of all terms, every term is one straight line, so
+# a cell only needs its few active terms' clip points and pairwise crossings, sorted by a
+# small sorting network, instead of one sort over every candidate of the universe. The cell
+# layout (which breakpoints bound a cell, which term segment is active in it) is static;
+# the numbers are gathered from the parameter tables in-graph.
+
+
+def line_table(terms):
+    """Slope and intercept of every term's lines, (T*(K+1) + 1,): per term the left outer
+    constant, its K-1 segments, the right outer constant; a final all-zero line pads cells."""
+    xs, ys, yl, yr = terms
+    width = xs[:, 1:] - xs[:, :-1]
+    slope = jnp.where(width > 0, (ys[:, 1:] - ys[:, :-1]) / _safe(width), 0)
+    icpt = ys[:, :-1] - slope * xs[:, :-1]
+    zero = jnp.zeros_like(yl)[:, None]
+    slope = jnp.concatenate([zero, slope, zero], axis=1).reshape(-1)
+    icpt = jnp.concatenate([yl[:, None], icpt, yr[:, None]], axis=1).reshape(-1)
+    pad = jnp.zeros_like(slope[:1])
+    return jnp.concatenate([slope, pad]), jnp.concatenate([icpt, pad])
+
+
+def _network_sort(cols):
+    """Odd-even transposition sort of a short list of same-shape arrays, elementwise (so the
+    whole sort fuses into one loop over the batch)."""
+    cols = list(cols)
+    n = len(cols)
+    for r in range(n):
+        for i in range(r % 2, n - 1, 2):
+            a, b = cols[i], cols[i + 1]
+            cols[i], cols[i + 1] = jnp.minimum(a, b), jnp.maximum(a, b)
+    return cols
+
+
+def _cell_candidates(beta, s, c, lo, hi, implication):
+    """Candidate points of every cell: list of (n_cells, N) arrays. beta (cells, A, N);
+    s, c, lo, hi per cell (cells, A) / (cells,), broadcast over the batch."""
+    n_slots = s.shape[1]
+    s, c = s[:, :, None], c[:, :, None]
+    lo, hi = lo[:, None], hi[:, None]
+    shape = (beta.shape[0], beta.shape[2])
+    cands = [jnp.broadcast_to(lo, shape), jnp.broadcast_to(hi, shape)]
+    if implication == "min":
+        for a in range(n_slots):
+            x = (beta[:, a] - c[:, a]) / _safe(s[:, a])
+            cands.append(jnp.where(s[:, a] != 0, x, jnp.nan))
+    for a in range(n_slots):
+        for b in range(a + 1, n_slots):
+            if implication == "min":
+                den = s[:, a] - s[:, b]
+                cross = jnp.where(den != 0, (c[:, b] - c[:, a]) / _safe(den), jnp.nan)
+                cands.append(jnp.broadcast_to(cross, shape))
+                for p, q in ((a, b), (b, a)):  # the plateau of p against the line of q
+                    x = (beta[:, p] - c[:, q]) / _safe(s[:, q])
+                    cands.append(jnp.where(s[:, q] != 0, x, jnp.nan))
+            else:
+                den = beta[:, a] * s[:, a] - beta[:, b] * s[:, b]
+                num = beta[:, b] * c[:, b] - beta[:, a] * c[:, a]
+                cands.append(jnp.where(den != 0, num / _safe(den), jnp.nan))
+    return [jnp.clip(jnp.where(jnp.isfinite(x), x, lo), lo, hi) for x in cands]
+
+
+def _cell_pieces(terms, beta, spec, lo, hi):
+    """Sorted candidate points per cell (list of (cells, N)) and the set's value at y."""
+    cells = spec["cells"]
+    implication = spec["implication"]
+    bounds = jnp.clip(jnp.concatenate([jnp.stack([lo, hi]), terms[0].reshape(-1)]), lo, hi)
+    cell_lo = bounds[np.asarray(cells["lo"], dtype=np.int32)]
+    cell_hi = bounds[np.asarray(cells["hi"], dtype=np.int32)]
+    slope, icpt = line_table(terms)
+    lines = np.asarray(cells["lines"], dtype=np.int32)  # (n_cells, A), into line_table
+    s, c = slope[lines], icpt[lines]
+    padded = jnp.concatenate([beta, jnp.zeros_like(beta[:1])], axis=0)
+    b = padded[np.asarray(cells["terms"], dtype=np.int32)]  # (n_cells, A, N)
+    cols = _network_sort(_cell_candidates(b, s, c, cell_lo, cell_hi, implication))
+    # Materialise the sorted points once: otherwise XLA re-derives the whole sort inside
+    # every fusion that reads a point (measured: ~6x slower on CPU).
+    cols, b = jax.lax.optimization_barrier((cols, b))
+
+    def value(y):  # y (cells, N): max over the active pieces, each clipped or scaled
+        out = None
+        for a in range(s.shape[1]):
+            line = s[:, a, None] * y + c[:, a, None]
+            piece = jnp.minimum(b[:, a], line) if implication == "min" else b[:, a] * line
+            out = piece if out is None else jnp.maximum(out, piece)
+        return jnp.maximum(out, 0)
+
+    return cols, value
+
+
+def _sub_intervals(cols, value):
+    """Per sub-interval of every cell: x0, x1, length, Gauss nodes and values."""
+    for x0, x1 in zip(cols[:-1], cols[1:]):
+        length = x1 - x0
+        mid = (x0 + x1) / 2
+        g0, g1 = mid - _GAUSS * length, mid + _GAUSS * length
+        yield x0, x1, length, (g0, g1), (value(g0), value(g1))
+
+
+def cell_centroid_sums(terms, beta, spec, lo, hi):
+    """(area, moment) of the set, (N,) each, accumulated elementwise (centroid fast path)."""
+    cols, value = _cell_pieces(terms, beta, spec, lo, hi)
+    area = moment = 0
+    for _, _, length, (g0, g1), (v0, v1) in _sub_intervals(cols, value):
+        area = area + length * (v0 + v1) / 2
+        moment = moment + length * (g0 * v0 + g1 * v1) / 2
+    return jnp.sum(area, axis=0), jnp.sum(moment, axis=0)
+
+
+def cell_intervals(terms, beta, spec, lo, hi):
+    """Like `intervals` for max aggregation, from the static cell layout in spec["cells"].
+    beta (T, N): each term's strength, batch last; returns (I, N) arrays in order."""
+    cols, value = _cell_pieces(terms, beta, spec, lo, hi)
+    parts = list(_sub_intervals(cols, value))
+    n = beta.shape[1]
+
+    def in_order(items):  # (cells, C-1, N) -> (I, N): cells in order, then sub-intervals
+        return jnp.stack(items, axis=1).reshape(-1, n)
+
+    x0, x1, length = (in_order([p[k] for p in parts]) for k in range(3))
+    g = jnp.stack([in_order([p[3][k] for p in parts]) for k in range(2)])
+    vals = jnp.stack([in_order([p[4][k] for p in parts]) for k in range(2)])
+    return summarize(x0, x1, length, g, vals)
+
+
+def cell_defuzzify(terms, beta, spec, lo, hi, method):
+    """(value, fires) on the fast path; the centroid never materialises the intervals."""
+    if method != "centroid":
+        return defuzzify(cell_intervals(terms, beta, spec, lo, hi), method, lo, hi)
+    area, moment = cell_centroid_sums(terms, beta, spec, lo, hi)
+    fires = area > 0
+    value = jnp.where(fires, jnp.clip(moment / jnp.where(fires, area, 1), lo, hi), (lo + hi) / 2)
+    return value, fires

@@ -16,7 +16,8 @@ static layout:
   counters      [[rule id, reset expr id or -1], ...]
   outputs       [{"kind": exact|grid|sugeno, "defuzzifier", "hold", "resolution",
                   "n_terms", "conclusions": [[rule, term]...], "combine", "pairs",
-                  "outer", "groups": [[shape, [term ids]]...]}]
+                  "outer", "groups": [[shape, [term ids]]...],
+                  "cells" (exact max outputs): {"lo", "hi": bound sources, "terms", "lines"}}]
 params: in_lo, in_hi, in_p{g}, weights, event_thr, counter_thr, out_lo, out_hi,
   out_default, o{i}_x/_y/_yl/_yr (exact), o{i}_g{g} (grid), o{i}_coef (sugeno).
 """
@@ -165,6 +166,15 @@ def _output_problems(o, out, params, n_rules, n_inputs):
         ys = params.get(f"o{o}_y")
         if ys is not None and (np.any(ys < 0) or np.any(ys > 1)):
             yield f"{where}: membership values outside [0, 1]"
+        cells = out.get("cells")
+        if cells is not None:
+            n_bounds = 2 + (xs.size if xs is not None else 0)
+            k = xs.shape[1] if xs is not None else 0
+            if any(not 0 <= i < n_bounds for i in cells["lo"] + cells["hi"]):
+                yield f"{where}: cell bound index out of range"
+            if any(not 0 <= t <= n_t for row in cells["terms"] for t in row) or any(
+                    not 0 <= i <= n_t * (k + 1) for row in cells["lines"] for i in row):
+                yield f"{where}: cell term or line index out of range"
         for a, b in out["pairs"]:
             if not (0 <= a < n_t and 0 <= b < n_t and a != b):
                 yield f"{where}: crossing pair ({a}, {b}) out of range"

@@ -12,11 +12,13 @@ argument means new numbers never retrace.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .defuzz import grid_defuzzify, midpoint_grid, sugeno  # core-import
-from .exact import defuzzify, intervals, sampled_set  # core-import
+from .exact import (cell_defuzzify, cell_intervals, defuzzify, intervals,  # core-import
+                    sampled_set)  # core-import
 from .membership import SHAPE_FUNCTIONS, apply_hedges  # core-import
 from .norms import IMPLICATIONS, S_NORMS, T_NORMS, fold, fold_axis  # core-import
 
@@ -34,7 +36,7 @@ def initial_state(static, batch, params, dtype):
     }
 
 
-# --- inputs ------------------------------------------------------------------------------
+# --- inputs (internally the batch is the last axis: rows of a table are contiguous) -------
 
 
 def check_inputs(x, lo, hi):
@@ -46,17 +48,19 @@ def check_inputs(x, lo, hi):
     return jnp.clip(safe, lo, hi), faulted, clamped
 
 
-def fuzzify(static, params, xc):
-    """Every input term's degree: (N, n_input_terms), term order of the IR."""
-    cols, order = [], []
+def fuzzify(static, params, xt):
+    """Every input term's degree from xt (n_inputs, N): (n_input_terms, N), IR term order."""
+    rows, order = [], []
     for g, (shape, term_ids, var_ids) in enumerate(static["in_groups"]):
-        xs = xc[:, np.asarray(var_ids, dtype=np.int32)]
-        cols.append(SHAPE_FUNCTIONS[shape](xs, params[f"in_p{g}"]))
+        xs = xt[np.asarray(var_ids, dtype=np.int32)]
+        rows.append(SHAPE_FUNCTIONS[shape](xs, params[f"in_p{g}"][:, None, :]))
         order.extend(term_ids)
-    if not cols:
-        return jnp.zeros((xc.shape[0], 0), xc.dtype)
-    mu = jnp.concatenate(cols, axis=1)
-    return mu[:, np.argsort(np.asarray(order, dtype=np.int64))]
+    if not rows:
+        return jnp.zeros((0, xt.shape[1]), xt.dtype)
+    mu = jnp.concatenate(rows, axis=0)
+    if order == list(range(len(order))):
+        return mu
+    return mu[np.argsort(np.asarray(order, dtype=np.int64))]
 
 
 # --- premises: expressions with the same structure are evaluated together ------------------
@@ -84,18 +88,18 @@ _COMPARE = {
 
 
 def eval_exprs(exprs, env):
-    """Degrees of same-structure expressions, (N, len(exprs)); env has mu, facts, counts, ops."""
+    """Degrees of same-structure expressions, (len(exprs), N); env has mu, facts, counts, ops."""
     kind = exprs[0][0]
     mu = env["mu"]
     if kind == "is":
-        return apply_hedges(exprs[0][2], mu[:, np.asarray([e[1] for e in exprs], dtype=np.int32)])
+        return apply_hedges(exprs[0][2], mu[np.asarray([e[1] for e in exprs], dtype=np.int32)])
     if kind == "any":
-        return apply_hedges(exprs[0][1], jnp.ones((mu.shape[0], len(exprs)), mu.dtype))
+        return apply_hedges(exprs[0][1], jnp.ones((len(exprs), mu.shape[1]), mu.dtype))
     if kind == "fact":
-        return jnp.stack([env["facts"][e[1]] for e in exprs], axis=1)
+        return jnp.stack([env["facts"][e[1]] for e in exprs], axis=0)
     if kind == "cmp":
-        counts = env["counts"][:, np.asarray([e[1] for e in exprs], dtype=np.int32)]
-        value = np.asarray([e[3] for e in exprs], dtype=np.int32)
+        counts = env["counts"][np.asarray([e[1] for e in exprs], dtype=np.int32)]
+        value = np.asarray([e[3] for e in exprs], dtype=np.int32)[:, None]
         return _COMPARE[exprs[0][2]](counts, value).astype(mu.dtype)
     if kind == "not":
         return 1 - eval_exprs([e[1] for e in exprs], env)
@@ -105,86 +109,109 @@ def eval_exprs(exprs, env):
 
 
 def eval_level(static, ids, env):
-    """Degrees of the expressions `ids`, grouped by structure; returns {id: (N,) column}."""
+    """Degrees of the expressions `ids`, grouped by structure: [(ids, (len(ids), N) block)]."""
     groups: dict = {}
     for i in ids:
         groups.setdefault(signature(static["exprs"][i]), []).append(i)
-    out = {}
-    for members in groups.values():
-        block = eval_exprs([static["exprs"][i] for i in members], env)
-        for k, i in enumerate(members):
-            out[i] = block[:, k]
-    return out
+    return [(members, eval_exprs([static["exprs"][i] for i in members], env))
+            for members in groups.values()]
 
 
-def aggregate(static, alpha_cols, rule_ids, zero):
+class Rows:
+    """Rows of several (ids, block) pieces, looked up by id without slicing them all."""
+
+    def __init__(self):
+        self.where: dict = {}
+        self.blocks: list = []
+
+    def add(self, ids, block):
+        for k, i in enumerate(ids):
+            self.where[i] = (len(self.blocks), k)
+        self.blocks.append((ids, block))
+
+    def __getitem__(self, i):
+        b, k = self.where[i]
+        return self.blocks[b][1][k]
+
+    def matrix(self, n_ids, n, dtype):
+        """All rows in id order: one concatenation and one permutation."""
+        if not self.blocks:
+            return jnp.zeros((n_ids, n), dtype)
+        order = [i for ids, _ in self.blocks for i in ids]
+        full = jnp.concatenate([b for _, b in self.blocks], axis=0)
+        if order == list(range(n_ids)):
+            return full
+        return full[np.argsort(np.asarray(order, dtype=np.int64))]
+
+
+def aggregate(static, alpha_rows, rule_ids, zero):
     """S_agg of the strengths of `rule_ids` in rule order (0 when none)."""
-    cols = [alpha_cols[r] for r in sorted(rule_ids)]
-    return fold(S_NORMS[static["ops"]["aggregation"]], cols, zero)
+    rows = [alpha_rows[r] for r in sorted(rule_ids)]
+    return fold(S_NORMS[static["ops"]["aggregation"]], rows, zero)
 
 
 def run_rules(static, params, mu, counts):
-    """Firing strengths in rule order (N, n_rules), fact degrees, reset degrees."""
-    n = mu.shape[0]
+    """Firing strengths (n_rules, N) in rule order, fact degrees, counter-reset degrees."""
+    n = mu.shape[1]
     zero = jnp.zeros((n,), mu.dtype)
     env = {"mu": mu, "facts": {}, "counts": counts, "and": static["ops"]["and"],
            "or": static["ops"]["or"]}
-    alpha_cols = {}
+    alpha_rows = Rows()
     for f, rules in enumerate(static["fact_rules"]):
         if not rules:  # a fact no rule concludes has degree 0
             env["facts"][f] = zero
     weights = params["weights"]
     for level, fact_ids in zip(static["levels"], static["facts_after"]):
-        degrees = eval_level(static, level, env)
-        for r, d in degrees.items():
-            alpha_cols[r] = weights[r] * d
+        for ids, block in eval_level(static, level, env):
+            alpha_rows.add(ids, block * weights[np.asarray(ids, dtype=np.int32)][:, None])
         for f in fact_ids:
-            env["facts"][f] = aggregate(static, alpha_cols, static["fact_rules"][f], zero)
-    n_rules = static["n_rules"]
-    resets = eval_level(static, [c[1] for c in static["counters"] if c[1] >= 0], env)
-    alpha = jnp.stack([alpha_cols[r] for r in range(n_rules)], axis=1) if n_rules else \
-        jnp.zeros((n, 0), mu.dtype)
+            env["facts"][f] = aggregate(static, alpha_rows, static["fact_rules"][f], zero)
+    resets = Rows()
+    for ids, block in eval_level(static, [c[1] for c in static["counters"] if c[1] >= 0], env):
+        resets.add(ids, block)
+    alpha = alpha_rows.matrix(static["n_rules"], n, mu.dtype)
     facts = [env["facts"][f] for f in range(len(static["fact_rules"]))]
-    return alpha, alpha_cols, facts, resets
+    return alpha, facts, resets
 
 
 # --- outputs -------------------------------------------------------------------------------
 
 
 def term_strengths(out, alpha, aggregation):
-    """Per output term, the aggregation of its conclusions' strengths: (N, T)."""
+    """Per output term, the aggregation of its conclusions' strengths: alpha (R, N) -> (T, N)."""
     n_terms = out["n_terms"]
     table = [[r for r, t in out["conclusions"] if t == k] for k in range(n_terms)]
     width = max([len(row) for row in table] + [1])
-    pad = alpha.shape[1]  # index of an all-zero column
+    pad = alpha.shape[0]  # index of an all-zero row
     idx = np.asarray([row + [pad] * (width - len(row)) for row in table], dtype=np.int32)
-    padded = jnp.concatenate([alpha, jnp.zeros_like(alpha[:, :1])], axis=1)
-    return fold_axis(aggregation, S_NORMS, padded[:, idx], axis=-1)
+    padded = jnp.concatenate([alpha, jnp.zeros_like(alpha[:1])], axis=0)
+    return fold_axis(aggregation, S_NORMS, padded[idx], axis=1)
 
 
 def exact_pieces(out, alpha, aggregation, implication):
-    """(piece term indices, strengths): one piece per term unless min-implication sums."""
+    """(piece term indices, strengths (N, P)): one piece per term unless min-implication
+    sums; alpha is (R, N)."""
     if aggregation == "max" or implication == "product":
         agg = "max" if aggregation == "max" else "unbounded_sum"
-        return np.arange(out["n_terms"], dtype=np.int32), term_strengths(out, alpha, agg)
+        return np.arange(out["n_terms"], dtype=np.int32), term_strengths(out, alpha, agg).T
     terms = np.asarray([t for _, t in out["conclusions"]], dtype=np.int32)
     rules = np.asarray([r for r, _ in out["conclusions"]], dtype=np.int32)
-    return terms, alpha[:, rules]
+    return terms, alpha[rules].T
 
 
 def grid_set(out, o, params, alpha, ops, grid):
-    """The aggregated set on the grid: (N, G)."""
+    """The aggregated set on the grid: (N, G); alpha (R, N)."""
     mu_t = jnp.zeros((out["n_terms"], grid.shape[0]), grid.dtype)
     for g, (shape, term_ids) in enumerate(out["groups"]):
         vals = SHAPE_FUNCTIONS[shape](grid[None, :], params[f"o{o}_g{g}"][:, None, :])
         mu_t = mu_t.at[np.asarray(term_ids, dtype=np.int32)].set(vals)
     imp, agg = IMPLICATIONS[ops["implication"]], ops["aggregation"]
     if agg == "max":
-        beta = term_strengths(out, alpha, "max")
+        beta = term_strengths(out, alpha, "max").T
         return jnp.max(imp(beta[:, :, None], mu_t[None]), axis=1)
-    concl = [imp(alpha[:, r][:, None], mu_t[t][None]) for r, t in sorted(out["conclusions"])]
+    concl = [imp(alpha[r][:, None], mu_t[t][None]) for r, t in sorted(out["conclusions"])]
     if not concl:
-        return jnp.zeros((alpha.shape[0], grid.shape[0]), grid.dtype)
+        return jnp.zeros((alpha.shape[1], grid.shape[0]), grid.dtype)
     if agg in ("normalized_sum", "unbounded_sum", "bounded_sum"):
         total = sum(concl[1:], concl[0])
         if agg == "bounded_sum":
@@ -196,11 +223,11 @@ def grid_set(out, o, params, alpha, ops, grid):
 
 
 def eval_output(out, o, params, alpha, xc, ops, trace_sets):
-    """(value, fires, traced set or None) of output o."""
+    """(value, fires, traced set or None) of output o; alpha (R, N), xc (N, n_inputs)."""
     lo, hi = params["out_lo"][o], params["out_hi"][o]
     method = out["defuzzifier"]
     if out["kind"] == "sugeno":
-        w = term_strengths(out, alpha, ops["aggregation"])
+        w = term_strengths(out, alpha, ops["aggregation"]).T
         value, fires = sugeno(w, params[f"o{o}_coef"], xc, method, lo, hi)
         return value, fires, None
     dtype = alpha.dtype
@@ -214,13 +241,46 @@ def eval_output(out, o, params, alpha, xc, ops, trace_sets):
     piece_term, strength = exact_pieces(out, alpha, ops["aggregation"], ops["implication"])
     spec = {"implication": ops["implication"], "combine": out["combine"], "pairs": out["pairs"],
             "outer": out["outer"], "aggregation": ops["aggregation"]}
-    iv = intervals(terms, piece_term, strength, spec, lo, hi)
+    if "cells" in out:  # max aggregation: the per-cell fast path
+        spec["cells"] = out["cells"]
+        iv = cell_intervals(terms, strength.T, spec, lo, hi)
+    else:
+        iv = intervals(terms, piece_term, strength, spec, lo, hi)
     value, fires = defuzzify(iv, method, lo, hi)
     traced = None
     if trace_sets:
-        rows = jnp.broadcast_to(grid, (alpha.shape[0], grid.shape[0]))
+        rows = jnp.broadcast_to(grid, (alpha.shape[1], grid.shape[0]))
         traced = (sampled_set(rows, terms, piece_term, strength, spec, iv), grid)
     return value, fires, traced
+
+
+def eval_cell_groups(static, params, alpha):
+    """Outputs on the max-aggregation fast path that share a cell layout and defuzzifier,
+    evaluated together (vmapped over outputs): {output: (value, fires)}."""
+    groups: dict = {}
+    for o, out in enumerate(static["outputs"]):
+        if out["kind"] == "exact" and "cells" in out:
+            key = (repr(out["cells"]), out["defuzzifier"], params[f"o{o}_x"].shape)
+            groups.setdefault(key, []).append(o)
+    implication = static["ops"]["implication"]
+    result = {}
+    for members in groups.values():
+        out0 = static["outputs"][members[0]]
+        spec = {"implication": implication, "cells": out0["cells"]}
+        method = out0["defuzzifier"]
+        terms = tuple(jnp.stack([params[f"o{o}_{k}"] for o in members])
+                      for k in ("x", "y", "yl", "yr"))
+        beta = jnp.stack([term_strengths(static["outputs"][o], alpha, "max") for o in members])
+        lo = params["out_lo"][np.asarray(members, dtype=np.int32)]
+        hi = params["out_hi"][np.asarray(members, dtype=np.int32)]
+
+        def one(terms, beta, lo, hi, spec=spec, method=method):
+            return cell_defuzzify(terms, beta, spec, lo, hi, method)
+
+        values, fires = jax.vmap(one)(terms, beta, lo, hi)
+        for k, o in enumerate(members):
+            result[o] = (values[k], fires[k])
+    return result
 
 
 # --- one tick ----------------------------------------------------------------------------
@@ -230,7 +290,7 @@ def counters_update(static, params, state, alpha, resets, live):
     if not static["counters"]:
         return state["counts"], state["prev"]
     rule = np.asarray([c[0] for c in static["counters"]], dtype=np.int32)
-    strength = alpha[:, rule]
+    strength = alpha[rule].T
     thr = params["counter_thr"]
     rising = (state["prev"] < thr) & (thr <= strength)
     reset_cols = [resets[c[1]] >= RESET_THRESHOLD if c[1] >= 0 else jnp.zeros_like(live)
@@ -256,17 +316,23 @@ def make_step(static, trace_sets=False):
         x = jnp.asarray(x, dtype)
         xc, faulted, clamped = check_inputs(x, params["in_lo"], params["in_hi"])
         live = ~faulted
-        mu = fuzzify(static, params, xc)
-        alpha, alpha_cols, facts, resets = run_rules(static, params, mu, state["counts"])
-        alpha = jnp.where(live[:, None], alpha, 0)
-        alpha_cols = {r: alpha[:, r] for r in range(alpha.shape[1])}
+        mu = fuzzify(static, params, xc.T)
+        alpha, facts, resets = run_rules(static, params, mu, state["counts"].T)
+        alpha = jnp.where(live[None, :], alpha, 0)  # (n_rules, N), batch last
+        alpha_cols = {r: alpha[r] for r in set(sum(static["event_rules"], []))}
         zero = jnp.zeros((x.shape[0],), dtype)
         facts = [jnp.where(live, f, 0) for f in facts]
         events = events_raised(static, params, alpha_cols, zero)
         counts, prev = counters_update(static, params, state, alpha, resets, live)
         values, statuses, sets = [], [], {}
+        batched = {} if trace_sets else eval_cell_groups(static, params, alpha)
         for o, out in enumerate(static["outputs"]):
-            value, fires, traced = eval_output(out, o, params, alpha, xc, static["ops"], trace_sets)
+            if o in batched:
+                value, fires = batched[o]
+                traced = None
+            else:
+                value, fires, traced = eval_output(out, o, params, alpha, xc, static["ops"],
+                                                   trace_sets)
             fallback = state["hold"][:, o] if out["hold"] else params["out_default"][o]
             ok = fires & live
             values.append(jnp.where(ok, value, fallback))
@@ -277,7 +343,7 @@ def make_step(static, trace_sets=False):
         outputs = jnp.stack(values, axis=1) if values else jnp.zeros((x.shape[0], 0), dtype)
         hold = jnp.where(live[:, None], outputs, state["hold"])
         trace = {
-            "rules": alpha,
+            "rules": alpha.T,
             "facts": jnp.stack(facts, axis=1) if facts else jnp.zeros((x.shape[0], 0), dtype),
             "events": events,
             "counters": counts,

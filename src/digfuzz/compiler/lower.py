@@ -85,6 +85,57 @@ def overlapping_pairs(xs, yl, yr):
             if max(lo[a], lo[b]) < min(hi[a], hi[b])]
 
 
+def _active_line(xs, ys, yl, yr, mid):
+    """(line index within the term, is it non-zero) of a term on a cell around mid."""
+    k = len(xs)
+    if mid < xs[0]:
+        return 0, yl > 0
+    if mid > xs[-1]:
+        return k, yr > 0
+    for i in range(k - 1):
+        if xs[i] <= mid < xs[i + 1]:
+            return 1 + i, max(ys[i], ys[i + 1]) > 0
+    return k, yr > 0
+
+
+def cell_layout(xs, ys, yl, yr, lo, hi):
+    """Static layout of the max-aggregation fast path (exact.cell_intervals): cells between
+    consecutive distinct breakpoints inside (lo, hi), each with its active term lines."""
+    n_t, k = xs.shape
+    flat = xs.reshape(-1)
+    inner = sorted({float(v) for v in flat if lo < v < hi})
+    sources = [0] + [2 + int(np.flatnonzero(flat == v)[0]) for v in inner] + [1]
+    values = [lo] + inner + [hi]
+    cells = {"lo": [], "hi": [], "lines": [], "terms": []}
+    for i in range(len(values) - 1):
+        mid = (values[i] + values[i + 1]) / 2
+        active = []
+        for t in range(n_t):
+            j, nonzero = _active_line(xs[t], ys[t], yl[t], yr[t], mid)
+            if nonzero:
+                active.append((t, t * (k + 1) + j))
+        cells["lo"].append(sources[i])
+        cells["hi"].append(sources[i + 1])
+        cells["terms"].append([t for t, _ in active])
+        cells["lines"].append([line for _, line in active])
+    width = max([len(a) for a in cells["terms"]] + [1])
+    pad_term, pad_line = n_t, n_t * (k + 1)
+    cells["terms"] = [a + [pad_term] * (width - len(a)) for a in cells["terms"]]
+    cells["lines"] = [a + [pad_line] * (width - len(a)) for a in cells["lines"]]
+    return cells
+
+
+MAX_CELL_TERMS = 3  # beyond this many overlapping terms the per-cell sort grows too big
+
+
+def attach_cells(spec, xs, ys, yl, yr, lo, hi):
+    """Use the per-cell fast path when few terms overlap anywhere (the common case of
+    partitions); otherwise the output stays on the general sorted-candidates path."""
+    cells = cell_layout(xs, ys, yl, yr, lo, hi)
+    if len(cells["terms"][0]) <= MAX_CELL_TERMS:
+        spec["cells"] = cells
+
+
 # --- expressions and rules -------------------------------------------------------------------
 
 
@@ -213,6 +264,7 @@ def lower_output(o, out, ops, conclusions, params, n_inputs):
         spec["outer"] = bool(np.any(yl > 0) or np.any(yr > 0))
         if spec["combine"] == "max":
             spec["pairs"] = overlapping_pairs(xs, yl, yr)
+            attach_cells(spec, xs, ys, yl, yr, out.universe.lo, out.universe.hi)
     else:
         groups, tables = group_terms(out.terms)
         spec["groups"] = [[shape, ids] for shape, ids in groups]
@@ -314,7 +366,9 @@ def refresh_structure(ir: IR, params: dict) -> dict:
     static = copy.deepcopy(ir.static)
     for o, out in enumerate(static["outputs"]):
         if out["kind"] == "exact" and out["combine"] == "max":
-            xs, yl, yr = (np.asarray(params[f"o{o}_{k}"]) for k in ("x", "yl", "yr"))
+            xs, ys, yl, yr = (np.asarray(params[f"o{o}_{k}"]) for k in ("x", "y", "yl", "yr"))
             out["pairs"] = overlapping_pairs(xs, yl, yr)
+            out.pop("cells", None)
+            attach_cells(out, xs, ys, yl, yr, float(params["out_lo"][o]), float(params["out_hi"][o]))
             out["outer"] = bool(np.any(yl > 0) or np.any(yr > 0)) or out["outer"]
     return static
