@@ -7,10 +7,11 @@ from collections import Counter
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from lark import Token
 
 from digfuzz.cli import main
 from digfuzz.dsl import format_ruleset, format_source, parse
-from digfuzz.dsl.parser import parse_with_comments
+from digfuzz.dsl.parser import parse_tree, parse_with_comments
 from digfuzz.rulesets import names
 from digfuzz.rulesets import path as shipped
 from tests.strategies import rulesets
@@ -160,9 +161,33 @@ def commented(draw):
     return "\n".join(out) + "\n"
 
 
-@settings(max_examples=60)
+@settings(max_examples=40)
 @given(commented())
 def test_no_comment_is_lost_and_formatting_is_idempotent(text):
+    out = format_source(text)
+    assert comments_of(out) == comments_of(text)
+    assert parse(out) == parse(text)
+    assert format_source(out) == out
+
+
+@st.composite
+def commented_between_tokens(draw):
+    """Canonical text with comments after random tokens: mid-rule, mid-declaration, after
+    `{`, before `}` (a comment and its newline may stand wherever a space may)."""
+    text = format_ruleset(draw(rulesets()))
+    ends = sorted({t.end_pos for t in parse_tree(text).scan_values(lambda v: isinstance(v, Token))})
+    picks = sorted(draw(st.lists(st.sampled_from(ends), max_size=8, unique=True)))
+    pieces, last = [], 0
+    for at in picks:
+        gap = "\n" * draw(st.integers(1, 2))
+        pieces += [text[last:at], f"  {draw(comment_texts)}{gap}"]
+        last = at
+    return "".join(pieces) + text[last:]
+
+
+@settings(max_examples=30)
+@given(commented_between_tokens())
+def test_comments_between_any_two_tokens_are_kept(text):
     out = format_source(text)
     assert comments_of(out) == comments_of(text)
     assert parse(out) == parse(text)
