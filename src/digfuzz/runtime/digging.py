@@ -91,6 +91,7 @@ class DiggingConfig:
     speed_range: tuple[float, float] = (0.03, 0.25)  # m/s
     lead_max: float = 0.02  # m, the target waits when the tip lags more than this
     fill_full: float = 0.95
+    dp_window: int = 5  # ticks between the two samples of Δp (the paper leaves the period open)
     return_speed: float = 0.2  # m/s
     return_tol: float = 0.03  # m
 
@@ -104,7 +105,7 @@ class DigState:
     speed: np.ndarray  # (N,) m/s
     target: np.ndarray  # (N, 2) commanded tip (r, z)
     joints: np.ndarray  # (N, 3) joint targets th2..th4
-    p_prev: np.ndarray  # (N, 3) last head pressures (for Δp)
+    p_prev: np.ndarray  # (N, W, 3) the last dp_window head pressures, oldest first (for Δp)
     kernel: Any
     tries: np.ndarray  # (N,) the ruleset's counter (0 when it has none)
     return_tries: np.ndarray  # (N,) counter value when return_to_start was raised (-1: never)
@@ -116,7 +117,8 @@ def init_dig(cfg: DiggingConfig, obs: Obs) -> DigState:
     return DigState(
         mode=np.zeros(n, int), s=np.zeros(n), dz=np.zeros(n), dx=np.zeros(n),
         speed=np.full(n, cfg.plan.speed), target=np.tile(start, (n, 1)),
-        joints=np.array(obs.theta[:, 1:], float), p_prev=np.array(obs.p_head, float),
+        joints=np.array(obs.theta[:, 1:], float),
+        p_prev=np.repeat(np.asarray(obs.p_head, float)[:, None, :], cfg.dp_window, axis=1),
         kernel=cfg.kernel.init_state(n), tries=np.zeros(n, int), return_tries=np.full(n, -1),
     )
 
@@ -162,7 +164,10 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     """One tick for the batch: returns (state, Commands, trace)."""
     dt = cfg.dt
     p = np.asarray(obs.p_head, float)
-    dp = p - state.p_prev
+    # Δp over dp_window control ticks (50 ms): a per-tick difference of a noisy 100 Hz signal
+    # crosses the "L" threshold several times during one rise, which counted as many tries
+    dp = p - state.p_prev[:, 0]
+    p_hist = np.concatenate([state.p_prev[:, 1:], p[:, None, :]], axis=1)
     x = kernel_inputs(cfg.io, obs, dp)
     kstate, outputs, ktrace = cfg.kernel.step(state.kernel, x)
     eff = _effects(cfg, outputs)
@@ -198,11 +203,15 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     done = digging & ~give_up & ((s >= total) | (obs.fill >= cfg.fill_full))
     mode = np.where(start_return, RETURNING, np.where(done, FINISHED, mode))
 
-    # returning: straight back to the dig start at return_speed
+    # returning: back out along the drag at the current depth (straight up could be under
+    # the stone), then up to the dig start, at return_speed
     start = points[0]
-    to_start = start - state.target
-    dist = np.linalg.norm(to_start, axis=1)
-    step = np.minimum(dist, cfg.return_speed * dt)[:, None] * to_start / np.maximum(dist, 1e-9)[:, None]
+    back_out = np.abs(start[0] - state.target[:, 0]) > 1e-3
+    via = np.where(back_out[:, None], np.column_stack([np.full(obs.batch, start[0]),
+                                                       state.target[:, 1]]), start)
+    to_via = via - state.target
+    dist = np.linalg.norm(to_via, axis=1)
+    step = np.minimum(dist, cfg.return_speed * dt)[:, None] * to_via / np.maximum(dist, 1e-9)[:, None]
     ret_target = state.target + step
     returning = mode == RETURNING
     arrived = returning & (np.linalg.norm(obs.tip_rz - start, axis=1) < cfg.return_tol)
@@ -218,8 +227,9 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     cmds = Commands(omega, np.full(obs.batch, np.nan), np.zeros(obs.batch))
 
     new = replace(state, mode=mode, s=s, dz=dz, dx=dx, speed=speed, target=target, joints=joints,
-                  p_prev=p, kernel=kstate, tries=tries, return_tries=return_tries)
+                  p_prev=p_hist, kernel=kstate, tries=tries, return_tries=return_tries)
     trace = {"mode": mode, "s": s, "dz": dz, "target": target, "reachable": reachable,
+             "return_tries": return_tries,
              "tries": tries, "rules": ktrace.get("rules"), "facts": ktrace.get("facts"),
              "events": ktrace.get("events"), "outputs": outputs}
     return new, cmds, trace

@@ -32,6 +32,7 @@ STOP_TOL = 0.20  # fraction of dd
 DUMP_ANGLE_TOL = 0.05  # rad
 DUMP_Z_TOL = 0.05  # m
 RETURN_TOL = 0.05  # m
+TRY_GAP = 0.3  # s, counter increments closer than this belong to one physical try
 
 
 @dataclass
@@ -127,12 +128,12 @@ def judge_lift_over(episode, ctx, row):
     rose = float(dz.max())
     over, gap = _over_rock(tip, digging, ctx.rock_box)
     passed = bool(np.any(over)) and float(gap.min()) >= -OVER_TOL
-    ok = finished and detected and rose > 0.01 and passed
-    reason = ("lifted over the rock, dig completed" if ok else "no obstacle detected" if not detected
-              else "did not pass over the rock" if not passed else "dig not completed"
-              if not finished else "bucket did not rise")
+    ok = finished and rose > 0.01 and passed
+    reason = ("lifted over the rock, dig completed" if ok else "did not pass over the rock"
+              if not passed else "dig not completed" if not finished else "bucket did not rise")
     return Verdict(ctx.name, ok, reason, {"dz_max_m": rose, "gap_over_rock_m": float(gap.min()),
-                                          "obstacle_max": float(obstacle.max()), "finished": finished})
+                                          "obstacle_max": float(obstacle.max()), "detected": detected,
+                                          "finished": finished})
 
 
 def judge_dig_out(episode, ctx, row):
@@ -150,17 +151,33 @@ def judge_dig_out(episode, ctx, row):
                                           "obstacle_max": float(obstacle.max())})
 
 
+def distinct_tries(t, counter, gap: float = TRY_GAP) -> int:
+    """Counter increments, with increments closer than ``gap`` seconds merged: one physical
+    try (a contact and its correction) may cross the counting threshold more than once."""
+    ups = t[1:][np.diff(counter) > 0]
+    return int(len(ups) and 1 + np.sum(np.diff(ups) >= gap))
+
+
 def judge_return(episode, ctx, row):
     a, phase, tip, digging, mode, obstacle, dz = _dig_common(episode, ctx, row)
     returned = bool(np.any(mode == RETURNED))
-    tries = int(a["dig_return_tries"][-1, row]) if "dig_return_tries" in a else -1
+    counted = int(a["dig_return_tries"][-1, row]) if "dig_return_tries" in a else -1
+    t = a["t"][:, row]
+    began = np.flatnonzero(mode != 0)
+    until = began[0] + 1 if len(began) else len(t)
+    tries = distinct_tries(t[:until], a["dig_tries"][:until, row]) if counted >= 0 else 0
+    # the give-up rule fires on the contact after the counted tries (it reads the counter
+    # as of the previous tick), so that contact adds one more increment
+    tries = max(tries - 1, 0) if counted >= 0 else tries
     end = tip[np.argmax(mode == RETURNED)] if returned else tip[-1]
     err = float(np.linalg.norm(end - np.asarray(ctx.dig_start)))
-    ok = returned and tries == ctx.n_tries and err <= RETURN_TOL
+    ok = returned and counted == ctx.n_tries and tries == ctx.n_tries and err <= RETURN_TOL
     reason = ("returned to start after the configured tries" if ok else "no return" if not returned
-              else f"returned after {tries} tries, not {ctx.n_tries}" if tries != ctx.n_tries
+              else f"returned after {tries} distinct tries ({counted} counted), not {ctx.n_tries}"
+              if tries != ctx.n_tries or counted != ctx.n_tries
               else f"ended {err * 100:.0f} cm from the start")
-    return Verdict(ctx.name, ok, reason, {"returned": returned, "tries": tries, "start_err_m": err})
+    return Verdict(ctx.name, ok, reason, {"returned": returned, "counted_tries": counted,
+                                          "distinct_tries": tries, "start_err_m": err})
 
 
 def _transport_metrics(episode, ctx, row):

@@ -1,0 +1,47 @@
+"""`digfuzz demo --out DIR` (what `make demo` runs): the paper's digging cases S-a...S-d and
+the transport cases T-1...T-3 in closed loop with the shipped ruleset; each writes its plot,
+trajectory files and a one-line verdict, and ``index.md`` lists what was written.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+DEMO_SCENARIOS = ("S-a", "S-b", "S-c", "S-d", "T-1", "T-2", "T-3")
+
+
+def cmd_demo(args) -> int:
+    from .run_cmds import run_one, save
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    rows = []
+    for name in args.scenarios or DEMO_SCENARIOS:
+        run = run_one(name, args.seed, args.ruleset)
+        paths = save(run, out, f"{name}_seed{args.seed}")
+        print(f"{run.verdict.line()}  [{run.seconds:.1f} s]", flush=True)
+        rows.append((name, run, paths))
+    passed = sum(r.verdict.ok for _, r, _ in rows)
+    lines = ["# digfuzz demo", "",
+             f"Seed {args.seed}, shipped ruleset, {time.perf_counter() - start:.0f} s; "
+             f"{passed}/{len(rows)} scenarios passed.", "",
+             "| scenario | verdict | plot | trajectory |", "|---|---|---|---|"]
+    for name, run, paths in rows:
+        verdict = run.verdict.line().split(": ", 1)[1]
+        lines.append(f"| {name} | {verdict} | [{paths['png'].name}]({paths['png'].name}) | "
+                     f"[{paths['csv'].name}]({paths['csv'].name}), [{paths['npz'].name}]({paths['npz'].name}) |")
+    index = out / "index.md"
+    index.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print(f"{passed}/{len(rows)} passed; wrote {index}")
+    return 0  # the demo ran; the verdicts are its findings, not an error
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("demo", help="run the paper's scenarios in closed loop; plots and verdicts")
+    p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--ruleset", help="rule file or shipped name (default arm_digging)")
+    p.add_argument("--scenarios", nargs="*", help=f"default: {' '.join(DEMO_SCENARIOS)}")
+    p.set_defaults(func=cmd_demo)
