@@ -1,0 +1,169 @@
+"""The digging controller and its kernel I/O on a stand-in kernel and a perfectly tracking
+arm: scaling, one kernel call per tick for the batch, rule effects, events, modes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+
+from digfuzz.runtime import digging as dg
+from digfuzz.runtime.controller import Obs
+from digfuzz.runtime.kernel_io import IoSpec, VarSpec, kernel_inputs, signal_value
+from digfuzz.sim import kinematics as kin
+
+IO = IoSpec(inputs=(VarSpec("p3", 0.0, 1.0, 0.0, 15.0, "MPa"), VarSpec("θ3", 0.0, 1.0, -0.79, 2.33, "rad"),
+                    VarSpec("Δp3", 0.0, 1.0, -5.0, 5.0, "MPa")),
+            outputs=(VarSpec("Δz", -1.0, 1.0), VarSpec("Δvx", -1.0, 1.0)))
+PLAN = dg.DigPlan(start=(2.1, 0.25), depth=0.1, length=0.8, speed=0.12, pitch=-2.05)
+
+
+@dataclass
+class FakeKernel:
+    """Δz = dz_out while the scaled p3 exceeds 0.6; raises return_to_start when asked."""
+
+    dz_out: float = 0.0
+    give_up_at: int = -1
+    calls: int = 0
+    seen: list = field(default_factory=list)
+    event_names: tuple = ("return_to_start",)
+    counter_names: tuple = ("tries",)
+
+    def init_state(self, n):
+        return {"k": 0}
+
+    def step(self, state, x):
+        self.calls += 1
+        self.seen.append({k: np.array(v) for k, v in x.items()})
+        n = len(x["p3"])
+        hot = np.asarray(x["p3"]) > 0.6
+        out = {"Δz": np.where(hot, self.dz_out, 0.0), "Δvx": np.zeros(n)}
+        k = state["k"] + 1
+        ev = np.full((n, 1), k == self.give_up_at)
+        trace = {"rules": np.zeros((n, 1)), "facts": hot[:, None].astype(float), "events": ev,
+                 "counters": np.full((n, 1), 3 if k >= self.give_up_at > 0 else 0)}
+        return {"k": k}, out, trace
+
+
+def obs_at(rz: np.ndarray, p3: np.ndarray, t: float) -> Obs:
+    """A batch of machines whose tips sit exactly on ``rz`` (perfect tracking)."""
+    n = len(rz)
+    theta = np.array([[0.0, *kin.ik(r, z, PLAN.pitch)] for r, z in rz])
+    p_head = np.column_stack([np.full(n, 1e6), p3, np.full(n, 1e6)])
+    return Obs(t=np.full(n, t), p_head=p_head, p_rod=np.zeros((n, 3)), theta=theta,
+               theta_dot=np.zeros((n, 4)), tip_rz=np.array(rz, float), sonar_range=np.full(n, 4.0),
+               sonar_valid=np.zeros(n, bool), fill=np.zeros(n))
+
+
+def run(kernel, n=2, ticks=1200, p3=2e6):
+    cfg = dg.DiggingConfig(kernel=kernel, io=IO, plan=PLAN)
+    start = np.tile(PLAN.waypoints()[0], (n, 1))
+    obs = obs_at(start, np.full(n, p3), 0.0)
+    state = dg.init_dig(cfg, obs)
+    traces = []
+    for k in range(ticks):
+        state, cmds, trace = dg.dig_step(cfg, state, obs)
+        traces.append(trace)
+        obs = obs_at(state.target, np.full(n, p3), (k + 1) * cfg.dt)
+    return state, traces
+
+
+def test_inputs_are_scaled_with_the_declared_units():
+    obs = obs_at(np.array([[2.0, -0.1]]), np.array([7.5e6]), 0.0)
+    dp = np.array([[0.0, 2.5e6, 0.0]])
+    x = kernel_inputs(IO, obs, dp)
+    assert x["p3"][0] == pytest.approx(0.5)
+    assert x["Δp3"][0] == pytest.approx(0.75)
+    assert x["θ3"][0] == pytest.approx((obs.theta[0, 2] + 0.79) / 3.12)
+
+
+@pytest.mark.parametrize("name,col", [("p2", ("p_head", 0)), ("dp4", None), ("theta3", ("theta", 2)),
+                                      ("θ4", ("theta", 3)), ("Δp3", None)])
+def test_signal_names(name, col):
+    obs = obs_at(np.array([[2.0, -0.1]]), np.array([3e6]), 0.0)
+    dp = np.array([[1.0, 2.0, 3.0]])
+    got = signal_value(name, obs, dp)[0]
+    if col is None:
+        assert got == {"dp4": 3.0, "Δp3": 2.0}[name]
+    else:
+        assert got == getattr(obs, col[0])[0, col[1]]
+
+
+def test_unknown_signal_is_an_error():
+    with pytest.raises(KeyError):
+        signal_value("p9", obs_at(np.array([[2.0, -0.1]]), np.array([3e6]), 0.0), np.zeros((1, 3)))
+
+
+def test_no_rule_action_follows_the_plan_and_finishes():
+    kernel = FakeKernel()
+    state, traces = run(kernel, n=3)
+    assert kernel.calls == len(traces)  # one kernel call per tick for the whole batch
+    assert all(len(x["p3"]) == 3 for x in kernel.seen)
+    assert np.all(state.mode == dg.FINISHED)
+    dev = dg.distance_to_path(PLAN.waypoints(), np.concatenate([t["target"] for t in traces]))
+    assert dev.max() < 1e-9
+
+
+def test_dz_output_lifts_the_target_and_relaxes_back():
+    kernel = FakeKernel(dz_out=0.5)
+    state, traces = run(kernel, n=1, ticks=50, p3=12e6)  # p3 = 0.8 of the universe
+    dz = np.array([t["dz"][0] for t in traces])
+    assert np.all(np.diff(dz) >= 0) and dz[1] > dz[0] > 0
+    assert dz.max() == pytest.approx(dg.DiggingConfig(kernel, IO, PLAN).dz_range[1])  # bounded
+    kernel2 = FakeKernel(dz_out=0.0)
+    cfg = dg.DiggingConfig(kernel=kernel2, io=IO, plan=PLAN)
+    relaxed = dg.init_dig(cfg, obs_at(state.target, np.array([2e6]), 0.0))
+    relaxed = dg.DigState(**{**relaxed.__dict__, "dz": np.array([0.1])})
+    obs = obs_at(relaxed.target, np.array([2e6]), 0.0)
+    for _ in range(int(cfg.relax_tau / cfg.dt)):
+        relaxed, _, _ = dg.dig_step(cfg, relaxed, obs)
+        obs = obs_at(relaxed.target, np.array([2e6]), 0.0)
+    assert relaxed.dz[0] == pytest.approx(0.1 * np.exp(-1), rel=0.05)
+
+
+def test_return_event_sends_the_bucket_back_to_the_start():
+    kernel = FakeKernel(give_up_at=300)
+    state, traces = run(kernel, n=1, ticks=1500)
+    modes = np.array([t["mode"][0] for t in traces])
+    assert modes[298] == dg.DIGGING and modes[299] == dg.RETURNING
+    assert state.mode[0] == dg.RETURNED
+    assert np.linalg.norm(state.target[0] - PLAN.waypoints()[0]) <= dg.DiggingConfig(kernel, IO, PLAN).return_tol
+    assert state.return_tries[0] == 0  # the counter as the rule read it: the tick before
+
+
+def test_return_backs_out_along_the_drag_before_rising():
+    kernel = FakeKernel(give_up_at=500)
+    _, traces = run(kernel, n=1, ticks=1500)
+    ret = [t["target"][0] for t in traces if t["mode"][0] == dg.RETURNING]
+    z0 = ret[0][1]
+    r_start = PLAN.waypoints()[0][0]
+    backing = [p for p in ret if p[0] < r_start - 1e-3]
+    assert backing and all(abs(p[1] - z0) < 1e-9 for p in backing)  # level while backing out
+    assert ret[-1][1] > z0 + 0.2  # then up to the start height
+
+
+def test_trajectory_files_and_plots(tmp_path):
+    from digfuzz.runtime import log, plots
+    from digfuzz.runtime.loop import Episode
+    from digfuzz.runtime.verdicts import Context
+
+    kernel = FakeKernel()
+    _, traces = run(kernel, n=1, ticks=200)
+    ep = Episode()
+    for k, tr in enumerate(traces):
+        ep.ticks.append({"t": np.array([k * 0.01]), "phase": np.array([0]), "tip_rz": tr["target"],
+                         "dig_mode": tr["mode"], "dig_rules": np.zeros((1, 2)), "swing_d": np.array([np.inf]),
+                         "theta": np.zeros((1, 4)), "theta_dot": np.zeros((1, 4))})
+        ep.truth.append([{"clearance": 1.0}])
+    ep.faults.append({"row": 0, "t": 0.5, "kind": "sensor_stale"})
+    paths = log.write_episode(ep, tmp_path, "x", names={"dig_rules": ["1", "2 over"]}, meta={"ok": True})
+    back = log.read_episode(paths["npz"])
+    assert back["tip_rz"].shape == (200, 1, 2)
+    header = paths["csv"].read_text().splitlines()[0].split(",")
+    assert "dig_rules[2 over]" in header and "tip_rz[1]" in header
+    assert '"sensor_stale"' in paths["json"].read_text()
+    ctx = Context(name="S-a", label="follow", planned=PLAN.waypoints(), dd=0.15)
+    for fn in (plots.plot_dig, plots.plot_transport):
+        png = fn(ep, ctx, tmp_path / f"{fn.__name__}.png")
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
