@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -22,6 +24,16 @@ def test_scripted_s_b_drives_p3_to_relief_and_stalls_the_arm():
     rock = s.env_config.rocks[0]
     assert trace["tip_rz"][stalled, 0].min() > rock.position[0] - rock.size[0] / 2
     assert not trace["final_info"]["rocks"][0]["freed"]
+
+
+def test_s_c_rock_resists_a_shove_but_is_dug_out_from_below():
+    s = load_scenario("S-c")
+    shove = run_scenario(s)["final_info"]["rocks"][0]
+    assert not shove["freed"]  # pushed sideways at the planned depth: the arm stalls instead
+    deep = replace(s, dig=replace(s.dig, depth=0.28))  # under the rock (bottom at 0.24 m), then lift
+    rock = run_scenario(deep)["final_info"]["rocks"][0]
+    assert rock["freed"] and rock["displacement"] > 0.3
+    assert rock["breakout"] <= rock["peak_anchor_force"] <= 1.05 * rock["breakout"]
 
 
 def test_scripted_s_a_follows_the_plan():

@@ -11,12 +11,12 @@ from pybullet_utils import bullet_client
 
 from digfuzz.sim.config import LAB
 from digfuzz.sim.kinematics import ik
-from digfuzz.sim.rocks import Rock, RockSpec
+from digfuzz.sim.rocks import Rock, RockSpec, effective_pull, passive_coefficient
 
 from .helpers import hold, quiet_env
 
 
-def pull_until_free(breakout: float, direction=(1.0, 0.0, 0.5), rate=2e5, f_max=3e5):
+def pull_until_free(breakout: float, direction=(0.0, 0.0, 1.0), rate=2e5, f_max=3e5, lateral=1.0):
     """Ramp an external pull on an anchored rock; return the force at release (or None)."""
     c = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
     try:
@@ -25,7 +25,7 @@ def pull_until_free(breakout: float, direction=(1.0, 0.0, 0.5), rate=2e5, f_max=
         c.setTimeStep(dt)
         dummy = c.createMultiBody(0.0, c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[0.1] * 3),
                                   basePosition=[5, 5, 5])
-        rock = Rock(c, RockSpec(position=(1.0, 0.0, -0.3), breakout=breakout), dummy, 0)
+        rock = Rock(c, RockSpec(position=(1.0, 0.0, -0.3), breakout=breakout), dummy, 0, lateral)
         u = np.asarray(direction, dtype=float)
         u /= np.linalg.norm(u)
         f = 0.0
@@ -43,12 +43,27 @@ def pull_until_free(breakout: float, direction=(1.0, 0.0, 0.5), rate=2e5, f_max=
 
 @pytest.mark.parametrize("breakout", [2e3, 8e3, 40e3])
 def test_rock_lets_go_at_its_breakout_force(breakout):
-    released = pull_until_free(breakout, rate=breakout)  # 1 s ramp to the breakout force
+    released = pull_until_free(breakout, rate=breakout)  # 1 s ramp of uplift to the breakout force
     assert released == pytest.approx(breakout, rel=0.05)
 
 
+@pytest.mark.parametrize("direction", [(1.0, 0.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, -1.0)])
+def test_a_sideways_or_downward_shove_needs_k_p_times_more(direction):
+    k_p = passive_coefficient(math.radians(35.0))
+    released = pull_until_free(2e3, direction=direction, rate=2e3 * k_p, lateral=k_p)
+    assert released == pytest.approx(2e3 * k_p, rel=0.05)
+
+
+def test_effective_pull_weighs_the_direction():
+    assert effective_pull(0.0, 0.0, 100.0, 4.0) == pytest.approx(100.0)
+    assert effective_pull(400.0, 0.0, 0.0, 4.0) == pytest.approx(100.0)
+    assert effective_pull(300.0, 0.0, 100.0, 3.0) == pytest.approx(math.hypot(100.0, 100.0))
+    assert passive_coefficient(math.radians(35.0)) == pytest.approx(3.69, rel=1e-3)
+
+
 def test_anchor_reads_the_pull_not_the_weight():
-    assert pull_until_free(500.0, direction=(0.0, 0.0, -1.0), rate=500.0) == pytest.approx(500.0, rel=0.05)
+    # a 24 kg rock: if the anchor felt its weight too, it would let go ~235 N early
+    assert pull_until_free(500.0, rate=500.0) == pytest.approx(500.0, rel=0.05)
 
 
 def test_too_hard_rock_never_lets_go():

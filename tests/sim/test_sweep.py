@@ -21,12 +21,19 @@ def test_scripted_runs_stay_physical(name, seed):
     relief = 24.5e6
     assert trace["p_head"].max() <= relief and trace["p_rod"].max() <= relief
     rocks = trace["final_info"]["rocks"]
-    if name in ("S-b", "S-d"):
+    if name in ("S-b", "S-c", "S-d"):  # the planned drag shoves the rock sideways: the arm stalls
         assert not rocks[0]["freed"] and trace["p_head"][:, 1].max() == pytest.approx(relief, rel=0.01)
-    if name == "S-c":
-        rock = rocks[0]
-        assert rock["freed"]
-        # it let go when the anchor pull crossed its breakout force, not long after
-        assert rock["breakout"] <= rock["peak_anchor_force"] <= 1.05 * rock["breakout"]
     if name == "S-a":
         assert trace["fill"].max() > 0.5
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_digging_under_frees_s_c_rocks_but_not_s_d_rocks(seed):
+    from dataclasses import replace
+
+    for name, freed in (("S-c", True), ("S-d", False)):
+        s = load_scenario(name, jitter_seed=seed)
+        rock_bottom = -(s.env_config.rocks[0].position[2] - s.env_config.rocks[0].half_height)
+        deep = replace(s, dig=replace(s.dig, depth=rock_bottom + 0.04))
+        rock = run_scenario(deep, seed=seed)["final_info"]["rocks"][0]
+        assert rock["freed"] is freed, name

@@ -1,7 +1,10 @@
 """Buried rocks: rigid bodies colliding with the bucket only, held by a breakable fixed anchor.
 
-The anchor's reaction is read every physics step (`getConstraintState`, N); when its low-passed
-magnitude exceeds the breakout force the constraint is removed and the rock is free. The soil
+The anchor's reaction is read every physics step (`getConstraintState`, N). The load the bucket
+puts on the anchor is weighed by direction: lifting it out counts in full, pushing it sideways or
+down into the soil counts 1/K_p (Rankine passive earth pressure K_p = tan^2(45 deg + phi/2), 3.7 in
+sandy loam) [assumption: ground resists a lateral shove far more than an uplift]. When that
+low-passed effective pull exceeds the breakout force the constraint is removed and the rock is free. The soil
 carries an anchored rock's weight (so the anchor feels only the bucket); a freed rock is borne in
 proportion to how deep it sits (it rests half-buried) and dragged viscously by the soil it moves
 through [assumption; ref 3.4 breakable anchor].
@@ -26,7 +29,8 @@ class RockSpec:
     size: tuple[float, float, float] = (0.2, 0.2, 0.15)  # m: box edges, or (diameter, -, -)
     density: float = 2650.0  # kg/m^3, granite (ref 3.2)
     position: tuple[float, float, float] = (1.6, 0.0, -0.15)  # m, world centre
-    breakout: float = math.inf  # N; inf = never lets go
+    breakout: float = math.inf  # N of uplift; inf = never lets go; 0 = loose (no anchor)
+    lateral_factor: float | None = None  # sideways/downward resistance / uplift; None = soil's K_p
 
     @property
     def volume(self) -> float:
@@ -44,8 +48,9 @@ class RockSpec:
 
 
 class Rock:
-    def __init__(self, client, spec: RockSpec, robot_body: int, bucket_link: int):
+    def __init__(self, client, spec: RockSpec, robot_body: int, bucket_link: int, lateral: float = 1.0):
         self.client, self.spec = client, spec
+        self.lateral = spec.lateral_factor if spec.lateral_factor is not None else lateral
         if spec.shape == "sphere":
             col = client.createCollisionShape(pybullet.GEOM_SPHERE, radius=spec.size[0] / 2)
             vis = client.createVisualShape(pybullet.GEOM_SPHERE, radius=spec.size[0] / 2,
@@ -88,8 +93,8 @@ class Rock:
             c.applyExternalForce(self.body, -1, [-k * vel[0], -k * vel[1], up - k * vel[2]], pos,
                                  pybullet.WORLD_FRAME)
         if self.anchor is not None:
-            f = c.getConstraintState(self.anchor)
-            mag = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+            f = c.getConstraintState(self.anchor)  # on the rock; the bucket's load is its opposite
+            mag = effective_pull(-f[0], -f[1], -f[2], self.lateral)
             a = dt / (ANCHOR_TAU + dt)
             self.pull += a * (mag - self.pull)
             self.peak_pull = max(self.peak_pull, self.pull)
@@ -97,3 +102,16 @@ class Rock:
                 c.removeConstraint(self.anchor)
                 self.anchor = None
                 self.freed = True
+
+
+def effective_pull(fx: float, fy: float, fz: float, lateral: float) -> float:
+    """Load on the anchor (N) as uplift-equivalent: sideways and downward parts count 1/lateral."""
+    up = fz if fz > 0.0 else 0.0
+    down = -fz if fz < 0.0 else 0.0
+    side2 = (fx * fx + fy * fy + down * down) / (lateral * lateral)
+    return math.sqrt(up * up + side2)
+
+
+def passive_coefficient(phi: float) -> float:
+    """Rankine passive earth-pressure coefficient K_p = tan^2(45 deg + phi / 2)."""
+    return math.tan(math.pi / 4 + phi / 2) ** 2

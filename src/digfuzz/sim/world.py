@@ -36,7 +36,8 @@ class World:
         self.dumped_volume = 0.0
         self.dump_points: list[tuple[float, float, float]] = []
         self.soil_force = np.zeros(3)
-        self.rocks = [rocks_mod.Rock(client, spec, robot.body, BUCKET) for spec in config.rocks]
+        lateral = rocks_mod.passive_coefficient(self.soil.phi) if self.soil else 1.0
+        self.rocks = [rocks_mod.Rock(client, spec, robot.body, BUCKET, lateral) for spec in config.rocks]
         self.obstacles = [(spec, scene.build(client, spec)) for spec in config.obstacles]
         scene.ground_visual(client, 1.5 * reach)
         self.start = [r.position() for r in self.rocks]
@@ -152,6 +153,9 @@ class World:
 
     # --- ground truth ------------------------------------------------------------------------
     def rock_in_bucket(self, rock) -> bool:
+        """A freed rock whose centre lies in the scoop's cavity (an anchored one is only enclosed)."""
+        if rock.anchor is not None:
+            return False
         pivot, rot = self.bucket_pose()
         local = rot.T @ (rock.position() - pivot)
         return bool(0.0 < local[0] < self.lk and abs(local[1]) < self.bucket.width / 2
