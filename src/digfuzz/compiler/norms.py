@@ -64,8 +64,11 @@ def s_einstein_sum(a, b):
 
 
 def s_hamacher_sum(a, b):
-    both_one = (a == 1) & (b == 1)
-    return jnp.where(both_one, 1, _safe_div(a + b - 2 * a * b, 1 - a * b))
+    # (a+b-2ab)/(1-ab) rewritten as 1 - (1-a)(1-b)/((1-a) + a(1-b)): the textbook form
+    # cancels catastrophically when a and b are both near 1 (it can leave [0, 1]).
+    na, nb = 1 - a, 1 - b
+    den = na + a * nb
+    return jnp.where(den > 0, 1 - na * nb / jnp.where(den > 0, den, 1), 1)
 
 
 def s_nilpotent_max(a, b):
