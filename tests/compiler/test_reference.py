@@ -130,6 +130,14 @@ def test_s_norms(name, expected):
     assert rm.S_NORMS[name](A, B) == pytest.approx(expected, abs=1e-15)
 
 
+def test_hamacher_sum_stays_in_the_unit_interval_near_one():
+    # (1 or .3) or 0 or 1: the textbook quotient gave 2.0 here (found by the differential test).
+    s = rm.S_NORMS["hamacher_sum"]
+    assert rm.fold(s, [s(1.0, 0.3), 0.0, 1.0], 0.0) == 1.0
+    for x, y in [(1.0, 1.0), (0.9999999999999999, 1.0), (0.9999999999999999, 0.9999999999999999)]:
+        assert 0.0 <= s(x, y) <= 1.0
+
+
 def test_norm_special_cases():
     assert rm.T_NORMS["drastic"](1.0, 0.3) == 0.3 and rm.T_NORMS["drastic"](0.3, 1.0) == 0.3
     assert rm.T_NORMS["hamacher"](0.0, 0.0) == 0.0

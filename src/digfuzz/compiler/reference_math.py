@@ -211,7 +211,11 @@ def _drastic_s(a, b):
 
 
 def _hamacher_sum(a, b):
-    return 1.0 if a == 1.0 and b == 1.0 else (a + b - 2.0 * a * b) / (1.0 - a * b)
+    # (a+b-2ab)/(1-ab) = 1 - (1-a)(1-b)/(1-ab), with 1-ab written (1-a) + a(1-b): the
+    # textbook quotient is 0/0-like near a = b = 1 and there leaves [0, 1] (even 2.0).
+    na, nb = 1.0 - a, 1.0 - b
+    den = na + a * nb
+    return 1.0 if den == 0.0 else 1.0 - na * nb / den
 
 
 S_NORMS = {
