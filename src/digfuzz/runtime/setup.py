@@ -60,6 +60,8 @@ def build(scenario, kernel=None, io: IoSpec | None = None, *, sonar_offset, law:
     cfg = CycleConfig(arm=arm, dig=dig, lift=LiftConfig(), transport=transport,
                       swing=swing or tr.TransportConfig(), sonar=mount, dt=dt)
     lead = cfg.swing.sonar_lead
-    loop = LoopConfig(dt=dt, swing_torque=machine.swing.torque_max, swing_speed=machine.swing.speed_max,
-                      sonar_min=lead + 0.4 * cfg.swing.dd)
+    # a dig cycle takes 10-15 s and a transport cycle about 12 s here; a stuck run ends there
+    max_time = 30.0 if transport is None else 40.0
+    loop = LoopConfig(dt=dt, max_time=max_time, swing_torque=machine.swing.torque_max,
+                      swing_speed=machine.swing.speed_max, sonar_min=lead + 0.4 * cfg.swing.dd)
     return WorkCycleController(cfg), loop
