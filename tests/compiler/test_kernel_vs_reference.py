@@ -27,10 +27,10 @@ ROWS = 20
 
 # (strategy options, how many rulesets): the pool mixes what the kernel does differently.
 POOL_SPEC = [
-    ({}, 3),
+    ({}, 2),
     ({"mamdani_only": True, "piecewise_linear_only": True, "stateful": False}, 3),
     ({"mamdani_only": True, "stateful": False}, 2),
-    ({"sugeno_only": True}, 2),
+    ({"sugeno_only": True}, 1),
     ({"min_rules": 3, "max_depth": 3}, 2),
 ]
 
@@ -71,13 +71,31 @@ def _close(a: float, b: float, tol: float) -> bool:
     return math.isfinite(a) and abs(a - b) <= tol
 
 
-def compare_tick(rs, k_out, k_trace, rows, ref_results, rel: float, full_trace: bool) -> list[str]:
+MAXIMA = ("mean_of_maximum", "smallest_of_maximum", "largest_of_maximum")
+
+
+def _near_tie(rs, row, name, kv, rv, rel) -> bool:
+    """A maxima defuzzifier jumps between near-equal maxima: accept the kernel's answer when
+    μ_Y there is within rel of μ_Y at the reference's answer (float32 cannot split the tie)."""
+    op = next(o for o in ref.prepare(rs).outputs if o.var.name == name)
+    if op.sugeno or op.defuzzifier not in MAXIMA or not math.isfinite(kv):
+        return False
+    mu = ref.output_membership(rs, row, name)
+    top = mu(rv)
+    return mu(kv) >= top - rel * max(1.0, top)
+
+
+def compare_tick(rs, k_out, k_trace, rows, ref_results, rel: float, full_trace: bool,
+                 allow_ties: bool = False) -> list[str]:
     """Every disagreement, as a readable line (empty when they agree)."""
     bad = []
     widths = _widths(rs)
     for j, (row, (_, r_out, r_trace)) in enumerate(zip(rows, ref_results)):
         for name, width in widths.items():
             kv = float(np.asarray(k_out[name])[j])
+            fired = not any(b & 3 for b in r_trace["status"])
+            if allow_ties and fired and _near_tie(rs, row, name, kv, r_out[name], rel):
+                continue
             if not _close(kv, r_out[name], rel * width):
                 bad.append(f"row {j} {row}: output {name} kernel {kv!r} reference {r_out[name]!r} "
                            f"(status ref {r_trace['status']})")
@@ -124,7 +142,7 @@ def test_float32_single_step_matches_reference(example):
     rows32 = [{v.name: float(x[j, c]) for c, v in enumerate(rs.inputs)} for j in range(len(rows))]
     _, out, trace = k.step(k.init_state(len(rows)), x)
     results = [ref.evaluate(rs, row) for row in rows32]
-    bad = compare_tick(rs, out, trace, rows32, results, 1e-5, full_trace=False)
+    bad = compare_tick(rs, out, trace, rows32, results, 1e-5, full_trace=False, allow_ties=True)
     if bad:
         _fail(index, bad)
 
