@@ -37,17 +37,13 @@ def bucket_plates(machine: Machine) -> list[tuple[tuple[float, float, float], tu
     lk = machine.lengths[2]
     w, depth = machine.bucket.width, machine.bucket.depth
     t = max(0.01, 0.03 * lk)  # plate thickness
-    back, front = 0.55 * lk, 0.45 * lk  # side plates taper: full depth at the back, 45 % at the teeth
-    plates = [
+    return [
         ((lk / 2, 0.0, t / 2), (lk, w, t)),  # floor on the chord, outer side
         ((t / 2, 0.0, -depth / 2), (t, w, depth)),  # back plate at the pivot end
-        ((lk - t / 2, 0.0, -0.075 * depth), (t, w, 0.15 * depth)),  # low lip behind the cutting edge
+        ((lk / 2, w / 2 + t / 2, -depth / 2), (lk, t, depth)),  # side plates
+        ((lk / 2, -w / 2 - t / 2, -depth / 2), (lk, t, depth)),
+        ((lk - t / 2, 0.0, -0.15 * depth), (t, w, 0.3 * depth)),  # lip behind the cutting edge
     ]
-    for side in (1.0, -1.0):
-        y = side * (w / 2 + t / 2)
-        plates.append(((back / 2, y, -depth / 2), (back, t, depth)))
-        plates.append(((back + front / 2, y, -0.225 * depth), (front, t, 0.45 * depth)))
-    return plates
 
 
 def _joint(name, parent, child, xyz, axis, lo, hi) -> str:
