@@ -230,3 +230,25 @@ def test_float32_is_the_default_and_close_to_float64(table64):
     out32 = np.asarray(k32(x)["y"])
     assert out32.dtype == np.float32
     np.testing.assert_allclose(out32, np.asarray(table64(x)["y"]), atol=1e-5)
+
+
+def test_large_batches_run_in_chunks_with_the_same_results():
+    from digfuzz.compiler import kernel as kernel_mod
+
+    base = compile_ruleset(grid_table(), dtype="float64")
+    small = jax_jit_chunked(kernel_mod, base, chunk=4)
+    x = np.random.default_rng(5).random((10, 2))
+    x[3, 0] = np.nan
+    want = base.step(base.init_state(10), x)
+    got = small(base.params, base.init_state(10), x)
+    np.testing.assert_array_equal(np.asarray(got[1][:, 0]), np.asarray(want[1]["y"]))
+    np.testing.assert_array_equal(np.asarray(got[2]["status"]), np.asarray(want[2]["status"]))
+    np.testing.assert_array_equal(np.asarray(got[0]["hold"]), np.asarray(want[0]["hold"]))
+
+
+def jax_jit_chunked(kernel_mod, kernel, chunk):
+    import jax
+
+    from digfuzz.compiler import kernel_core
+
+    return jax.jit(kernel_mod.chunked(kernel_core.make_step(kernel.static), chunk))

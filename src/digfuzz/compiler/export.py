@@ -18,6 +18,7 @@ import jax.numpy as jnp
 from jax import export as jax_export
 
 from ..errors import CompileError, Diagnostic
+from . import kernel_core
 from .kernel import DTYPES, Kernel
 
 MAGIC = b"DIGFUZZ-EXPORT 1\n"
@@ -43,9 +44,10 @@ def export_kernel(kernel: Kernel, source_text: str | None = None):
                   "hold": jax.ShapeDtypeStruct((n, n_o), dtype)}
     x_spec = jax.ShapeDtypeStruct((n, len(kernel.input_names)), dtype)
     params = kernel.params
+    core_step = kernel_core.make_step(kernel.static)  # unchunked: the batch is symbolic
 
     def step(state, x):
-        return kernel._step(params, state, x)
+        return core_step(params, state, x)
 
     exported = jax_export.export(jax.jit(step))(state_spec, x_spec)
     ir = kernel.ir
