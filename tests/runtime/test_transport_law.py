@@ -103,3 +103,19 @@ def test_taller_obstacle_raises_the_target_by_dh():
     assert run["raises"][-1] == 3
     assert run["phase"][-1] == tr.ARRIVED
     assert run["z"][-1] >= 0.85
+
+
+def test_a_phantom_far_echo_is_doubted_once_and_a_near_one_never():
+    state = tr.init_transport(0.0, 0.5, 1)
+    state = tr.replace(state, d_echo=np.array([0.3]), theta_echo=np.array([0.0]),
+                       last_sample=np.array([0.3]))
+    args = (np.array([0.0]), np.array([0.0]), np.array([2.0]), 1.0, CFG)
+    d, d_echo, _, echo, new, rejects = tr.estimate_distance(state, np.array([2.5]), *args)
+    assert echo[0] and not new[0] and d[0] == pytest.approx(0.3) and rejects[0] == 1
+    state = tr.replace(state, rejects=rejects, last_sample=np.array([2.5]))
+    d, *_ = tr.estimate_distance(state, np.array([2.4]), *args)
+    assert d[0] > 1.0  # two far readings in a row are believed: the obstacle has gone
+    fresh = tr.replace(tr.init_transport(0.0, 0.5, 1), d_echo=np.array([0.8]),
+                       theta_echo=np.array([0.0]), last_sample=np.array([0.8]))
+    d, *_ = tr.estimate_distance(fresh, np.array([0.2]), *args)
+    assert d[0] < 0.8  # a nearer surprise is taken at once

@@ -50,6 +50,7 @@ class TransportConfig:
     sonar_max: float = 4.0  # m, readings at or beyond this are "no echo"
     sonar_lead: float = 0.0  # m, how far the bucket's leading face is ahead of the sonar
     latency: float = 0.0  # s, age of a sonar reading when it arrives
+    outlier_gate: float = 0.25  # m, a new reading this much farther than predicted is doubted
     settle_tol: float = 0.03  # rad, dump angle reached within this
     law: str = "impedance"  # swing law: a key of SWING_LAWS ("impedance" or "apf")
     apf_eta: float = 7.5  # N*m^2, APF repulsion gain: balances kp*lead_max near dd (baseline only)
@@ -113,6 +114,7 @@ class TransportState:
     d_echo: np.ndarray  # the estimate at the last new sonar sample
     theta_echo: np.ndarray  # swing angle then (to dead-reckon between samples)
     last_sample: np.ndarray  # the last raw reading (a new one differs)
+    rejects: np.ndarray  # consecutive new samples rejected as outliers
     phase: np.ndarray  # int, SWING/CLIMB/PASS/ARRIVED
     z_target: np.ndarray  # height floor the climbs have asked for (m); the target is max(plan, floor)
     z_top: np.ndarray  # sensed obstacle top (tip height when the echo vanished), NaN unknown
@@ -128,6 +130,7 @@ def init_transport(theta_start, z_start, batch: int) -> TransportState:
         d_echo=np.full(batch, np.inf),
         theta_echo=np.asarray(theta_start, float) * ones,
         last_sample=np.full(batch, np.nan),
+        rejects=np.zeros(batch, dtype=int),
         phase=np.zeros(batch, dtype=int),
         z_target=np.asarray(z_start, float) * ones,
         z_top=np.full(batch, np.nan),
@@ -143,18 +146,25 @@ def estimate_distance(state: TransportState, sample, theta, omega, lever, direct
     Between samples (20 Hz) and through dropouts the estimate is dead-reckoned from the
     swing angle; a new sample is advanced by the sensor latency and blended in with
     weight sonar_alpha. Without an echo for clear_ticks the obstacle is forgotten.
-    Returns (d, d_echo, theta_echo, echo, new_sample)."""
+    Returns (d, d_echo, theta_echo, echo, new_sample, rejects)."""
     echo = np.isfinite(sample) & (sample < cfg.sonar_max)
     new = echo & (sample != state.last_sample)
     ahead = direction * lever
     d_pred = state.d_echo - ahead * (theta - state.theta_echo)  # inf stays inf
     meas = sample - cfg.sonar_lead - ahead * omega * cfg.latency
+    # a phantom echo: a new sample far from the prediction is ignored unless the next one
+    # agrees (two in a row are believed); a *nearer* surprise is never ignored
+    with np.errstate(invalid="ignore"):
+        outlier = new & np.isfinite(d_pred) & (meas - d_pred > cfg.outlier_gate)
+    outlier &= state.rejects < 1
+    rejects = np.where(new, np.where(outlier, state.rejects + 1, 0), state.rejects)
+    new &= ~outlier
     with np.errstate(invalid="ignore"):  # inf - inf where nothing is seen; masked below
         blended = np.where(np.isfinite(d_pred), d_pred + cfg.sonar_alpha * (meas - d_pred), meas)
     d_echo = np.where(new, blended, state.d_echo)
     theta_echo = np.where(new, theta, state.theta_echo)
     d = np.where(new, blended, d_pred)
-    return d, d_echo, theta_echo, echo, new
+    return d, d_echo, theta_echo, echo, new, rejects
 
 
 def advance_plan(theta_d, theta, theta_goal, direction, dt, cfg: TransportConfig):
@@ -179,7 +189,7 @@ def transport_step(state: TransportState, *, theta, omega, sonar, tip_z, lever, 
     z_plan = z_goal if z_plan is None else z_plan
     sonar_z = tip_z if sonar_z is None else sonar_z
     sample = np.asarray(sonar, float)
-    d_filt, d_echo, theta_echo, echo, _ = estimate_distance(
+    d_filt, d_echo, theta_echo, echo, _, rejects = estimate_distance(
         state, sample, theta, omega, lever, direction, cfg)
     no_echo = np.where(echo, 0, state.no_echo + 1)
     # a dropout is not "no obstacle": the estimate lives on for clear_ticks, then is dropped
@@ -232,7 +242,8 @@ def transport_step(state: TransportState, *, theta, omega, sonar, tip_z, lever, 
         np.abs(omega) < 2 * cfg.stop_speed)
     phase = np.where(arrived, ARRIVED, phase)
     new = replace(state, theta_d=theta_d, d_filt=d_filt, d_echo=d_echo, theta_echo=theta_echo,
-                  last_sample=np.where(echo, sample, np.nan), phase=phase, z_target=floor,
+                  last_sample=np.where(echo, sample, np.nan), rejects=rejects, phase=phase,
+                  z_target=floor,
                   z_top=z_top, no_echo=no_echo, raises=raises)
     trace = dict(trace, d=d_filt, phase=phase, raises=raises, z_target=z_target)
     return new, tau, z_target, trace

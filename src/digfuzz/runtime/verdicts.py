@@ -208,7 +208,8 @@ def judge_transport(episode, ctx, row):
     stop_ok = (not ctx.has_obstacle) or (np.isfinite(m["stop_clearance_m"])
                                          and lo <= m["stop_clearance_m"] <= hi)
     ok = m["contacts"] == 0 and stop_ok and m["dump_reached"]
-    reason = ("no contact, stopped at dd, dump reached" if ok else "contact with the obstacle"
+    reason = (("no contact, stopped at dd, dump reached" if ctx.has_obstacle else
+               "no contact, dump reached") if ok else "contact with the obstacle"
               if m["contacts"] else "stop distance outside dd +- 20 %" if not stop_ok
               else "dump point not reached")
     return Verdict(ctx.name, ok, reason, m)
