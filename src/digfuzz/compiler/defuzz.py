@@ -28,9 +28,10 @@ def _bisector(mu, grid, step, total):
 
 
 def _maxima(mu, grid):
-    eps = jnp.finfo(mu.dtype).eps
+    # Exactly the grid points at the maximum (docs/semantics.md §5.1): the samples are
+    # computed directly, so there is no reconstruction error to tolerate.
     top = jnp.max(mu, axis=-1, keepdims=True)
-    hit = mu >= top - 256 * eps * jnp.maximum(1, top)
+    hit = mu >= top
     count = jnp.sum(hit, axis=-1)
     mom = jnp.sum(jnp.where(hit, grid, 0), axis=-1) / jnp.maximum(count, 1)
     som = jnp.min(jnp.where(hit, grid, jnp.inf), axis=-1)
