@@ -9,6 +9,7 @@ compiled once; hypothesis then draws (pool ruleset, batch of input rows) example
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import os
@@ -53,6 +54,24 @@ STATEFUL_POOL = [k for k, rs in enumerate(POOL) if rs.counters or any(
     o.default == "hold" for o in rs.outputs)]
 
 
+def rounded_to_float32(node):
+    """The same AST with every float rounded to float32, as the float32 kernel stores it."""
+    if isinstance(node, float):
+        return float(np.float32(node))
+    if isinstance(node, tuple):
+        return tuple(rounded_to_float32(n) for n in node)
+    if dataclasses.is_dataclass(node) and not isinstance(node, type):
+        changes = {f.name: rounded_to_float32(getattr(node, f.name))
+                   for f in dataclasses.fields(node) if f.compare}
+        return dataclasses.replace(node, **changes)
+    return node
+
+
+@functools.lru_cache(maxsize=None)
+def pool32(index: int):
+    return rounded_to_float32(POOL[index])
+
+
 @functools.lru_cache(maxsize=None)
 def kernel(index: int, dtype: str):
     return compiler.compile_ruleset(POOL[index], dtype=dtype)
@@ -85,16 +104,39 @@ def _near_tie(rs, row, name, kv, rv, rel) -> bool:
     return mu(kv) >= top - rel * max(1.0, top)
 
 
+# Below this, whether an output fires at all is decided by float32 rounding (eps ~1.2e-7,
+# and t-norms of such values underflow): the no-rule-fired jump is then not a kernel error.
+FLOAT32_FIRING_FLOOR = 1e-6
+
+
+def _firing_undecidable(rs, r_trace, name, k_status, r_status) -> bool:
+    """The kernel and reference disagree only on *whether* the output fired, and every
+    rule concluding it fired with a strength float32 cannot tell from zero."""
+    if (k_status & 1) == (r_status & 1):
+        return False
+    strengths = [a for rule, a in zip(rs.rules, r_trace["rules"])
+                 if any(c.target == name for c in rule.conclusions)]
+    return max(strengths, default=0.0) < FLOAT32_FIRING_FLOOR
+
+
 def compare_tick(rs, k_out, k_trace, rows, ref_results, rel: float, full_trace: bool,
                  allow_ties: bool = False) -> list[str]:
-    """Every disagreement, as a readable line (empty when they agree)."""
+    """Every disagreement, as a readable line (empty when they agree).
+
+    ``allow_ties`` (float32 only) accepts two ill-conditioned cases and nothing else: a
+    maxima defuzzifier choosing between near-equal maxima, and a fire/no-fire decision on
+    firing strengths below FLOAT32_FIRING_FLOOR."""
     bad = []
     widths = _widths(rs)
     for j, (row, (_, r_out, r_trace)) in enumerate(zip(rows, ref_results)):
-        for name, width in widths.items():
+        k_status = np.asarray(k_trace["status"])[j].tolist()
+        for i, (name, width) in enumerate(widths.items()):
             kv = float(np.asarray(k_out[name])[j])
             fired = not any(b & 3 for b in r_trace["status"])
             if allow_ties and fired and _near_tie(rs, row, name, kv, r_out[name], rel):
+                continue
+            if allow_ties and _firing_undecidable(rs, r_trace, name, int(k_status[i]),
+                                                  int(r_trace["status"][i])):
                 continue
             if not _close(kv, r_out[name], rel * width):
                 bad.append(f"row {j} {row}: output {name} kernel {kv!r} reference {r_out[name]!r} "
@@ -138,11 +180,14 @@ def test_float32_single_step_matches_reference(example):
     index, rows = example
     rs, k = POOL[index], kernel(index, "float32")
     x = rows_to_array(rs, rows).astype(np.float32)
-    # The reference sees the same float32-rounded inputs: only the arithmetic differs.
+    # The reference sees the same float32-rounded inputs and parameters (an input equal to
+    # a breakpoint in float32 must be equal in the reference too): only the arithmetic differs.
+    rs32 = pool32(index)
     rows32 = [{v.name: float(x[j, c]) for c, v in enumerate(rs.inputs)} for j in range(len(rows))]
     _, out, trace = k.step(k.init_state(len(rows)), x)
-    results = [ref.evaluate(rs, row) for row in rows32]
-    bad = compare_tick(rs, out, trace, rows32, results, 1e-5, full_trace=False, allow_ties=True)
+    results = [ref.evaluate(rs32, row) for row in rows32]
+    bad = compare_tick(rs32, out, trace, rows32, results, 1e-5, full_trace=False,
+                       allow_ties=True)
     if bad:
         _fail(index, bad)
 
