@@ -18,9 +18,9 @@ KNOWN_FAILURES: dict[str, str] = {
     "S-c": "a stone that breaks loose is pushed ahead and settles below the cut (the simulator "
            "rests a freed rock half-buried in the dug profile), so it never ends in the bucket; "
            "with a low breakout draw it breaks before p3 is 'large' and no rule fires",
-    "S-d": "one physical contact often crosses rule 4's counting threshold several times, or "
-           "lifts the bucket over the stone instead: 3 distinct tries before the return in "
-           "about 1 seed of 3",
+    "S-d": "one physical contact often crosses rule 4's counting threshold several times (no "
+           "hysteresis), or digging deeper wedges the bucket under the stone: the return comes "
+           "after 0-2 distinct tries, not 3 (0 of 10 seeds in docs/results.md)",
     "T-4": "a single 7.5 deg sonar on the bucket's side plate misses the carton for radius "
            "jitter draws outside its cone; the bucket then hits it",
 }
