@@ -252,3 +252,18 @@ def jax_jit_chunked(kernel_mod, kernel, chunk):
     from digfuzz.compiler import kernel_core
 
     return jax.jit(kernel_mod.chunked(kernel_core.make_step(kernel.static), chunk))
+
+
+def test_rows_of_a_chunked_batch_equal_single_calls_bit_for_bit():
+    """Padding to whole tiles and fixed-order sums: a row's bits do not depend on its batch,
+    also above the chunk size (lax.map over slices) and in float32."""
+    from digfuzz.compiler import kernel as kernel_mod
+
+    k = compile_ruleset(grid_table())
+    n = 2 * kernel_mod.CHUNK + 5
+    x = np.random.default_rng(11).random((n, 2)).astype(np.float32)
+    _, outs, trace = k.step(k.init_state(n), x)
+    for j in (0, 1, 15, 16, kernel_mod.CHUNK - 1, kernel_mod.CHUNK, n - 1):
+        _, o1, t1 = k.step(k.init_state(1), x[j:j + 1])
+        assert np.asarray(outs["y"])[j] == np.asarray(o1["y"])[0], j
+        assert np.array_equal(np.asarray(trace["rules"])[j], np.asarray(t1["rules"])[0]), j

@@ -93,11 +93,11 @@ def test_batch_equals_a_loop_of_single_rows(example):
     _batch_vs_loop(example, {"outputs", "rules", "facts", "events", "counters", "status"}, 1e-12)
 
 
-@pytest.mark.xfail(strict=False, reason="found: outputs and rule strengths can differ in the last "
-                   "bits between batch sizes (XLA vectorises differently per shape)")
 @settings(max_examples=10, deadline=None, suppress_health_check=list(HealthCheck))
 @given(pool_rows(POOL, 6, nonfinite=True))
 def test_batch_equals_a_loop_of_single_rows_bit_for_bit(example):
+    """The kernel pads every batch to whole tiles and sums in a fixed order, so a row's
+    bits never depend on the batch it is in."""
     _batch_vs_loop(example, {"outputs", "rules", "facts"}, 0.0)
 
 

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from .norms import ordered_sum  # core-import
+
 
 def midpoint_grid(lo, hi, size, dtype):
     k = jnp.arange(size, dtype=dtype)
@@ -59,10 +61,10 @@ def grid_defuzzify(mu, grid, method, lo, hi):
 
 def sugeno(weights, coef, x, method, lo, hi):
     """Takagi-Sugeno output (§5.2): weights (N, T), coef (T, 1 + n_inputs), x (N, n_inputs)."""
-    z = coef[:, 0] + x @ coef[:, 1:].T
-    total = jnp.sum(weights, axis=-1)
+    z = coef[:, 0] + ordered_sum(x[:, None, :] * coef[None, :, 1:], axis=-1)  # no matmul
+    total = ordered_sum(weights, axis=-1)
     fires = total > 0
-    num = jnp.sum(weights * z, axis=-1)
+    num = ordered_sum(weights * z, axis=-1)
     if method == "weighted_sum":
         value = jnp.clip(num, lo, hi)
     else:

@@ -17,6 +17,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .norms import ordered_sum  # core-import
+
 _GAUSS = 0.5 / 3**0.5  # Gauss-Legendre nodes at mid +- len/(2 sqrt 3)
 
 
@@ -31,7 +33,7 @@ def pl_eval(y, xs, ys, yl, yr):
     left, width = xs[:, :-1], xs[:, 1:] - xs[:, :-1]
     frac = jnp.where(width > 0, jnp.clip((y - left) / _safe(width), 0, 1), (y >= left) * 1.0)
     val = yl + (ys[:, 0] - yl) * (y[..., 0] >= xs[:, 0])
-    val = val + jnp.sum(frac * (ys[:, 1:] - ys[:, :-1]), axis=-1)
+    val = val + ordered_sum(frac * (ys[:, 1:] - ys[:, :-1]), axis=-1)
     return val + (yr - ys[:, -1]) * (y[..., 0] > xs[:, -1])
 
 
@@ -45,7 +47,7 @@ def piece_values(y, terms, piece_term, strength, implication):
 def combine(values, how):
     if how == "max":
         return jnp.max(values, axis=-1)
-    total = jnp.sum(values, axis=-1)
+    total = ordered_sum(values, axis=-1)
     return jnp.minimum(1, total) if how == "bounded_sum" else total
 
 
@@ -199,11 +201,11 @@ def _maxima(iv, lo, hi):
 
 def defuzzify(iv, method, lo, hi):
     """(value, fires) of the set described by its intervals, batch last: (I, N) arrays."""
-    total = jnp.sum(iv["area"], axis=0)
+    total = ordered_sum(iv["area"], axis=0)
     fires = total > 0
     safe_total = jnp.where(fires, total, 1)
     if method == "centroid":
-        value = jnp.sum(iv["moment"], axis=0) / safe_total
+        value = ordered_sum(iv["moment"], axis=0) / safe_total
     elif method == "bisector":
         value = _bisector({k: v.T for k, v in iv.items()}, safe_total)
     else:
@@ -288,6 +290,41 @@ def _cell_candidates(beta, s, c, lo, hi, implication):
     return [jnp.clip(jnp.where(jnp.isfinite(x), x, lo), lo, hi) for x in cands]
 
 
+def _monotone_points(b, s, c, lo, hi, implication):
+    """Breakpoints of a cell whose slot 0 line falls and slot 1 line rises (lower.py marks
+    such layouts "monotone"), in order by construction, no sort. The falling piece u and
+    the rising piece v cross once (u - v never increases), at y*; max(u, v) is u left of
+    y* and v right of it, so its only other kinks are u's clip point left of y* and v's
+    right of it. b (cells, 2, N); s, c (cells, 2); lo, hi (cells,)."""
+    b0, b1 = b[:, 0], b[:, 1]
+    s0, c0, s1, c1 = s[:, 0, None], c[:, 0, None], s[:, 1, None], c[:, 1, None]
+    lo, hi = lo[:, None], hi[:, None]
+    falls, rises = s0 < 0, s1 > 0
+
+    def on_line(level, slope, icpt, ok, fallback):  # where a line reaches `level`
+        return jnp.where(ok, (level - icpt) / _safe(slope), fallback)
+
+    def inside(x, a, z):
+        return jnp.clip(jnp.where(jnp.isfinite(x), x, a), a, z)
+
+    if implication == "min":
+        den = s0 - s1
+        y_lines = (c1 - c0) / _safe(den)  # the two lines cross here, at level m
+        m = s0 * y_lines + c0
+        cross = jnp.where(b0 <= b1, on_line(b0, s1, c1, rises, lo),  # v reaches u's plateau
+                          on_line(b1, s0, c0, falls, hi))  # u falls to v's plateau
+        y_star = inside(jnp.where((den != 0) & (m <= jnp.minimum(b0, b1)), y_lines, cross),
+                        lo, hi)
+        clip_u = inside(on_line(b0, s0, c0, falls, lo), lo, y_star)
+        clip_v = inside(on_line(b1, s1, c1, rises, hi), y_star, hi)
+        shape = b0.shape
+        return [jnp.broadcast_to(lo, shape), clip_u, y_star, clip_v, jnp.broadcast_to(hi, shape)]
+    den = b0 * s0 - b1 * s1  # product: b0 * line0 = b1 * line1 (one linear equation)
+    y_star = inside(jnp.where(den != 0, (b1 * c1 - b0 * c0) / _safe(den), lo), lo, hi)
+    shape = b0.shape
+    return [jnp.broadcast_to(lo, shape), y_star, jnp.broadcast_to(hi, shape)]
+
+
 def _cell_pieces(terms, beta, spec, lo, hi):
     """Sorted candidate points per cell (list of (cells, N)) and the set's value at y."""
     cells = spec["cells"]
@@ -300,10 +337,13 @@ def _cell_pieces(terms, beta, spec, lo, hi):
     s, c = slope[lines], icpt[lines]
     padded = jnp.concatenate([beta, jnp.zeros_like(beta[:1])], axis=0)
     b = padded[np.asarray(cells["terms"], dtype=np.int32)]  # (n_cells, A, N)
-    cols = _network_sort(_cell_candidates(b, s, c, cell_lo, cell_hi, implication))
-    # Materialise the sorted points once: otherwise XLA re-derives the whole sort inside
-    # every fusion that reads a point (measured: ~6x slower on CPU).
-    cols, b = jax.lax.optimization_barrier((cols, b))
+    if cells.get("monotone"):
+        cols = _monotone_points(b, s, c, cell_lo, cell_hi, implication)
+    else:
+        cols = _network_sort(_cell_candidates(b, s, c, cell_lo, cell_hi, implication))
+        # Materialise the sorted points once: otherwise XLA re-derives the whole sort inside
+        # every fusion that reads a point (measured: ~6x slower on CPU).
+        cols, b = jax.lax.optimization_barrier((cols, b))
 
     def value(y):  # y (cells, N): max over the active pieces, each clipped or scaled
         out = None
@@ -332,7 +372,7 @@ def cell_centroid_sums(terms, beta, spec, lo, hi):
     for _, _, length, (g0, g1), (v0, v1) in _sub_intervals(cols, value):
         area = area + length * (v0 + v1) / 2
         moment = moment + length * (g0 * v0 + g1 * v1) / 2
-    return jnp.sum(area, axis=0), jnp.sum(moment, axis=0)
+    return ordered_sum(area, axis=0), ordered_sum(moment, axis=0)
 
 
 def cell_intervals(terms, beta, spec, lo, hi):

@@ -81,6 +81,11 @@ class Kernel:
                              for o, (mu, grid) in trace["sets"].items()}
         return state, named, trace
 
+    def step_array(self, state, x):
+        """The hot path: x an (N, n_inputs) array in input order; outputs stay one
+        (N, n_outputs) array (no per-call dict building or conversion)."""
+        return self._step(self.params, state, x)
+
     def __call__(self, x):
         x = self.as_matrix(x)
         return self.step(self.init_state(x.shape[0]), x)[1]
@@ -99,28 +104,50 @@ class Kernel:
 
 
 CHUNK = 2048  # rows per slice of a large batch: keeps each slice's temporaries in cache
+TILE = 16  # every batch is padded to a multiple of this many rows (see `chunked`)
 
 
-def chunked(step, chunk: int):
-    """step over a large batch as lax.map over slices of `chunk` rows (padded with zeros,
-    which are ordinary finite rows, then cut off): measured ~3x faster at 10^6 rows on CPU."""
+def _pad_rows(a, pad):
+    return jnp.concatenate([a, jnp.zeros((pad,) + a.shape[1:], a.dtype)]) if pad else a
+
+
+def _per_row(out, rows, grid):
+    """Apply `rows` to every per-row array of a step's result and `grid` to the traced
+    sets' grids (one per output, not per row)."""
+    state, outputs, trace = out
+    trace = dict(trace)
+    sets = trace.pop("sets", None)
+    state, outputs, trace = jax.tree.map(rows, (state, outputs, trace))
+    if sets is not None:
+        trace["sets"] = {o: (rows(mu), grid(g)) for o, (mu, g) in sets.items()}
+    return state, outputs, trace
+
+
+def chunked(step, chunk: int, tile: int = TILE):
+    """step over a batch padded with zero rows (ordinary finite rows, cut off afterwards)
+    to a multiple of `tile`, and above `chunk` rows as lax.map over slices of `chunk` rows
+    (measured ~3x faster at 10^6 rows on CPU: temporaries stay in cache). Padding means no
+    row ever falls in a loop's scalar remainder, so a row gives the same bits alone or in
+    any batch (XLA CPU would otherwise run the tail of a vectorised loop differently)."""
 
     def run(params, state, x):
         n = x.shape[0]
-        if n <= chunk:
-            return step(params, state, x)
-        pad = -n % chunk
+        width = chunk if n > chunk else -(-n // tile) * tile
+        pad = -n % width
 
         def split(a):
-            a = jnp.concatenate([a, jnp.zeros((pad,) + a.shape[1:], a.dtype)]) if pad else a
-            return a.reshape((a.shape[0] // chunk, chunk) + a.shape[1:])
+            a = _pad_rows(a, pad)
+            return a.reshape((a.shape[0] // width, width) + a.shape[1:])
 
         def merge(a):
             return a.reshape((a.shape[0] * a.shape[1],) + a.shape[2:])[:n]
 
+        if n <= chunk:
+            out = step(params, jax.tree.map(lambda a: _pad_rows(a, pad), state), _pad_rows(x, pad))
+            return _per_row(out, lambda a: a[:n], lambda g: g)
         out = jax.lax.map(lambda sx: step(params, sx[0], sx[1]),
                           (jax.tree.map(split, state), split(x)))
-        return jax.tree.map(merge, out)
+        return _per_row(out, merge, lambda g: g[0])
 
     return run
 

@@ -122,7 +122,40 @@ def cell_layout(xs, ys, yl, yr, lo, hi):
     pad_term, pad_line = n_t, n_t * (k + 1)
     cells["terms"] = [a + [pad_term] * (width - len(a)) for a in cells["terms"]]
     cells["lines"] = [a + [pad_line] * (width - len(a)) for a in cells["lines"]]
-    return cells
+    return order_monotone(cells, xs, ys)
+
+
+def _line_slope(xs, ys, line):
+    """Slope of line `line` of the line table (per term: left constant, K-1 segments,
+    right constant; the final pad line is flat)."""
+    n_t, k = xs.shape
+    t, j = divmod(line, k + 1)
+    if t >= n_t or j == 0 or j == k:
+        return 0.0
+    width = xs[t, j] - xs[t, j - 1]
+    return float((ys[t, j] - ys[t, j - 1]) / width) if width > 0 else 0.0
+
+
+def order_monotone(cells, xs, ys):
+    """Mark the layout "monotone" when every cell holds at most two lines, one falling and
+    one rising (partitions): slot 0 is then the falling one, and the max of the two clipped
+    pieces has a single crossing, so the cell needs no sort (exact._monotone_points)."""
+    if len(cells["terms"][0]) > 2:
+        return cells
+    if len(cells["terms"][0]) == 1:  # add a flat all-zero slot: every cell then has two
+        n_t, k = xs.shape
+        cells["terms"] = [a + [n_t] for a in cells["terms"]]
+        cells["lines"] = [a + [n_t * (k + 1)] for a in cells["lines"]]
+    terms, lines = [], []
+    for t_row, l_row in zip(cells["terms"], cells["lines"]):
+        s0, s1 = (_line_slope(xs, ys, line) for line in l_row)
+        if s0 <= 0 <= s1:
+            terms.append(list(t_row)), lines.append(list(l_row))
+        elif s1 <= 0 <= s0:
+            terms.append(t_row[::-1]), lines.append(l_row[::-1])
+        else:
+            return cells
+    return {**cells, "terms": terms, "lines": lines, "monotone": True}
 
 
 MAX_CELL_TERMS = 3  # beyond this many overlapping terms the per-cell sort grows too big

@@ -122,12 +122,29 @@ def fold(norm, columns, empty):
     return acc
 
 
+UNROLL = 64  # sums over at most this many terms are written as a left fold (ordered_sum)
+
+
+def ordered_sum(values, axis=-1):
+    """Sum along a short axis as an explicit left fold of elementwise adds: XLA CPU picks
+    a reduction strategy (and so an addition order) per array shape, which made a row's
+    result depend on the batch it was in; elementwise adds are the same at any width."""
+    n = values.shape[axis]
+    if n == 0 or n > UNROLL:
+        return jnp.sum(values, axis=axis)
+    moved = jnp.moveaxis(values, axis, 0)
+    acc = moved[0]
+    for k in range(1, n):
+        acc = acc + moved[k]
+    return acc
+
+
 def fold_axis(name, registry, values, axis=-1):
     """Fold along an axis; min/max/product/sums use the fast reductions, others a left fold."""
-    fast = {"min": jnp.min, "max": jnp.max, "product": jnp.prod, "unbounded_sum": jnp.sum}
+    fast = {"min": jnp.min, "max": jnp.max, "product": jnp.prod, "unbounded_sum": ordered_sum}
     if name in fast:
         return fast[name](values, axis=axis)
     if name in ("bounded_sum", "normalized_sum"):
-        return jnp.minimum(1, jnp.sum(values, axis=axis))  # the fold of either is min(1, sum)
+        return jnp.minimum(1, ordered_sum(values, axis=axis))  # the fold of either is min(1, sum)
     moved = jnp.moveaxis(values, axis, 0)
     return fold(registry[name], list(moved), None)
