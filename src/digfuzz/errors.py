@@ -20,7 +20,9 @@ class Diagnostic:
     code: str = ""  # stable short id, e.g. "unknown-term"; tests and docs key on it
 
     def render(self, source: str | None = None) -> str:
-        head = f"{self.span}: {self.severity}: {self.message}"
+        # A diagnostic about no place in a file (e.g. a missing kernel input) has no position.
+        where = f"{self.span}: " if self.span.line > 0 else ""
+        head = f"{where}{self.severity}: {self.message}"
         if self.hint:
             head += f" ({self.hint})"
         if source is not None and self.span.line > 0:
