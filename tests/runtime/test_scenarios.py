@@ -21,8 +21,6 @@ KNOWN_FAILURES: dict[str, str] = {
     "S-d": "one physical contact often crosses rule 4's counting threshold several times (no "
            "hysteresis), or digging deeper wedges the bucket under the stone: the return comes "
            "after 0-2 distinct tries, not 3 (0 of 10 seeds in docs/results.md)",
-    "T-4": "a single 7.5 deg sonar on the bucket's side plate misses the carton for radius "
-           "jitter draws outside its cone; the bucket then hits it",
 }
 
 

@@ -9,7 +9,7 @@ import pytest
 
 from digfuzz.sim.env import EnvConfig, ExcavatorEnv
 from digfuzz.sim.scene import ObstacleSpec
-from digfuzz.sim.sonar import SonarConfig, corrupt
+from digfuzz.sim.sonar import SonarConfig, corrupt, default_offset, transducer_offsets
 
 from .helpers import QUIET, exact_sonar, hold
 
@@ -141,3 +141,41 @@ def test_corrupt_always_draws_the_same_randoms():
     corrupt(None, SonarConfig(dropout=0.5), a)
     corrupt(1.0, SonarConfig(), b)
     assert a.random() == b.random()
+
+
+def post_env(sonar: SonarConfig, gap: float = 0.8) -> tuple[ExcavatorEnv, float]:
+    """A small block `gap` m ahead (+y) of the transducer farthest from the reference one, so
+    the reference transducer's cone passes beside it; returns the env and the true range."""
+    probe = ExcavatorEnv(EnvConfig(noise=QUIET, soil=None, sonar=SonarConfig()))
+    probe.reset(0)
+    origins = probe.sonar_origins()
+    probe.close()
+    far = origins[np.argmax(np.linalg.norm(origins[:, [0, 2]] - origins[0, [0, 2]], axis=1))]
+    half = 0.03
+    y = far[1] + gap + half
+    post = ObstacleSpec(kind="carton", angle=math.atan2(y, far[0]), radius=math.hypot(far[0], y),
+                        size=(2 * half, 2 * half, 2 * half), base_z=far[2] - half)
+    return ExcavatorEnv(EnvConfig(noise=QUIET, soil=None, sonar=sonar, obstacles=(post,))), gap
+
+
+def test_transducer_array_spans_the_bucket_and_shares_one_facing():
+    with ExcavatorEnv(EnvConfig(noise=QUIET, soil=None)) as env:
+        env.reset(0)
+        offsets = np.array(transducer_offsets(env.config.sonar, env.machine))
+        assert tuple(offsets[0]) == pytest.approx(default_offset(env.config.sonar, env.machine))
+        assert len(offsets) >= 3 and np.ptp(offsets[:, 1]) == 0.0 and np.ptp(offsets[:, 2]) == 0.0
+        lk = env.machine.lengths[2]
+        assert offsets[:, 0].min() <= 0.2 * lk and offsets[:, 0].max() >= 0.85 * lk
+        assert env.sonar_origins().shape == (len(offsets), 3)
+
+
+def test_array_sees_a_narrow_block_that_one_transducer_misses():
+    single, gap = post_env(exact_sonar(n_transducers=1))
+    with single as env:
+        env.reset(0)
+        assert not hold(env, 10).sonar_valid  # outside the single 7.5 deg cone
+    array, gap = post_env(exact_sonar())
+    with array as env:
+        env.reset(0)
+        obs = hold(env, 10)
+        assert obs.sonar_valid and obs.sonar_range == pytest.approx(gap, abs=0.01)

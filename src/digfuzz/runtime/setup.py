@@ -20,7 +20,7 @@ from ..sim.config import get_machine
 APPROACH_Z = 0.25  # m, the dig starts with the tip this high above the start point
 
 
-LEAD_MARGIN = 0.06  # m, extra lead for the oblique face; calibrated on T-2 (docs/runtime.md)
+LEAD_MARGIN = 0.04  # m, extra lead for the oblique face; calibrated on T-2/T-5 with the transducer array (docs/runtime.md)
 
 
 def sonar_lead(machine, mount: SonarMount) -> float:
@@ -38,7 +38,9 @@ def build(scenario, kernel=None, io: IoSpec | None = None, *, sonar_offset, law:
     machine = get_machine(env_cfg.machine)
     arm = ArmConfig(machine=machine)
     dt = 1.0 / env_cfg.control_hz
-    mount = SonarMount(link=env_cfg.sonar.mount_link, offset=tuple(float(v) for v in sonar_offset))
+    offsets = tuple(tuple(float(v) for v in o) for o in (getattr(env_cfg.sonar, "mount_offsets", None) or ()))
+    mount = SonarMount(link=env_cfg.sonar.mount_link, offset=tuple(float(v) for v in sonar_offset),
+                       offsets=offsets)
     dig = transport = None
     if scenario.dig is not None:
         if kernel is None or io is None:

@@ -46,6 +46,8 @@ class SonarMount:
 
     link: str = "bucket"  # "arm" or "bucket"
     offset: tuple[float, float, float] = (0.2, 0.22, -0.12)
+    # every transducer of an array (their echoes are combined as the nearest); () = offset alone
+    offsets: tuple[tuple[float, float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -73,14 +75,15 @@ class CycleState:
 
 def sonar_height(theta: np.ndarray, mount: SonarMount, machine) -> np.ndarray:
     """Height of the sensor: link pivot + x along the link + z along the frame's z axis,
-    which in the dig plane is (-sin a, cos a) for a link at absolute angle a."""
+    which in the dig plane is (-sin a, cos a) for a link at absolute angle a. For an array,
+    the lowest transducer: the combined echo is gone only once all of them are above a top."""
     out = np.empty(len(theta))
     k = 1 if mount.link == "arm" else 2
-    x, _, z = mount.offset
+    offsets = mount.offsets or (mount.offset,)
     for i, t in enumerate(theta):
         pivot = kin.joint_points(t, machine)[k]
         a = kin.link_angles(t)[k]
-        out[i] = pivot[1] + x * np.sin(a) + z * np.cos(a)
+        out[i] = min(pivot[1] + x * np.sin(a) + z * np.cos(a) for x, _, z in offsets)
     return out
 
 

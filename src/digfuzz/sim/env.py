@@ -19,7 +19,7 @@ from . import kinematics
 from .config import Machine, get_machine
 from .excavator import Excavator
 from .sensors import NoiseConfig, read_sensors, sigma_vector
-from .sonar import Sonar, SonarConfig, default_offset
+from .sonar import Sonar, SonarConfig, transducer_offsets
 
 
 @dataclass(frozen=True)
@@ -129,7 +129,7 @@ class ExcavatorEnv:
         self.robot: Excavator | None = None
         self.sonar = Sonar(self.config.sonar)
         self._sigma = sigma_vector(self.machine, self.config.noise)
-        self._sonar_offset = self.config.sonar.mount_offset or default_offset(self.config.sonar, self.machine)
+        self._sonar_offsets = transducer_offsets(self.config.sonar, self.machine)
         self.world = None
         self.rng = np.random.default_rng(0)
         self._obs: Observation | None = None
@@ -187,15 +187,20 @@ class ExcavatorEnv:
         p_head, p_rod, th, thd = read_sensors(force, q, qd, self.machine, self.config.noise, self._sigma, self.rng)
         r, z, _ = kinematics.fk(q, self.machine)
         tip = np.array([r * math.cos(q[0]), r * math.sin(q[0]), z])
-        rng_, valid = self.sonar.update(self.t, self.client, self.sonar_origin, float(q[0]),
+        rng_, valid = self.sonar.update(self.t, self.client, self.sonar_origins, float(q[0]),
                                         self.robot.body, self.rng)
         return Observation(t=self.t, p_head=p_head, p_rod=p_rod, theta=th, theta_dot=thd, tip=tip,
                            tip_rz=np.array([r, z]), sonar_range=float(rng_), sonar_valid=bool(valid),
                            fill=float(self.world.fill))
 
     def sonar_origin(self) -> np.ndarray:
-        return np.array(kinematics.link_point(self._q, self.machine, self.config.sonar.mount_link,
-                                              self._sonar_offset))
+        """World position of the reference transducer (the first)."""
+        return self.sonar_origins()[0]
+
+    def sonar_origins(self) -> np.ndarray:
+        """(k, 3) world positions of every transducer."""
+        link = self.config.sonar.mount_link
+        return np.array([kinematics.link_point(self._q, self.machine, link, o) for o in self._sonar_offsets])
 
     def info(self) -> dict:
         q, _ = self.robot.joint_state()

@@ -20,7 +20,7 @@ from .config import get_machine
 from .env import EnvConfig
 from .rocks import RockSpec
 from .scene import ObstacleSpec
-from .sonar import SonarConfig
+from .sonar import SonarConfig, transducer_offsets
 
 SCENARIO_DIR = Path(__file__).with_name("scenarios")
 # every jitter key a scenario file may use (additive offsets unless named *_scale / *_factor)
@@ -149,6 +149,8 @@ def load_scenario(name: str, jitter_seed: int | None = None) -> Scenario:
         initial = (transport.start_angle,
                    *kinematics.ik(transport.radius, transport.carry_z, transport.carry_pitch, machine))
     sonar = replace(SonarConfig(), **raw.get("sonar", {}))
+    # resolve the transducer layout here, so a controller can read where the sensors sit
+    sonar = replace(sonar, mount_offsets=transducer_offsets(sonar, machine))
     cfg = EnvConfig(machine=machine.name, soil=soil, soil_overrides=_soil_overrides(soil, j),
                     rocks=tuple(rocks), obstacles=tuple(_obstacle(o, j) for o in raw.get("obstacles", [])),
                     sonar=sonar, initial_theta=initial)

@@ -2,7 +2,10 @@
 
 Per ray: a hit on something other than the machine, range within [min, max], and incidence angle
 (between the ray and the hit normal) below the specular limit; the reading is the nearest valid
-hit. Then Gaussian noise sigma = 0.01 m + 0.5 % d, bias, dropouts ("no echo": max range, invalid),
+hit. One narrow transducer covers only a ~0.25 m spot at 1 m, less than the bucket's own swept
+profile, so the default bucket mount is a small array of transducers spread along the scoop's
+chord, all facing the swing, fired together and combined as the minimum valid echo (a narrow
+obstacle anywhere in front of the bucket answers) [assumption: a common retrofit layout]. Then Gaussian noise sigma = 0.01 m + 0.5 % d, bias, dropouts ("no echo": max range, invalid),
 phantom echoes, and one sonar cycle of latency (ref section 4 of the physics note).
 """
 
@@ -20,6 +23,12 @@ class SonarConfig:
     # m in the link frame; None = on the outer face of the bucket side plate (or the arm's side)
     # that faces the swing direction, so the machine itself never blocks the rays
     mount_offset: tuple[float, float, float] | None = None
+    # explicit transducer offsets (link frame); None = the default array below, or mount_offset alone
+    mount_offsets: tuple[tuple[float, float, float], ...] | None = None
+    # default layout: this many transducers spread along the link between these fractions of its
+    # length (1 = a single sensor at the default offset)
+    n_transducers: int = 3
+    array_span: tuple[float, float] = (0.15, 0.9)
     direction: str = "swing+"  # "swing+" / "swing-": tangential to the swing
     half_angle: float = math.radians(7.5)  # ref 8.1: 7.5-15 deg
     n_rings: int = 2
@@ -51,6 +60,25 @@ def default_offset(cfg: SonarConfig, machine) -> tuple[float, float, float]:
     raise ValueError(f"sonar mount_link must be 'arm' or 'bucket', not {cfg.mount_link!r}")
 
 
+def transducer_offsets(cfg: SonarConfig, machine) -> tuple[tuple[float, float, float], ...]:
+    """Every transducer's offset in the link frame; the first is the reference (default_offset)."""
+    if cfg.mount_offsets:
+        return tuple(tuple(float(v) for v in o) for o in cfg.mount_offsets)
+    if cfg.mount_offset is not None:
+        return (tuple(float(v) for v in cfg.mount_offset),)
+    x0, y, z = default_offset(cfg, machine)
+    if cfg.n_transducers <= 1:
+        return ((x0, y, z),)
+    lk = machine.lengths[2] if cfg.mount_link == "bucket" else machine.lengths[1]
+    lo, hi = cfg.array_span
+    xs = [x0] + [lk * (lo + (hi - lo) * k / (cfg.n_transducers - 1)) for k in range(cfg.n_transducers)]
+    out = []
+    for x in xs:  # the reference first, then the array, without duplicates
+        if all(abs(x - o[0]) > 1e-6 for o in out):
+            out.append((float(x), float(y), float(z)))
+    return tuple(out)
+
+
 def cone_directions(cfg: SonarConfig) -> np.ndarray:
     """(n, 3) unit rays around +x of a local frame: the axis plus rings out to the half-angle."""
     dirs = [np.array([1.0, 0.0, 0.0])]
@@ -72,10 +100,13 @@ def sensor_frame(origin: np.ndarray, swing_angle: float, cfg: SonarConfig) -> np
 
 def true_range(client, origin: np.ndarray, rot: np.ndarray, dirs: np.ndarray, cfg: SonarConfig,
                ignore_body: int) -> float | None:
-    """Nearest valid echo (m), or None when no ray returns one."""
-    world = dirs @ rot.T
-    starts = origin + world * cfg.min_range
-    ends = origin + world * cfg.max_range
+    """Nearest valid echo (m) over all transducers (``origin`` (3,) or (k, 3)), or None when no
+    ray returns one. All transducers share the frame: they face the same way."""
+    origin = np.atleast_2d(origin)
+    world = np.tile(dirs @ rot.T, (len(origin), 1))
+    base = np.repeat(origin, len(dirs), axis=0)
+    starts = base + world * cfg.min_range
+    ends = base + world * cfg.max_range
     hits = client.rayTestBatch(starts.tolist(), ends.tolist())
     body = np.array([h[0] for h in hits])
     ok = (body >= 0) & (body != ignore_body)
@@ -117,13 +148,14 @@ class Sonar:
 
     def update(self, t: float, client, origin_fn, swing_angle: float, ignore_body: int,
                rng: np.random.Generator) -> tuple[float, bool]:
-        """`origin_fn()` gives the sensor position; it is only asked when the sonar fires."""
+        """`origin_fn()` gives the transducer positions ((3,) or (k, 3)); it is only asked when
+        the sonar fires."""
         if not self.cfg.enabled:
             return self.cfg.max_range, False
         if t + 1e-9 >= self.next_t:
             self.next_t += 1.0 / self.cfg.rate_hz
             origin = origin_fn()
-            rot = sensor_frame(np.asarray(origin), swing_angle, self.cfg)
+            rot = sensor_frame(np.asarray(origin), swing_angle, self.cfg)  # frame ignores origin
             self.truth = true_range(client, np.asarray(origin), rot, self.dirs, self.cfg, ignore_body)
             self.output = self.pending  # one-cycle latency
             self.pending = corrupt(self.truth, self.cfg, rng)
