@@ -267,3 +267,14 @@ def test_rows_of_a_chunked_batch_equal_single_calls_bit_for_bit():
         _, o1, t1 = k.step(k.init_state(1), x[j:j + 1])
         assert np.asarray(outs["y"])[j] == np.asarray(o1["y"])[0], j
         assert np.array_equal(np.asarray(trace["rules"])[j], np.asarray(t1["rules"])[0]), j
+
+
+def test_step_array_gives_the_outputs_and_state_of_step(table64):
+    x = np.random.default_rng(12).random((37, 2))
+    x[5, 1] = np.nan
+    state = table64.init_state(37)
+    want_state, want, _ = table64.step(state, x)
+    got_state, got = table64.step_array(state, x)
+    np.testing.assert_array_equal(np.asarray(got[:, 0]), np.asarray(want["y"]))
+    for key in want_state:
+        np.testing.assert_array_equal(np.asarray(got_state[key]), np.asarray(want_state[key]))

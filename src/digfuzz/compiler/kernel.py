@@ -6,6 +6,7 @@ Structure is traced once per Kernel; `with_params` swaps numbers without retraci
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import jax
@@ -81,10 +82,16 @@ class Kernel:
                              for o, (mu, grid) in trace["sets"].items()}
         return state, named, trace
 
+    @functools.cached_property
+    def _fast(self):
+        core = kernel_core.make_step(self.static)
+        return jax.jit(chunked(lambda p, s, x: core(p, s, x)[:2] + ({},), CHUNK))
+
     def step_array(self, state, x):
-        """The hot path: x an (N, n_inputs) array in input order; outputs stay one
-        (N, n_outputs) array (no per-call dict building or conversion)."""
-        return self._step(self.params, state, x)
+        """The hot path: x an (N, n_inputs) array in input order -> (state, (N, n_outputs)
+        outputs), no trace (writing the trace costs more than computing the outputs on
+        large batches) and no per-call dict building. Same bits as `step`."""
+        return self._fast(self.params, state, x)[:2]
 
     def __call__(self, x):
         x = self.as_matrix(x)
