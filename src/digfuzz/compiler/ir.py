@@ -17,7 +17,8 @@ static layout:
   outputs       [{"kind": exact|grid|sugeno, "defuzzifier", "hold", "resolution",
                   "n_terms", "conclusions": [[rule, term]...], "combine", "pairs",
                   "outer", "groups": [[shape, [term ids]]...],
-                  "cells" (exact max outputs): {"lo", "hi": bound sources, "terms", "lines"}}]
+                  "cells" (exact max outputs): {"lo", "hi": bound sources, "terms", "lines",
+                  "monotone" when every cell has one falling (slot 0) and one rising line}}]
 params: in_lo, in_hi, in_p{g}, weights, event_thr, counter_thr, out_lo, out_hi,
   out_default, o{i}_x/_y/_yl/_yr (exact), o{i}_g{g} (grid), o{i}_coef (sugeno).
 """
