@@ -24,6 +24,15 @@ def _pyplot():
     return plt
 
 
+def _save(plt, fig, path) -> Path:
+    """Lay out, write and close a figure (closing frees it: campaigns draw hundreds)."""
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_dig(episode, ctx, path, title: str | None = None, row: int = 0) -> Path:
     plt = _pyplot()
     a = episode.arrays()
@@ -48,11 +57,7 @@ def plot_dig(episode, ctx, path, title: str | None = None, row: int = 0) -> Path
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title(title or ctx.name)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_transport(episode, ctx, path, title: str | None = None, row: int = 0, d0: float = 0.5) -> Path:
@@ -86,8 +91,4 @@ def plot_transport(episode, ctx, path, title: str | None = None, row: int = 0, d
     ax3.set_ylabel("clearance (m)")
     ax3.legend(fontsize=8)
     fig.suptitle(title or ctx.name)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
