@@ -124,11 +124,12 @@ class EventDecl:
 
 @dataclass(frozen=True)
 class CounterDecl:
-    """``counter NAME counts rule REF above T reset when EXPR``.
+    """``counter NAME counts rule REF above T rearm below R reset when EXPR``.
 
-    Counts rising edges of rule REF's firing degree through T (previous tick < T <=
-    this tick); set to 0 in a tick where EXPR's degree is >= 0.5. ``rule`` is the
-    rule's number (int) or name (str).
+    Counts rule REF's firing degree reaching T while armed; it re-arms once the degree
+    falls below R (``rearm`` None: R = T, i.e. rising edges, previous tick < T <= this
+    tick). Set to 0 in a tick where EXPR's degree is >= 0.5. ``rule`` is the rule's
+    number (int) or name (str).
     """
 
     name: str
@@ -136,6 +137,7 @@ class CounterDecl:
     threshold: float = 0.5
     reset: Expr | None = None
     span: Span = _span()
+    rearm: float | None = None
 
 
 # --- expressions -------------------------------------------------------------------------

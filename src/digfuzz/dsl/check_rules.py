@@ -104,6 +104,12 @@ def check_blocks(ruleset: ast.RuleSet, scope: Scope, sink: DiagnosticSink, used)
         if math.isfinite(counter.threshold) and not 0 < counter.threshold <= 1:
             sink.error("bad-threshold", f"threshold {counter.threshold} of '{counter.name}' is "
                        "outside (0, 1]", counter.span)
+        rearm = counter.rearm
+        if rearm is not None and math.isfinite(rearm) and math.isfinite(counter.threshold) and \
+                not 0 <= rearm <= counter.threshold:
+            sink.error("bad-rearm", f"re-arm level {rearm} of '{counter.name}' is outside "
+                       f"[0, {counter.threshold}]", counter.span,
+                       "the counter re-arms when the rule falls below it: 0 <= rearm <= above")
         if counter.reset is not None:
             check_expr(counter.reset, scope, sink, used)
     for event in ruleset.events:

@@ -56,6 +56,8 @@ def check_finite(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
             number(p, term.span, f"a parameter of term '{term.name}'")
     for decl in ruleset.events + ruleset.counters:
         number(decl.threshold, decl.span, "threshold")
+    for counter in ruleset.counters:
+        number(counter.rearm, counter.span, "re-arm level")
     for rule in ruleset.rules:
         number(rule.weight, rule.span, "weight")
 

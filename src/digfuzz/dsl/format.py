@@ -20,7 +20,7 @@ from .vocabulary import EVENT_THRESHOLD
 LINE_WIDTH = 96
 KEYWORDS = frozenset(
     "ruleset include operators terms uniform input output in from uses default hold defuzzifier "
-    "fact event above counter counts rule reset when block if then is not and or with any very "
+    "fact event above counter counts rearm below rule reset when block if then is not and or with any very "
     "somewhat extremely seldom".split()
 )
 _NAME = re.compile(r"[^\W\d]\w*")
@@ -167,6 +167,8 @@ def counter(c: ast.CounterDecl) -> str:
     text = f"counter {c.name} counts rule {c.rule}"
     if c.threshold != EVENT_THRESHOLD:
         text += f" above {number(c.threshold)}"
+    if c.rearm is not None:
+        text += f" rearm below {number(c.rearm)}"
     if c.reset is not None:
         text += f" reset when {expr(c.reset)}"
     return text

@@ -229,12 +229,19 @@ class ToAst(Transformer):
         name, ref, *rest = self._typed(children, "COUNTER", "COUNTS", "RULE")
         fields: dict = {}
         for item in rest:
-            key = "reset" if isinstance(item, _Reset) else "threshold"
-            fields[key] = item.expr if isinstance(item, _Reset) else item
+            if isinstance(item, _Reset):
+                fields["reset"] = item.expr
+            elif isinstance(item, _Rearm):
+                fields["rearm"] = item.value
+            else:
+                fields["threshold"] = item
         return ast.CounterDecl(name, ref, span=self._span(meta), **fields)
 
     def threshold(self, meta, children):
         return self._number(self._typed(children, "ABOVE")[0])
+
+    def rearm(self, meta, children):
+        return _Rearm(self._number(self._typed(children, "REARM", "BELOW")[0]))
 
     def reset(self, meta, children):
         return _Reset(self._typed(children, "RESET", "WHEN")[0])
@@ -319,6 +326,11 @@ class _Operators:
 class _Reset:
     def __init__(self, expr):
         self.expr = expr
+
+
+class _Rearm:
+    def __init__(self, value):
+        self.value = value
 
 
 class _Weight:
