@@ -33,7 +33,7 @@ from digfuzz.dsl.expand import expand_variable
 
 KEYWORDS = frozenset(
     "ruleset include operators terms uniform input output in from uses default hold "
-    "defuzzifier fact event above counter counts rule reset when block if then is not "
+    "defuzzifier fact event above counter counts rearm below rule reset when block if then is not "
     "and or with any very somewhat extremely seldom".split()
 )
 # Vocabulary words and number-like words are legal identifiers in principle, but a
@@ -520,8 +520,10 @@ def rulesets(
         r = _pick(draw, labelled)
         ref = r.number if r.number is not None and (r.name is None or draw(st.booleans())) else r.name
         reset = draw(st.none() | _exprs(ctx, 99, True, 1))
-        counters.append(CounterDecl(nm, ref, draw(st.sampled_from((0.5, 0.3, 0.9)) | _floats(0.05, 1.0)),
-                                    reset))
+        threshold = draw(st.sampled_from((0.5, 0.3, 0.9)) | _floats(0.05, 1.0))
+        # sometimes a re-arm level: 0, equal to T, or anywhere in [0, T]
+        rearm = draw(st.none() | st.sampled_from((0.0, threshold)) | _floats(0.0, threshold))
+        counters.append(CounterDecl(nm, ref, threshold, reset, rearm=rearm))
 
     block_names = next_names(3)
     n_blocks = draw(st.integers(1, min(3, len(rules))))

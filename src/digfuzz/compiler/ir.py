@@ -19,7 +19,8 @@ static layout:
                   "outer", "groups": [[shape, [term ids]]...],
                   "cells" (exact max outputs): {"lo", "hi": bound sources, "terms", "lines",
                   "monotone" when every cell has one falling (slot 0) and one rising line}}]
-params: in_lo, in_hi, in_p{g}, weights, event_thr, counter_thr, out_lo, out_hi,
+params: in_lo, in_hi, in_p{g}, weights, event_thr, counter_thr,
+  counter_rearm (R, = counter_thr where no rearm is given), out_lo, out_hi,
   out_default, o{i}_x/_y/_yl/_yr (exact), o{i}_g{g} (grid), o{i}_coef (sugeno).
 """
 
@@ -224,6 +225,8 @@ def _problems(ir: IR):
     yield from _shape(p, "weights", (st["n_rules"],))
     yield from _shape(p, "event_thr", (len(st["event_rules"]),))
     yield from _shape(p, "counter_thr", (len(st["counters"]),))
+    if "counter_rearm" in p:
+        yield from _shape(p, "counter_rearm", (len(st["counters"]),))
     for rules in st["fact_rules"] + st["event_rules"]:
         if any(not 0 <= r < st["n_rules"] for r in rules):
             yield "a fact or event lists a rule index out of range"

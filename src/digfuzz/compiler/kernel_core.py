@@ -292,13 +292,19 @@ def counters_update(static, params, state, alpha, resets, live):
     rule = np.asarray([c[0] for c in static["counters"]], dtype=np.int32)
     strength = alpha[rule].T
     thr = params["counter_thr"]
-    rising = (state["prev"] < thr) & (thr <= strength)
+    rearm = params.get("counter_rearm", thr)  # IR from before re-arm levels: R = T
+    # §6: the armed flag is stored as prev < T; an edge disarms until the rule is below R
+    armed = state["prev"] < thr
+    rising = armed & (thr <= strength)
+    below = strength < rearm
+    armed = jnp.where(rising, below, armed | below)
+    stored = jnp.where(armed, strength, jnp.maximum(strength, thr))
     reset_cols = [resets[c[1]] >= RESET_THRESHOLD if c[1] >= 0 else jnp.zeros_like(live)
                   for c in static["counters"]]
     reset = jnp.stack(reset_cols, axis=1)
     counts = jnp.where(reset, 0, state["counts"] + rising.astype(jnp.int32))
     keep = ~live[:, None]
-    return jnp.where(keep, state["counts"], counts), jnp.where(keep, state["prev"], strength)
+    return jnp.where(keep, state["counts"], counts), jnp.where(keep, state["prev"], stored)
 
 
 def events_raised(static, params, alpha_cols, zero):

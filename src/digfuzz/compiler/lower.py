@@ -360,6 +360,8 @@ def lower(ruleset: ast.RuleSet) -> IR:
         "weights": np.asarray([1.0 if r.weight is None else r.weight for r in rules]),
         "event_thr": np.asarray([e.threshold for e in rs.events], dtype=np.float64),
         "counter_thr": np.asarray([c.threshold for c in rs.counters], dtype=np.float64),
+        "counter_rearm": np.asarray([c.threshold if c.rearm is None else c.rearm
+                                     for c in rs.counters], dtype=np.float64),
         "out_lo": np.asarray([v.universe.lo for v in rs.outputs], dtype=np.float64),
         "out_hi": np.asarray([v.universe.hi for v in rs.outputs], dtype=np.float64),
         "out_default": np.asarray([(v.universe.lo + v.universe.hi) / 2 if v.default == ast.HOLD

@@ -9,10 +9,10 @@ explicitly), otherwise on the documented midpoint grid (``reference_defuzz``).
     state, outputs, trace = evaluate(ruleset, {"depth": 0.3, ...})
 
 ``state`` is ``{"counts": [...], "prev": [...], "hold": [...]}`` (counter counts, the
-counted rules' strengths last tick, previous output values). ``trace`` has
-``"rules"`` (α in ``ruleset.rules`` order), ``"facts"``, ``"events"``, ``"counters"``
-(declaration order) and ``"status"`` (per output: 1 no_rule_fired, 2 sensor_fault,
-4 clamped).
+counted rules' strengths last tick, or at least T while disarmed (§6), previous output
+values). ``trace`` has ``"rules"`` (α in ``ruleset.rules`` order), ``"facts"``,
+``"events"``, ``"counters"`` (declaration order) and ``"status"`` (per output:
+1 no_rule_fired, 2 sensor_fault, 4 clamped).
 """
 
 from __future__ import annotations
@@ -276,14 +276,19 @@ def _fallback(op: OutputPlan, held: float) -> float:
 
 
 def _update_counters(plan: Plan, tick: _Tick, alphas: Sequence[float], state: dict) -> None:
-    """§6: count rising edges through T; reset reads this tick's facts, last tick's counts."""
+    """§6: count armed crossings of T, re-arm below R; reset reads this tick's facts, last
+    tick's counts. ``prev`` encodes the armed flag as ``prev < T`` (§6)."""
     counts, prev = list(state["counts"]), list(state["prev"])
     for k, c in enumerate(plan.ruleset.counters):
         a = alphas[plan.rule_index[c.rule]]
-        rising = prev[k] < c.threshold <= a
+        t = c.threshold
+        r = t if c.rearm is None else c.rearm
+        armed = prev[k] < t
+        edge = armed and a >= t
+        armed = (a < r) if edge else (armed or a < r)
         reset = c.reset is not None and tick.degree(c.reset) >= vocabulary.RESET_THRESHOLD
-        counts[k] = 0 if reset else counts[k] + int(rising)
-        prev[k] = a
+        counts[k] = 0 if reset else counts[k] + int(edge)
+        prev[k] = a if armed else max(a, t)
     state["counts"], state["prev"] = counts, prev
 
 
