@@ -21,8 +21,10 @@ KNOWN_FAILURES: dict[str, str] = {
            "(0.3-0.8 x 13.2 kN): the stone breaks in 2 of 10 seeds, and then is shoved out of the "
            "mouth and settles in the soil. Without the lip the floor would scoop it, but rule 4 "
            "then re-counts one contact, rule 5 gives up within 0.4 s and S-b fails to pass over",
-    "S-d": "one physical contact often crosses rule 4's counting threshold several times (no "
-           "hysteresis), or digging deeper wedges the bucket under the stone: the return comes "
+    "S-d": "one physical contact often crosses rule 4's counting threshold several times, and "
+           "rule 4 falls to 0 between those crossings (the obstacle fact needs a fast p3 rise in "
+           "each 50 ms sample), so no `rearm below` level separates them (0.1 changes none of "
+           "seeds 0-2); or digging deeper wedges the bucket under the stone: the return comes "
            "after 0-2 distinct tries, not 3 (0 of 10 seeds in docs/results.md)",
 }
 
