@@ -432,6 +432,7 @@ def rulesets(
     piecewise_linear_only: bool = False,
     operators: Mapping[str, Sequence] | None = None,
     stateful: bool = True,
+    min_counters: int = 0,
     facts: bool = True,
     events: bool = True,
     termsets: bool = True,
@@ -443,7 +444,7 @@ def rulesets(
     n_out = draw(st.integers(min_outputs, max_outputs))
     n_fact = draw(st.integers(0, 3)) if facts else 0
     n_event = draw(st.integers(0, 2)) if events else 0
-    n_counter = draw(st.integers(0, 2)) if stateful else 0
+    n_counter = draw(st.integers(min(min_counters, 2), 2)) if stateful else 0
     n_ts = draw(st.integers(0, 2)) if termsets else 0
     total = 1 + n_in + n_out + n_fact + n_event + n_counter + n_ts + 3
     names = draw(st.lists(identifiers(), min_size=total, max_size=total, unique=True))

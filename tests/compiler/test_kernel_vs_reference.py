@@ -33,6 +33,7 @@ POOL_SPEC = [
     ({"mamdani_only": True, "stateful": False}, 2),
     ({"sugeno_only": True}, 1),
     ({"min_rules": 3, "max_depth": 3}, 2),
+    ({"min_counters": 2, "min_rules": 3}, 2),  # counters (and re-arm levels) over tick sequences
 ]
 
 
