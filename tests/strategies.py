@@ -592,3 +592,21 @@ def rows_to_array(ruleset: RuleSet, rows: Sequence[Mapping[str, float]]):
     names = [v.name for v in ruleset.inputs]
     return np.array([[float(r[nm]) for nm in names] for r in rows], dtype=np.float64).reshape(
         len(rows), len(names))
+
+
+def drawn_rulesets(options: Mapping, n: int, last: bool = False) -> list[RuleSet]:
+    """n rulesets drawn once, derandomised, outside any test: fixed pools for tests whose
+    cost is compiling a kernel. ``last`` takes the final draws (the first ones are the
+    strategy's minimal examples)."""
+    from hypothesis import HealthCheck, Phase, given, settings
+
+    found: list[RuleSet] = []
+
+    @settings(max_examples=n, derandomize=True, database=None, deadline=None,
+              phases=[Phase.generate], suppress_health_check=list(HealthCheck))
+    @given(rulesets(**options))
+    def collect(rs):
+        found.append(rs)
+
+    collect()
+    return found[-n:] if last else found[:n]

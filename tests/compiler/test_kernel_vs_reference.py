@@ -16,11 +16,11 @@ import os
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from digfuzz.compiler import reference as ref
-from tests.strategies import input_rows, rows_to_array, rulesets
+from tests.strategies import drawn_rulesets, input_rows, rows_to_array
 
 compiler = pytest.importorskip("digfuzz.compiler")
 EXAMPLES = 200 if os.environ.get("CI") else 30
@@ -37,20 +37,7 @@ POOL_SPEC = [
 ]
 
 
-def _draw_pool(options: dict, n: int) -> list:
-    found: list = []
-
-    @settings(max_examples=n, derandomize=True, database=None, deadline=None,
-              phases=[Phase.generate], suppress_health_check=list(HealthCheck))
-    @given(rulesets(**options))
-    def collect(rs):
-        found.append(rs)
-
-    collect()
-    return found[:n]
-
-
-POOL = [rs for options, n in POOL_SPEC for rs in _draw_pool(options, n)]
+POOL = [rs for options, n in POOL_SPEC for rs in drawn_rulesets(options, n)]
 STATEFUL_POOL = [k for k, rs in enumerate(POOL) if rs.counters or any(
     o.default == "hold" for o in rs.outputs)]
 

@@ -13,11 +13,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from digfuzz.dsl import ast, vocabulary
-from tests.strategies import input_rows, membership_terms, rows_to_array, rulesets, universes
+from tests.strategies import drawn_rulesets, input_rows, membership_terms, rows_to_array, universes
 
 compiler = pytest.importorskip("digfuzz.compiler")
 jnp = pytest.importorskip("jax.numpy")
@@ -28,22 +28,9 @@ EXAMPLES = 100 if os.environ.get("CI") else 10
 QUICK = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck))
 
 
-def _draw(options: dict, n: int) -> list:
-    found: list = []
-
-    @settings(max_examples=n, derandomize=True, database=None, deadline=None,
-              phases=[Phase.generate], suppress_health_check=list(HealthCheck))
-    @given(rulesets(**options))
-    def collect(rs):
-        found.append(rs)
-
-    collect()
-    return found[-n:]  # the last draws: the first ones are the minimal examples
-
-
-POOL = _draw({}, 4)
-MAX_POOL = _draw({"operators": {"aggregation": ["max"], "or": ["max"]}, "min_rules": 3,
-                  "stateful": False}, 3)
+POOL = drawn_rulesets({}, 4, last=True)
+MAX_POOL = drawn_rulesets({"operators": {"aggregation": ["max"], "or": ["max"]}, "min_rules": 3,
+                           "stateful": False}, 3, last=True)
 
 
 @functools.lru_cache(maxsize=None)
