@@ -59,10 +59,7 @@ def plot_dig(trace: dict, scenario, path: str) -> None:
     ax2.axhline(relief, color="k", ls="--", lw=0.8, label="relief")
     ax2.set(xlabel="t (s)", ylabel="pressure (MPa)", title="cylinder pressures (dotted: rod side)")
     ax2.legend(fontsize=8)
-    fig.suptitle(scenario.description, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    _finish(plt, fig, scenario, path)
 
 
 def plot_transport(trace: dict, scenario, path: str) -> None:
@@ -83,6 +80,11 @@ def plot_transport(trace: dict, scenario, path: str) -> None:
     ax2.plot(t, clr, color="C3", label="true clearance")
     ax2.set(xlabel="t (s)", ylabel="m", title="ultrasonic range", ylim=(0, 4.2))
     ax2.legend(fontsize=8)
+    _finish(plt, fig, scenario, path)
+
+
+def _finish(plt, fig, scenario, path: str) -> None:
+    """Title, lay out, write and close (closing frees the figure: run-all draws many)."""
     fig.suptitle(scenario.description, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
