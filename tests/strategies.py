@@ -33,8 +33,8 @@ from digfuzz.dsl.expand import expand_variable
 
 KEYWORDS = frozenset(
     "ruleset include operators terms uniform input output in from uses default hold "
-    "defuzzifier fact event above counter counts rearm below rule reset when block if then is not "
-    "and or with any very somewhat extremely seldom".split()
+    "defuzzifier fact event above counter counts rearm below gap ticks rule reset when block if "
+    "then is not and or with any very somewhat extremely seldom".split()
 )
 # Vocabulary words and number-like words are legal identifiers in principle, but a
 # generator gains nothing from them and they make failures harder to read.
@@ -420,6 +420,16 @@ def _label_rules(draw, rules: list[Rule]) -> list[Rule]:
     return out
 
 
+def _counter_gaps(gaps: tuple[int, int] | None) -> st.SearchStrategy[int | None]:
+    """``gap N ticks``: within ``gaps`` when given; else sometimes none, sometimes the
+    edge values (0, 1 and 2 change nothing: edges are at least two ticks apart), sometimes
+    anything up to the limit."""
+    if gaps is not None:
+        return st.integers(*gaps)
+    return st.none() | st.sampled_from((0, 1, 2, 3, voc.MAX_GAP_TICKS)) | st.integers(
+        0, voc.MAX_GAP_TICKS)
+
+
 @st.composite
 def rulesets(
     draw,
@@ -433,13 +443,16 @@ def rulesets(
     operators: Mapping[str, Sequence] | None = None,
     stateful: bool = True,
     min_counters: int = 0,
+    gaps: tuple[int, int] | None = None,
     facts: bool = True,
     events: bool = True,
     termsets: bool = True,
     max_depth: int = 2,
 ) -> RuleSet:
     """A checker-clean RuleSet. ``operators`` maps operator keys to the values allowed
-    (one value: always set). ``stateful=False``: no counters and no ``default hold``."""
+    (one value: always set). ``stateful=False``: no counters and no ``default hold``.
+    ``gaps=(lo, hi)``: every counter gets a ``gap N ticks`` with lo <= N <= hi (default:
+    sometimes one, of any valid size)."""
     n_in = draw(st.integers(min_inputs, max_inputs))
     n_out = draw(st.integers(min_outputs, max_outputs))
     n_fact = draw(st.integers(0, 3)) if facts else 0
@@ -524,7 +537,8 @@ def rulesets(
         threshold = draw(st.sampled_from((0.5, 0.3, 0.9)) | _floats(0.05, 1.0))
         # sometimes a re-arm level: 0, equal to T, or anywhere in [0, T]
         rearm = draw(st.none() | st.sampled_from((0.0, threshold)) | _floats(0.0, threshold))
-        counters.append(CounterDecl(nm, ref, threshold, reset, rearm=rearm))
+        counters.append(CounterDecl(nm, ref, threshold, reset, rearm=rearm,
+                                    gap=draw(_counter_gaps(gaps))))
 
     block_names = next_names(3)
     n_blocks = draw(st.integers(1, min(3, len(rules))))

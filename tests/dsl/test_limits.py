@@ -90,3 +90,14 @@ def test_non_integer_rule_number():
     with pytest.raises(DslSyntaxError) as info:
         parse(HEAD + "block b { rule 1.5: if x is L then y is M }\n")
     assert info.value.first.code == "not-an-integer"
+
+
+def test_a_huge_counter_gap_is_a_positioned_error_not_a_crash():
+    from digfuzz.dsl import check
+
+    text = HEAD + "counter c counts rule 1 gap " + "9" * 5000 + " ticks\n" + rules_file(1)[len(HEAD):]
+    diags = [d for d in check(parse(text)) if d.severity == "error"]
+    assert [(d.code, d.span.line, d.span.col) for d in diags] == [("non-finite", 4, 29)]
+    text = text.replace("9" * 5000, "9" * 30)  # long, but a finite float: over the limit
+    diags = [d for d in check(parse(text)) if d.severity == "error"]
+    assert [(d.code, d.span.line, d.span.col) for d in diags] == [("bad-gap", 4, 29)]

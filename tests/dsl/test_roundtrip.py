@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given, settings
 
 from digfuzz.dsl import check, format_ruleset, parse
+from digfuzz.errors import DslSyntaxError
 from digfuzz.rulesets import path as shipped
 from tests.strategies import rulesets
 
@@ -46,3 +48,35 @@ def test_descriptions_with_escapes_round_trip():
     ruleset = parse(text)
     assert ruleset.description == 'a "q" \\ \n \u202e end'
     assert parse(format_ruleset(ruleset)) == ruleset
+
+
+COUNTER_HEAD = ("ruleset r\ninput x in [0, 1] { L = triangle(0, 1, 1) }\n"
+                "output y in [0, 1] default 0 { M = triangle(0, 0.5, 1) }\n")
+COUNTER_RULE = "\nblock b {\n  rule 1: if x is L then y is M\n}\n"
+
+
+@pytest.mark.parametrize("clauses, gap", [
+    (" above 0.4 rearm below 0.1 gap 25 ticks reset when x is L", 25),
+    (" gap 0 ticks", 0),  # written out, so kept: 0 and no clause are equal only in effect
+    (" gap 10000000 ticks reset when x is L", 10_000_000),
+    ("", None),
+])
+def test_counter_gap_round_trips_in_canonical_order(clauses, gap):
+    line = f"counter c counts rule 1{clauses}"
+    ruleset = parse(COUNTER_HEAD + "\n" + line + "\n" + COUNTER_RULE)
+    (counter,) = ruleset.counters
+    assert counter.gap == gap and type(counter.gap) is type(gap)  # an int, never 25.0
+    text = format_ruleset(ruleset)
+    assert line in text.splitlines()
+    assert parse(text) == ruleset and format_ruleset(parse(text)) == text
+
+
+def test_counter_gap_clause_takes_its_unit_and_its_place():
+    for bad, expected in [("gap 3", "'ticks'"), ("gap 3 tick", "'ticks'"),
+                          ("gap ticks", "a number"), ("gap 3 ticks rearm below 0.1", "'reset'")]:
+        with pytest.raises(DslSyntaxError) as info:
+            parse(COUNTER_HEAD + f"counter c counts rule 1 {bad}\n" + COUNTER_RULE)
+        assert expected in info.value.first.message, (bad, info.value.first.message)
+    for keyword in ("gap", "ticks"):
+        with pytest.raises(DslSyntaxError):
+            parse(COUNTER_HEAD + f"fact {keyword}\n")

@@ -18,6 +18,7 @@ OK_RULE = "block b {\n  rule 1: if x is L then y is M\n}\n"
 ERRORS = {
     "bad-resolution": ("operators { resolution = 1 }\n" + OK_RULE, 5, 13),
     "bad-rearm": ("counter c counts rule 1 above 0.5 rearm below 0.7\n" + OK_RULE, 5, 1),
+    "bad-gap": ("counter c counts rule 1 gap 2.5 ticks\n" + OK_RULE, 5, 29),
     "bad-threshold": ("event e above 1.5\nblock b {\n  rule 1: if x is L then y is M and e\n}\n", 5, 1),
     "bad-weight": ("block b {\n  rule 1: if x is L then y is M with 2\n}\n", 6, 3),
     "default-outside-universe": ("output z in [0, 1] default 3 uses lv\n" + OK_RULE, 5, 1),
@@ -156,3 +157,22 @@ def test_unresolved_include_says_where_includes_are_resolved():
     text = HEAD.replace("terms lv = uniform S M L\n", 'include "lib.fz"\n') + OK_RULE
     (d,) = [d for d in check(parse(text)) if d.code == "unknown-termset"][:1]
     assert "load()" in d.hint
+
+
+@pytest.mark.parametrize("gap, ok", [
+    ("0", True), ("1", True), ("+7", True), ("10000000", True),
+    ("-1", False), ("0.5", False), ("3.0", False), ("1e3", False), ("10000001", False),
+    ("123456789012345678901234", False),
+])
+def test_counter_gap_must_be_a_whole_number_of_ticks_up_to_the_limit(gap, ok):
+    text = f"counter c counts rule 1 gap {gap} ticks reset when x is S\n" + OK_RULE
+    found = [d for d in diagnostics_of(text) if d.code == "bad-gap"]
+    assert not found if ok else [(d.span.line, d.span.col) for d in found] == [(5, 29)]
+    if not ok:
+        assert f"gap {parse(HEAD + text).counters[0].gap} of 'c'" in found[0].message
+        assert "[0, 10000000]" in found[0].message
+
+
+def test_a_non_finite_gap_is_reported_once_as_non_finite():
+    diags = diagnostics_of("counter c counts rule 1 gap 1e999 ticks\n" + OK_RULE)
+    assert [(d.code, d.span.col) for d in diags if d.severity == "error"] == [("non-finite", 29)]

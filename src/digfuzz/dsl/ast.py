@@ -124,12 +124,14 @@ class EventDecl:
 
 @dataclass(frozen=True)
 class CounterDecl:
-    """``counter NAME counts rule REF above T rearm below R reset when EXPR``.
+    """``counter NAME counts rule REF above T rearm below R gap N ticks reset when EXPR``.
 
     Counts rule REF's firing degree reaching T while armed; it re-arms once the degree
     falls below R (``rearm`` None: R = T, i.e. rising edges, previous tick < T <= this
-    tick). Set to 0 in a tick where EXPR's degree is >= 0.5. ``rule`` is the rule's
-    number (int) or name (str).
+    tick). An edge less than N ticks after the last count is consumed uncounted (``gap``
+    None: N = 0). Set to 0 in a tick where EXPR's degree is >= 0.5, which also ends the
+    gap. ``rule`` is the rule's number (int) or name (str). ``gap`` is an int; it is a
+    float only when the text wrote one (``gap 1.5 ticks``), which the checker refuses.
     """
 
     name: str
@@ -138,6 +140,8 @@ class CounterDecl:
     reset: Expr | None = None
     span: Span = _span()
     rearm: float | None = None
+    gap: int | float | None = None
+    gap_span: Span = _span()  # the number after `gap`, for its diagnostics
 
 
 # --- expressions -------------------------------------------------------------------------

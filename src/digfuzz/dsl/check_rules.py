@@ -7,6 +7,7 @@ import math
 from ..errors import DiagnosticSink
 from . import ast
 from .check_terms import Scope, did_you_mean
+from .vocabulary import MAX_GAP_TICKS
 
 
 def walk(expr):
@@ -110,12 +111,24 @@ def check_blocks(ruleset: ast.RuleSet, scope: Scope, sink: DiagnosticSink, used)
             sink.error("bad-rearm", f"re-arm level {rearm} of '{counter.name}' is outside "
                        f"[0, {counter.threshold}]", counter.span,
                        "the counter re-arms when the rule falls below it: 0 <= rearm <= above")
+        check_gap(counter, sink)
         if counter.reset is not None:
             check_expr(counter.reset, scope, sink, used)
     for event in ruleset.events:
         if math.isfinite(event.threshold) and not 0 < event.threshold <= 1:
             sink.error("bad-threshold", f"threshold {event.threshold} of '{event.name}' is outside "
                        "(0, 1]", event.span)
+
+
+def check_gap(counter: ast.CounterDecl, sink: DiagnosticSink) -> None:
+    """`gap N ticks`: N a whole number in [0, MAX_GAP_TICKS] (non-finite: check_finite's)."""
+    gap = counter.gap
+    if gap is None or (isinstance(gap, float) and not math.isfinite(gap)):
+        return
+    if not isinstance(gap, int) or not 0 <= gap <= MAX_GAP_TICKS:
+        sink.error("bad-gap", f"gap {gap} of '{counter.name}' is not a whole number of ticks in "
+                   f"[0, {MAX_GAP_TICKS}]", counter.gap_span,
+                   "the gap counts kernel calls, e.g. 'gap 50 ticks'")
 
 
 def fact_graph(ruleset: ast.RuleSet, scope: Scope) -> dict[str, set[str]]:

@@ -58,6 +58,7 @@ def check_finite(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
         number(decl.threshold, decl.span, "threshold")
     for counter in ruleset.counters:
         number(counter.rearm, counter.span, "re-arm level")
+        number(counter.gap, counter.gap_span, "gap")
     for rule in ruleset.rules:
         number(rule.weight, rule.span, "weight")
 

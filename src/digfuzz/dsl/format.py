@@ -20,8 +20,8 @@ from .vocabulary import EVENT_THRESHOLD
 LINE_WIDTH = 96
 KEYWORDS = frozenset(
     "ruleset include operators terms uniform input output in from uses default hold defuzzifier "
-    "fact event above counter counts rearm below rule reset when block if then is not and or with any very "
-    "somewhat extremely seldom".split()
+    "fact event above counter counts rearm below gap ticks rule reset when block if then is not "
+    "and or with any very somewhat extremely seldom".split()
 )
 _NAME = re.compile(r"[^\W\d]\w*")
 _PRINTABLE_ESCAPES = {"\\": "\\\\", '"': '\\"', "\n": "\\n", "\t": "\\t", "\r": "\\r"}
@@ -169,6 +169,8 @@ def counter(c: ast.CounterDecl) -> str:
         text += f" above {number(c.threshold)}"
     if c.rearm is not None:
         text += f" rearm below {number(c.rearm)}"
+    if c.gap is not None:
+        text += f" gap {c.gap if isinstance(c.gap, int) else number(c.gap)} ticks"
     if c.reset is not None:
         text += f" reset when {expr(c.reset)}"
     return text

@@ -91,6 +91,15 @@ class ToAst(Transformer):
             _fail(self._tok(tok), f"{what} must be a whole number, not {tok}", "not-an-integer")
         return int(text)
 
+    def _whole_or_float(self, tok: Token) -> int | float:
+        """An int for a plain whole literal, else a float: the checker, not the parser,
+        refuses 1.5 there (a positioned semantic error, reported with the others). Very
+        long digit strings become floats too (int() refuses them past ~4300 digits)."""
+        text = str(tok).lstrip("+")
+        if text.lstrip("-").isdigit() and len(text) <= 18:
+            return int(text)
+        return float(text)
+
     def _string(self, tok: Token) -> str:
         return decode_string(str(tok), self._tok(tok))
 
@@ -233,6 +242,8 @@ class ToAst(Transformer):
                 fields["reset"] = item.expr
             elif isinstance(item, _Rearm):
                 fields["rearm"] = item.value
+            elif isinstance(item, _Gap):
+                fields["gap"], fields["gap_span"] = item.value, item.span
             else:
                 fields["threshold"] = item
         return ast.CounterDecl(name, ref, span=self._span(meta), **fields)
@@ -242,6 +253,10 @@ class ToAst(Transformer):
 
     def rearm(self, meta, children):
         return _Rearm(self._number(self._typed(children, "REARM", "BELOW")[0]))
+
+    def gap(self, meta, children):
+        (tok,) = self._typed(children, "GAP", "TICKS")
+        return _Gap(self._whole_or_float(tok), self._tok(tok))
 
     def reset(self, meta, children):
         return _Reset(self._typed(children, "RESET", "WHEN")[0])
@@ -331,6 +346,12 @@ class _Reset:
 class _Rearm:
     def __init__(self, value):
         self.value = value
+
+
+class _Gap:
+    def __init__(self, value, span):
+        self.value = value
+        self.span = span
 
 
 class _Weight:

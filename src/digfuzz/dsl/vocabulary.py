@@ -67,6 +67,9 @@ COUNTER_OPS = (">=", ">", "<=", "<", "==")
 
 EVENT_THRESHOLD = 0.5  # default `above` of events and counters
 RESET_THRESHOLD = 0.5  # a counter resets in a tick where its reset degree is >= this
+# The largest `gap N ticks` (27 hours at 100 Hz). Below 2**24, so a float32 parameter
+# table holds every allowed N exactly.
+MAX_GAP_TICKS = 10_000_000
 
 
 def operator_defaults() -> dict[str, str | int]:
