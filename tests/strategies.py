@@ -612,15 +612,21 @@ def drawn_rulesets(options: Mapping, n: int, last: bool = False) -> list[RuleSet
     """n rulesets drawn once, derandomised, outside any test: fixed pools for tests whose
     cost is compiling a kernel. ``last`` takes the final draws (the first ones are the
     strategy's minimal examples)."""
+    return drawn(rulesets(**options), n, last)
+
+
+def drawn(strategy: st.SearchStrategy, n: int, last: bool = False) -> list:
+    """n values of any strategy drawn once, derandomised, outside any test (see
+    drawn_rulesets)."""
     from hypothesis import HealthCheck, Phase, given, settings
 
-    found: list[RuleSet] = []
+    found: list = []
 
     @settings(max_examples=n, derandomize=True, database=None, deadline=None,
               phases=[Phase.generate], suppress_health_check=list(HealthCheck))
-    @given(rulesets(**options))
-    def collect(rs):
-        found.append(rs)
+    @given(strategy)
+    def collect(value):
+        found.append(value)
 
     collect()
     return found[-n:] if last else found[:n]

@@ -73,7 +73,25 @@ BREAKS = {
     "counter": lambda ir: ir.static["counters"][0].__setitem__(0, 9),
     "pair": lambda ir: ir.static["outputs"][0].__setitem__("pairs", [[0, 0]]),
     "group": lambda ir: ir.static["in_groups"][0][2].__setitem__(0, 5),
+    "gap shape": lambda ir: ir.params.__setitem__("counter_gap", np.zeros(2)),
+    "gap negative": lambda ir: ir.params["counter_gap"].__setitem__(0, -1.0),
+    "gap fraction": lambda ir: ir.params["counter_gap"].__setitem__(0, 2.5),
+    "gap too long": lambda ir: ir.params["counter_gap"].__setitem__(0, 1e7 + 1),
+    "gap non-finite": lambda ir: ir.params["counter_gap"].__setitem__(0, np.inf),
 }
+
+
+def test_counter_gap_is_a_parameter_and_explain_prints_rearm_and_gap(chained):
+    np.testing.assert_array_equal(chained.params["counter_gap"], [0.0])  # no clause: 0
+    assert "counter 0 'c' counts r2 above 0.5 rearm below 0.5 gap 0 ticks, reset when" in \
+        ir_text(chained)
+    counter = A.CounterDecl("c", 3, 0.6, A.Not(A.FactRef("f")), rearm=0.2, gap=40)
+    ir = lower(ruleset(
+        [rule(A.FactRef("f"), ("y", "L"), number=1), rule(A.Is("a", "L"), "f", number=3)],
+        facts=(A.FactDecl("f"),), counters=(counter,)))
+    np.testing.assert_array_equal(ir.params["counter_gap"], [40.0])
+    assert "counts r1 above 0.6 rearm below 0.2 gap 40 ticks, reset when not fact[0:f]" in \
+        ir_text(ir)
 
 
 @pytest.mark.parametrize("what", sorted(BREAKS))

@@ -20,7 +20,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from digfuzz.compiler import reference as ref
-from tests.strategies import drawn_rulesets, input_rows, rows_to_array
+from digfuzz.compiler.kernel_core import SINCE_NONE
+from tests.strategies import drawn, drawn_rulesets, input_rows, rows_to_array
 
 compiler = pytest.importorskip("digfuzz.compiler")
 EXAMPLES = 200 if os.environ.get("CI") else 30
@@ -40,6 +41,12 @@ POOL_SPEC = [
 POOL = [rs for options, n in POOL_SPEC for rs in drawn_rulesets(options, n)]
 STATEFUL_POOL = [k for k, rs in enumerate(POOL) if rs.counters or any(
     o.default == "hold" for o in rs.outputs)]
+# Counters with gaps of 3 to 6 ticks (shorter ones never hold an edge back: edges are two
+# ticks apart at least), for sequences long enough to have edges inside and after a gap
+# (test_gap_sequences_have_edges_inside_and_after_gaps checks that they do). The first
+# draw is the strategy's minimal example, one rule counted twice: skipped.
+GAP_POOL = drawn_rulesets({"min_counters": 2, "min_rules": 3, "gaps": (3, 6)}, 3)[1:]
+GAP_TICKS, GAP_ROWS = (12, 16), 4
 
 
 def rounded_to_float32(node):
@@ -180,14 +187,9 @@ def test_float32_single_step_matches_reference(example):
         _fail(index, bad)
 
 
-@pytest.mark.skipif(not STATEFUL_POOL, reason="no stateful ruleset in the pool")
-@settings(max_examples=max(EXAMPLES // 4, 10), deadline=None, suppress_health_check=list(HealthCheck))
-@given(st.sampled_from(STATEFUL_POOL or [0]).flatmap(lambda i: st.tuples(
-    st.just(i), st.lists(input_rows(POOL[i], 8, allow_nonfinite=True), min_size=3, max_size=6))))
-def test_float64_tick_sequences_match_reference(example):
-    """Counters, previous-tick reads and hold carried over several ticks, row by row."""
-    index, ticks = example
-    rs, k = POOL[index], kernel(index, "float64")
+def sequence_disagreements(rs, k, ticks) -> list[str]:
+    """Run both over the ticks, row by row; every disagreement in outputs, traces, counter
+    state (counts, the armed flag as 'prev', ticks since the last count) and held outputs."""
     k_state = k.init_state(len(ticks[0]))
     r_states = [None] * len(ticks[0])
     for t, rows in enumerate(ticks):
@@ -197,11 +199,76 @@ def test_float64_tick_sequences_match_reference(example):
         bad = compare_tick(rs, out, trace, rows, results, 1e-9, full_trace=True)
         held = [o.default == "hold" for o in rs.outputs]  # only these outputs read it
         for j, s in enumerate(r_states):
-            for key in ("counts", "hold"):
+            for key in ("counts", "prev", "hold"):
                 kv = np.asarray(k_state[key])[j].tolist()
                 pairs = [(a, b) for m, a, b in zip(held if key == "hold" else [True] * len(kv), kv,
                                                    s[key]) if m]
                 if any(not _close(float(a), b, 1e-9 * max(1.0, abs(b))) for a, b in pairs):
                     bad.append(f"row {j}: state {key} kernel {kv} reference {s[key]}")
+            since = [None if v == SINCE_NONE else v for v in np.asarray(k_state["since"])[j].tolist()]
+            if since != s["since"]:
+                bad.append(f"row {j}: state since kernel {since} reference {s['since']}")
         if bad:
-            _fail(index, [f"tick {t}: {b}" for b in bad])
+            return [f"tick {t}: {b}" for b in bad]
+    return []
+
+
+@pytest.mark.skipif(not STATEFUL_POOL, reason="no stateful ruleset in the pool")
+@settings(max_examples=max(EXAMPLES // 4, 10), deadline=None, suppress_health_check=list(HealthCheck))
+@given(st.sampled_from(STATEFUL_POOL or [0]).flatmap(lambda i: st.tuples(
+    st.just(i), st.lists(input_rows(POOL[i], 8, allow_nonfinite=True), min_size=3, max_size=6))))
+def test_float64_tick_sequences_match_reference(example):
+    """Counters, previous-tick reads and hold carried over several ticks, row by row."""
+    index, ticks = example
+    bad = sequence_disagreements(POOL[index], kernel(index, "float64"), ticks)
+    if bad:
+        _fail(index, bad)
+
+
+def gap_examples():
+    return st.sampled_from(range(len(GAP_POOL))).flatmap(lambda i: st.tuples(
+        st.just(i), st.lists(input_rows(GAP_POOL[i], GAP_ROWS, allow_nonfinite=True),
+                             min_size=GAP_TICKS[0], max_size=GAP_TICKS[1])))
+
+
+@functools.lru_cache(maxsize=None)
+def gap_kernel(index: int):
+    return compiler.compile_ruleset(GAP_POOL[index], dtype="float64")
+
+
+@settings(max_examples=max(EXAMPLES // 4, 10), deadline=None, suppress_health_check=list(HealthCheck))
+@given(gap_examples())
+def test_float64_gap_sequences_match_reference(example):
+    """Counter gaps (§6) over long sequences: edges held back inside a gap, counted after it,
+    gaps ended by resets, faulted rows in between."""
+    index, ticks = example
+    bad = sequence_disagreements(GAP_POOL[index], gap_kernel(index), ticks)
+    if bad:
+        pytest.fail(f"gap pool ruleset {index}: {len(bad)} disagreements\n" + "\n".join(bad[:8])
+                    + f"\nruleset: {GAP_POOL[index]!r}")
+
+
+def _reference_counts(rs, ticks) -> list[list[list[int]]]:
+    """Per tick, per row, the counts the reference reaches."""
+    states, out = [None] * len(ticks[0]), []
+    for rows in ticks:
+        results = [ref.evaluate(rs, row, s) for row, s in zip(rows, states)]
+        states = [r[0] for r in results]
+        out.append([r[2]["counters"] for r in results])
+    return out
+
+
+def test_gap_sequences_have_edges_inside_and_after_gaps():
+    """The property above is only worth something if its examples hold edges that a gap
+    holds back and counts after a gap: on derandomised draws of the same strategy, the
+    reference counts differently with the gaps removed, and some counter still counts
+    twice within one sequence."""
+    held_back = counted_twice = 0
+    for index, ticks in drawn(gap_examples(), 20):
+        rs = GAP_POOL[index]
+        plain = dataclasses.replace(rs, counters=tuple(
+            dataclasses.replace(c, gap=None) for c in rs.counters))
+        with_gap = _reference_counts(rs, ticks)
+        held_back += with_gap != _reference_counts(plain, ticks)
+        counted_twice += any(c >= 2 for tick in with_gap for row in tick for c in row)
+    assert held_back >= 5 and counted_twice >= 5, (held_back, counted_twice)

@@ -110,7 +110,7 @@ def test_non_finite_inputs_fault_the_row(example, bad, data):
     which = data.draw(st.sampled_from([v.name for v in rs.inputs]))
     faulty = [{**r, which: bad} for r in rows]
     new_state, outs, trace = k.step(state, rows_to_array(rs, faulty))
-    for key in ("counts", "prev", "hold"):
+    for key in ("counts", "prev", "since", "hold"):
         assert np.array_equal(np.asarray(new_state[key]), np.asarray(state[key])), key
     assert not np.asarray(trace["rules"]).any() and not np.asarray(trace["events"]).any()
     assert (np.asarray(trace["status"]) & 2).all()

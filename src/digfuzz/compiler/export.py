@@ -1,7 +1,8 @@
 """jax.export artifacts: a serialized step with a JSON header that guards its use.
 
 File layout: one line `DIGFUZZ-EXPORT 1`, one line of JSON header (source SHA-256,
-digfuzz and jax versions, dtype, names), then the bytes of `jax.export.Exported.serialize()`.
+digfuzz and jax versions, dtype, names, the state's keys), then the bytes of
+`jax.export.Exported.serialize()`.
 The exported function is `step(state, x) -> (state, outputs (N, n_outputs), trace)` with a
 symbolic batch size and the ruleset's numbers baked in.
 """
@@ -22,6 +23,9 @@ from . import kernel_core
 from .kernel import DTYPES, Kernel
 
 MAGIC = b"DIGFUZZ-EXPORT 1\n"
+# The state the exported step takes; an artifact with another layout is refused, not
+# called with a state it cannot read ("since" came with counter gaps).
+STATE_KEYS = ["counts", "prev", "since", "hold"]
 
 
 def sha256_text(text: str) -> str:
@@ -41,6 +45,7 @@ def export_kernel(kernel: Kernel, source_text: str | None = None):
     (n,) = jax_export.symbolic_shape("n")
     state_spec = {"counts": jax.ShapeDtypeStruct((n, n_c), jnp.int32),
                   "prev": jax.ShapeDtypeStruct((n, n_c), dtype),
+                  "since": jax.ShapeDtypeStruct((n, n_c), jnp.int32),
                   "hold": jax.ShapeDtypeStruct((n, n_o), dtype)}
     x_spec = jax.ShapeDtypeStruct((n, len(kernel.input_names)), dtype)
     params = kernel.params
@@ -55,7 +60,7 @@ def export_kernel(kernel: Kernel, source_text: str | None = None):
         **_versions(), "dtype": kernel.dtype,
         "source_sha256": sha256_text(source_text) if source_text is not None else None,
         "ruleset": ir.name, "inputs": list(ir.input_names), "outputs": list(ir.output_names),
-        "n_counters": n_c,
+        "n_counters": n_c, "state": STATE_KEYS,
     }
     return header, bytes(exported.serialize())
 
@@ -89,6 +94,7 @@ class LoadedExport:
         dtype = DTYPES[self.header["dtype"]]
         n_c, n_o = self.header["n_counters"], len(self.output_names)
         return {"counts": jnp.zeros((batch, n_c), jnp.int32), "prev": jnp.zeros((batch, n_c), dtype),
+                "since": jnp.full((batch, n_c), kernel_core.SINCE_NONE, jnp.int32),
                 "hold": jnp.zeros((batch, n_o), dtype)}
 
     def step(self, state, x):
@@ -117,6 +123,10 @@ def load_exported(path, source: str | Path | None = None, check_versions: bool =
             if header.get(key) != have:
                 _refuse(f"{path}: artifact was made with {key} {header.get(key)}, this is {have}; "
                         "recompile it")
+    state = header.get("state", ["counts", "prev", "hold"])  # headers before counter gaps
+    if state != STATE_KEYS:
+        _refuse(f"{path}: artifact takes the kernel state {state}, this digfuzz keeps "
+                f"{STATE_KEYS}; recompile it")
     if header.get("dtype") == "float64" and not jax.config.read("jax_enable_x64"):
         _refuse(f"{path}: a float64 artifact needs JAX_ENABLE_X64=1")
     return LoadedExport(header, jax_export.deserialize(bytearray(payload)))

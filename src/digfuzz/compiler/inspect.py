@@ -34,6 +34,14 @@ def _table(name: str, arr) -> str:
     return f"  {name} {tuple(np.shape(arr))} = {body}"
 
 
+def _rearm_gap_text(ir: IR, c: int) -> str:
+    """Counter c's re-arm level and gap, always printed (an IR from before them: R = T, 0)."""
+    p = ir.params
+    rearm = p["counter_rearm"][c] if "counter_rearm" in p else p["counter_thr"][c]
+    gap = p["counter_gap"][c] if "counter_gap" in p else 0
+    return f" rearm below {float(rearm):g} gap {int(gap)} ticks"
+
+
 def ir_text(ruleset_or_ir) -> str:
     """The IR: operators, tables, the premise program in topological order, outputs."""
     ir = _ir(ruleset_or_ir)
@@ -59,7 +67,8 @@ def ir_text(ruleset_or_ir) -> str:
     for c, (rule, reset) in enumerate(st["counters"]):
         reset_text = _expr_text(st["exprs"][reset], ir) if reset >= 0 else "never"
         lines.append(f"counter {c} {ir.counter_names[c]!r} counts r{rule} above "
-                     f"{float(ir.params['counter_thr'][c]):g}, reset when {reset_text}")
+                     f"{float(ir.params['counter_thr'][c]):g}{_rearm_gap_text(ir, c)}, "
+                     f"reset when {reset_text}")
     for o, out in enumerate(st["outputs"]):
         lines.append(f"output {o} {ir.output_names[o]!r}: {out['kind']} {out['defuzzifier']} "
                      f"hold={out['hold']} default={float(ir.params['out_default'][o]):g} "

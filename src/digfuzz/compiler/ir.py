@@ -20,7 +20,8 @@ static layout:
                   "cells" (exact max outputs): {"lo", "hi": bound sources, "terms", "lines",
                   "monotone" when every cell has one falling (slot 0) and one rising line}}]
 params: in_lo, in_hi, in_p{g}, weights, event_thr, counter_thr,
-  counter_rearm (R, = counter_thr where no rearm is given), out_lo, out_hi,
+  counter_rearm (R, = counter_thr where no rearm is given),
+  counter_gap (N, whole ticks in [0, MAX_GAP_TICKS], 0 where no gap is given), out_lo, out_hi,
   out_default, o{i}_x/_y/_yl/_yr (exact), o{i}_g{g} (grid), o{i}_coef (sugeno).
 """
 
@@ -83,6 +84,15 @@ def _shape(params, key, shape):
         yield f"{key} has shape {tuple(arr.shape)}, expected {tuple(shape)}"
     elif not np.all(np.isfinite(arr)):
         yield f"{key} holds a non-finite number"
+
+
+def _gap_problems(gap, n_counters):
+    """Whole tick counts the kernel can cast to int32 and compare exactly (§6)."""
+    shape_problems = list(_shape({"counter_gap": gap}, "counter_gap", (n_counters,)))
+    if shape_problems:
+        yield from shape_problems
+    elif np.any(gap < 0) or np.any(gap > voc.MAX_GAP_TICKS) or np.any(gap != np.round(gap)):
+        yield f"counter_gap must hold whole numbers in [0, {voc.MAX_GAP_TICKS}], got {gap.tolist()}"
 
 
 def _expr_problems(expr, counts, where):
@@ -227,6 +237,8 @@ def _problems(ir: IR):
     yield from _shape(p, "counter_thr", (len(st["counters"]),))
     if "counter_rearm" in p:
         yield from _shape(p, "counter_rearm", (len(st["counters"]),))
+    if "counter_gap" in p:
+        yield from _gap_problems(p["counter_gap"], len(st["counters"]))
     for rules in st["fact_rules"] + st["event_rules"]:
         if any(not 0 <= r < st["n_rules"] for r in rules):
             yield "a fact or event lists a rule index out of range"

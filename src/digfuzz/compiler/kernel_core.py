@@ -24,6 +24,9 @@ from .norms import IMPLICATIONS, S_NORMS, T_NORMS, fold, fold_axis  # core-impor
 
 NO_RULE_FIRED, SENSOR_FAULT, CLAMPED = 1, 2, 4
 RESET_THRESHOLD = 0.5
+# state "since": ticks since a counter last counted, saturating here; it also means "no
+# gap running" (at the start and after a reset), since every allowed gap is far below it.
+SINCE_NONE = int(np.iinfo(np.int32).max)
 
 
 def initial_state(static, batch, params, dtype):
@@ -32,6 +35,7 @@ def initial_state(static, batch, params, dtype):
     return {
         "counts": jnp.zeros((batch, n_c), jnp.int32),
         "prev": jnp.zeros((batch, n_c), dtype),
+        "since": jnp.full((batch, n_c), SINCE_NONE, jnp.int32),
         "hold": jnp.broadcast_to(jnp.asarray(mid, dtype), (batch, n_o)),
     }
 
@@ -287,8 +291,9 @@ def eval_cell_groups(static, params, alpha):
 
 
 def counters_update(static, params, state, alpha, resets, live):
+    """(counts, prev, since) after this tick (§6); rows not live keep all three."""
     if not static["counters"]:
-        return state["counts"], state["prev"]
+        return state["counts"], state["prev"], state["since"]
     rule = np.asarray([c[0] for c in static["counters"]], dtype=np.int32)
     strength = alpha[rule].T
     thr = params["counter_thr"]
@@ -299,12 +304,24 @@ def counters_update(static, params, state, alpha, resets, live):
     below = strength < rearm
     armed = jnp.where(rising, below, armed | below)
     stored = jnp.where(armed, strength, jnp.maximum(strength, thr))
+    # an edge inside the gap is consumed (disarmed above) but not counted
+    since = jnp.minimum(state["since"], SINCE_NONE - 1) + 1
+    counted = rising & (since >= _gap_ticks(params, thr))
+    since = jnp.where(counted, 0, since)
     reset_cols = [resets[c[1]] >= RESET_THRESHOLD if c[1] >= 0 else jnp.zeros_like(live)
                   for c in static["counters"]]
     reset = jnp.stack(reset_cols, axis=1)
-    counts = jnp.where(reset, 0, state["counts"] + rising.astype(jnp.int32))
+    counts = jnp.where(reset, 0, state["counts"] + counted.astype(jnp.int32))
+    since = jnp.where(reset, SINCE_NONE, since)  # a reset ends the gap
     keep = ~live[:, None]
-    return jnp.where(keep, state["counts"], counts), jnp.where(keep, state["prev"], stored)
+    return (jnp.where(keep, state["counts"], counts), jnp.where(keep, state["prev"], stored),
+            jnp.where(keep, state["since"], since))
+
+
+def _gap_ticks(params, thr):
+    """counter_gap as int32 (whole numbers, validated); 0 for an IR from before gaps."""
+    gap = params.get("counter_gap")
+    return jnp.zeros(thr.shape, jnp.int32) if gap is None else gap.astype(jnp.int32)
 
 
 def events_raised(static, params, alpha_cols, zero):
@@ -329,7 +346,7 @@ def make_step(static, trace_sets=False):
         zero = jnp.zeros((x.shape[0],), dtype)
         facts = [jnp.where(live, f, 0) for f in facts]
         events = events_raised(static, params, alpha_cols, zero)
-        counts, prev = counters_update(static, params, state, alpha, resets, live)
+        counts, prev, since = counters_update(static, params, state, alpha, resets, live)
         values, statuses, sets = [], [], {}
         batched = {} if trace_sets else eval_cell_groups(static, params, alpha)
         for o, out in enumerate(static["outputs"]):
@@ -358,6 +375,6 @@ def make_step(static, trace_sets=False):
         }
         if trace_sets:
             trace["sets"] = sets
-        return {"counts": counts, "prev": prev, "hold": hold}, outputs, trace
+        return {"counts": counts, "prev": prev, "since": since, "hold": hold}, outputs, trace
 
     return step

@@ -8,11 +8,12 @@ explicitly), otherwise on the documented midpoint grid (``reference_defuzz``).
 
     state, outputs, trace = evaluate(ruleset, {"depth": 0.3, ...})
 
-``state`` is ``{"counts": [...], "prev": [...], "hold": [...]}`` (counter counts, the
-counted rules' strengths last tick, or at least T while disarmed (§6), previous output
-values). ``trace`` has ``"rules"`` (α in ``ruleset.rules`` order), ``"facts"``,
-``"events"``, ``"counters"`` (declaration order) and ``"status"`` (per output:
-1 no_rule_fired, 2 sensor_fault, 4 clamped).
+``state`` is ``{"counts": [...], "prev": [...], "since": [...], "hold": [...]}`` (counter
+counts, the counted rules' strengths last tick, or at least T while disarmed (§6), ticks
+since each counter last counted (None: no gap running), previous output values).
+``trace`` has ``"rules"`` (α in ``ruleset.rules`` order), ``"facts"``, ``"events"``,
+``"counters"`` (declaration order) and ``"status"`` (per output: 1 no_rule_fired,
+2 sensor_fault, 4 clamped).
 """
 
 from __future__ import annotations
@@ -130,6 +131,7 @@ def initial_state(ruleset: ast.RuleSet | Plan) -> dict[str, list[float]]:
     return {
         "counts": [0] * len(rs.counters),
         "prev": [0.0] * len(rs.counters),
+        "since": [None] * len(rs.counters),
         "hold": [(v.universe.lo + v.universe.hi) / 2.0 for v in rs.outputs],
     }
 
@@ -276,9 +278,10 @@ def _fallback(op: OutputPlan, held: float) -> float:
 
 
 def _update_counters(plan: Plan, tick: _Tick, alphas: Sequence[float], state: dict) -> None:
-    """§6: count armed crossings of T, re-arm below R; reset reads this tick's facts, last
-    tick's counts. ``prev`` encodes the armed flag as ``prev < T`` (§6)."""
-    counts, prev = list(state["counts"]), list(state["prev"])
+    """§6: count armed crossings of T, re-arm below R, not within N ticks of the last count;
+    reset reads this tick's facts, last tick's counts. ``prev`` encodes the armed flag as
+    ``prev < T``; ``since`` holds the ticks since the last count, None when no gap runs."""
+    counts, prev, since = list(state["counts"]), list(state["prev"]), list(state["since"])
     for k, c in enumerate(plan.ruleset.counters):
         a = alphas[plan.rule_index[c.rule]]
         t = c.threshold
@@ -286,10 +289,18 @@ def _update_counters(plan: Plan, tick: _Tick, alphas: Sequence[float], state: di
         armed = prev[k] < t
         edge = armed and a >= t
         armed = (a < r) if edge else (armed or a < r)
+        elapsed = None if since[k] is None else since[k] + 1
+        counted = edge and _outside_gap(elapsed, c.gap)
         reset = c.reset is not None and tick.degree(c.reset) >= vocabulary.RESET_THRESHOLD
-        counts[k] = 0 if reset else counts[k] + int(edge)
+        counts[k] = 0 if reset else counts[k] + int(counted)
         prev[k] = a if armed else max(a, t)
-    state["counts"], state["prev"] = counts, prev
+        since[k] = None if reset else 0 if counted else elapsed
+    state["counts"], state["prev"], state["since"] = counts, prev, since
+
+
+def _outside_gap(elapsed: int | None, gap: int | None) -> bool:
+    """Whether an edge `elapsed` ticks after the last count may count (None: no last count)."""
+    return elapsed is None or gap is None or elapsed >= gap
 
 
 def evaluate_batch(ruleset: ast.RuleSet | Plan, rows: Sequence[Mapping[str, float]],
