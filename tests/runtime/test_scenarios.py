@@ -15,17 +15,12 @@ SCENARIOS = ("S-a", "S-b", "S-c", "S-d", "T-1", "T-2", "T-3", "T-4", "T-5")
 # Scenarios that do not pass honestly yet, with why (see docs/results.md); strict, so a fix
 # shows up as an XPASS failure and the mark must go.
 KNOWN_FAILURES: dict[str, str] = {
-    "S-c": "the lip at the bucket's tip meets the stone's near face first and pushes it along the "
-           "chord (toward the machine and down); the anchor counts that load 1/K_p (3.7), so even "
-           "at relief (11.7 kN along the chord, 3.2 kN effective) it stays below the breakout "
-           "(0.3-0.8 x 13.2 kN): the stone breaks in 2 of 10 seeds, and then is shoved out of the "
-           "mouth and settles in the soil. Without the lip the floor would scoop it, but rule 4 "
-           "then re-counts one contact, rule 5 gives up within 0.4 s and S-b fails to pass over",
-    "S-d": "one physical contact often crosses rule 4's counting threshold several times, and "
-           "rule 4 falls to 0 between those crossings (the obstacle fact needs a fast p3 rise in "
-           "each 50 ms sample), so no `rearm below` level separates them (0.1 changes none of "
-           "seeds 0-2); or digging deeper wedges the bucket under the stone: the return comes "
-           "after 0-2 distinct tries, not 3 (0 of 10 seeds in docs/results.md)",
+    "S-c": "7 of 10 seeds pass (docs/results.md), seed 1 of the fast three does not: the bucket "
+           "gets under the stone and the floor presses on its far bottom corner, but the arm "
+           "settles at about 13 MPa instead of relief, below the breakout; the stall keeps rule "
+           "4 chattering, it is counted once a second, and rule 5 gives up before the stone "
+           "comes free (seeds 1, 8); in seed 4 the stall sits at the edge of 'p3 is LT' and the "
+           "bucket never goes deep enough",
 }
 
 

@@ -85,3 +85,28 @@ def test_loose_rock_is_carried_out_in_the_bucket():
         info = env.info()["rocks"][0]
         assert info["in_bucket"]
         assert info["position"][2] > z0 + 0.15
+
+
+def test_a_freed_rock_in_the_soil_moves_only_while_pushed():
+    """A stone just broken loose, kicked sideways at 1 m/s while buried, stops within a few cm
+    (it has soil to push aside); above the ground the same kick carries it much farther."""
+
+    def travel(depth):
+        c = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        try:
+            c.setGravity(0, 0, -9.81)
+            dt = 1e-3
+            c.setTimeStep(dt)
+            dummy = c.createMultiBody(0.0, c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[0.1] * 3),
+                                      basePosition=[5, 5, 5])
+            rock = Rock(c, RockSpec(position=(1.0, 0.0, depth), breakout=0.0), dummy, 0)
+            c.resetBaseVelocity(rock.body, [1.0, 0.0, 0.0])
+            for _ in range(300):
+                rock.physics_step(dt, surface_z=0.0)
+                c.stepSimulation()
+            return abs(rock.position()[0] - 1.0)
+        finally:
+            c.disconnect()
+
+    assert travel(-0.3) < 0.03
+    assert travel(0.5) > 0.25

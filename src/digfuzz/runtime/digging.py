@@ -87,7 +87,9 @@ class DiggingConfig:
     gains: dict[str, float] = field(default_factory=lambda: {
         "dx": 0.03, "dz": 0.03, "dvx": 0.002, "dv": 0.002, "dvz": 0.002})
     relax_tau: float = 1.5  # s, decay of the path correction when no rule pushes
-    dz_range: tuple[float, float] = (-0.25, 0.45)  # m, bounds of the vertical correction
+    # m, bounds of the vertical correction: 15 cm below the plan lets the teeth under a lab-size
+    # stone; deeper, the cut itself loads the arm like a stone (p3 > 10 MPa at 25 cm)
+    dz_range: tuple[float, float] = (-0.15, 0.45)
     speed_range: tuple[float, float] = (0.03, 0.25)  # m/s
     lead_max: float = 0.02  # m, the target waits when the tip lags more than this
     fill_full: float = 0.95

@@ -10,7 +10,8 @@ Criteria (docs/runtime.md):
   and completes the dig.
 - dig_out (S-c): the rules drive the bucket below the plan, and the rock ends in the bucket
   or out of the ground.
-- return (S-d): the bucket goes back to the dig start after exactly ``n_tries`` counted tries.
+- return (S-d): the bucket goes back to the dig start after exactly ``n_tries`` counted tries,
+  each a distinct push on the stone (its anchor loaded, ground truth), and the stone held.
 - transport (T-1..T-4): no contact between machine and obstacle; where the bucket stops at
   the surface, its true clearance is within dd +- 20 %; the dump point is reached.
 - sensor_faults (T-5): never a contact; the episode ends in a completed cycle or a safe stop.
@@ -33,6 +34,8 @@ DUMP_ANGLE_TOL = 0.05  # rad
 DUMP_Z_TOL = 0.05  # m
 RETURN_TOL = 0.05  # m
 TRY_GAP = 0.3  # s, counter increments closer than this belong to one physical try
+TRY_WINDOW = 0.2  # s, a counted try must load the stone's anchor within this time of the count
+TRY_LOAD = 500.0  # N, anchor load that counts as the bucket pushing on the stone
 
 
 @dataclass
@@ -158,26 +161,45 @@ def distinct_tries(t, counter, gap: float = TRY_GAP) -> int:
     return int(len(ups) and 1 + np.sum(np.diff(ups) >= gap))
 
 
+def _anchor_force(episode, row) -> np.ndarray:
+    """Ground truth per tick: the load on the first rock's anchor (N; 0 once it is free)."""
+    return np.array([float(t[row]["rocks"][0]["anchor_force"]) if t[row]["rocks"] else 0.0
+                     for t in episode.truth])
+
+
+def _tries_loaded(t, counter, load, window: float = TRY_WINDOW) -> list[bool]:
+    """For each counter increment: did the bucket load the rock within ``window`` s of it?
+    A try that is not a push on the stone (e.g. the pressure of an over-deep cut) is no try."""
+    ups = np.flatnonzero(np.diff(counter) > 0) + 1
+    return [bool(np.any(load[(t >= t[i] - window) & (t <= t[i] + window)] >= TRY_LOAD)) for i in ups]
+
+
 def judge_return(episode, ctx, row):
     a, phase, tip, digging, mode, obstacle, dz = _dig_common(episode, ctx, row)
     returned = bool(np.any(mode == RETURNED))
     counted = int(a["dig_return_tries"][-1, row]) if "dig_return_tries" in a else -1
     t = a["t"][:, row]
     began = np.flatnonzero(mode != 0)
-    until = began[0] + 1 if len(began) else len(t)
-    tries = distinct_tries(t[:until], a["dig_tries"][:until, row]) if counted >= 0 else 0
-    # the give-up rule fires on the contact after the counted tries (it reads the counter
-    # as of the previous tick), so that contact adds one more increment
-    tries = max(tries - 1, 0) if counted >= 0 else tries
+    # the give-up rule read the counter as of the tick before it fired: count up to there
+    until = began[0] if len(began) else len(t)
+    counter = a["dig_tries"][:until, row]
+    tries = distinct_tries(t[:until], counter) if counted >= 0 else 0
+    loaded = _tries_loaded(t[:until], counter, _anchor_force(episode, row)[:until])
+    rocks = episode.truth[-1][row]["rocks"]
+    held = not (rocks and rocks[0].get("freed", False))
     end = tip[np.argmax(mode == RETURNED)] if returned else tip[-1]
     err = float(np.linalg.norm(end - np.asarray(ctx.dig_start)))
-    ok = returned and counted == ctx.n_tries and tries == ctx.n_tries and err <= RETURN_TOL
+    ok = (returned and counted == ctx.n_tries and tries == ctx.n_tries and all(loaded)
+          and held and err <= RETURN_TOL)
     reason = ("returned to start after the configured tries" if ok else "no return" if not returned
               else f"returned after {tries} distinct tries ({counted} counted), not {ctx.n_tries}"
               if tries != ctx.n_tries or counted != ctx.n_tries
+              else f"{loaded.count(False)} counted tries did not push on the stone" if not all(loaded)
+              else "the stone came free, yet the bucket gave up" if not held
               else f"ended {err * 100:.0f} cm from the start")
     return Verdict(ctx.name, ok, reason, {"returned": returned, "counted_tries": counted,
-                                          "distinct_tries": tries, "start_err_m": err})
+                                          "distinct_tries": tries, "tries_on_stone": sum(loaded),
+                                          "start_err_m": err})
 
 
 def _transport_metrics(episode, ctx, row):

@@ -116,12 +116,18 @@ def _rate(current, target, rate, dt):
 
 
 def _lift(cfg: CycleConfig, tip: np.ndarray, obs: Obs):
-    """Curl the bucket, then raise the tip straight up; lifted when both are there."""
+    """Curl the bucket about its pivot, then raise the tip straight up; lifted when both are
+    there. Curling about the pivot (the bucket cylinder alone, as an operator closes the
+    bucket) sweeps the teeth up through what lies in front of them - a stone the dig got
+    under ends in the scoop; curling about the tip would swing the scoop away from it."""
     lc = cfg.lift
     pitch = _rate(tip[:, 2], lc.pitch, lc.rate, cfg.dt)
+    lk = cfg.arm.machine.lengths[2]
+    chord = lambda a: lk * np.column_stack([np.cos(a), np.sin(a)])  # noqa: E731 - pivot -> tip
+    rz = tip[:, :2] - chord(tip[:, 2]) + chord(pitch)
     curled = np.abs(pitch - lc.pitch) < 1e-6
-    z = np.where(curled, _rate(tip[:, 1], lc.height, lc.rate, cfg.dt), tip[:, 1])
-    new = np.column_stack([tip[:, 0], z, pitch])
+    z = np.where(curled, _rate(rz[:, 1], lc.height, lc.rate, cfg.dt), rz[:, 1])
+    new = np.column_stack([rz[:, 0], z, pitch])
     lifted = curled & (obs.tip_rz[:, 1] >= lc.height - 0.03)
     return new, lifted
 

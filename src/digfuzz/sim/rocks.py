@@ -19,7 +19,10 @@ import numpy as np
 import pybullet
 
 ANCHOR_TAU = 0.005  # s, low-pass on the anchor force so one contact spike cannot break it
-SOIL_DRAG = 2.0e3  # N s/m per m^2 of rock section in soil [assumption]
+# N s/m per m^2 of rock section in soil [assumption]: a freed rock still has to push soil aside,
+# so it moves only while something pushes it (relaxation ~ 5 ms for the lab stones); at 2e3 a
+# rock the bucket had just broken loose shot out of the scoop on the released contact force
+SOIL_DRAG = 1.0e5
 
 
 @dataclass(frozen=True)
