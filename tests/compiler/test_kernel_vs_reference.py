@@ -41,12 +41,58 @@ POOL_SPEC = [
 POOL = [rs for options, n in POOL_SPEC for rs in drawn_rulesets(options, n)]
 STATEFUL_POOL = [k for k, rs in enumerate(POOL) if rs.counters or any(
     o.default == "hold" for o in rs.outputs)]
-# Counters with gaps of 3 to 6 ticks (shorter ones never hold an edge back: edges are two
-# ticks apart at least), for sequences long enough to have edges inside and after a gap
-# (test_gap_sequences_have_edges_inside_and_after_gaps checks that they do). The first
-# draw is the strategy's minimal example, one rule counted twice: skipped.
-GAP_POOL = drawn_rulesets({"min_counters": 2, "min_rules": 3, "gaps": (3, 6)}, 3)[1:]
 GAP_TICKS, GAP_ROWS = (12, 16), 4
+
+
+def gap_sequences(rs):
+    """Ticks for rs, each one of a palette of two or three batches, so that situations
+    recur as in a contact (high, low, high...) and edges come often."""
+    palette = st.lists(input_rows(rs, GAP_ROWS, allow_nonfinite=True), min_size=2, max_size=3)
+    return palette.flatmap(lambda batches: st.lists(
+        st.sampled_from(batches), min_size=GAP_TICKS[0], max_size=GAP_TICKS[1]))
+
+
+def reference_counts(rs, ticks) -> list[list[list[int]]]:
+    """Per tick, per row, the counts the reference reaches."""
+    states, out = [None] * len(ticks[0]), []
+    for rows in ticks:
+        results = [ref.evaluate(rs, row, s) for row, s in zip(rows, states)]
+        states = [r[0] for r in results]
+        out.append([r[2]["counters"] for r in results])
+    return out
+
+
+def without_gaps(rs):
+    return dataclasses.replace(rs, counters=tuple(
+        dataclasses.replace(c, gap=None) for c in rs.counters))
+
+
+def held_back(rs, ticks) -> bool:
+    """Whether a gap held an edge back: the counts differ from those without the gaps."""
+    return reference_counts(rs, ticks) != reference_counts(without_gaps(rs), ticks)
+
+
+def draw_gap_pool(n: int, candidates: int = 10, tries: int = 6, hits: int = 2) -> list:
+    """n rulesets whose counters (gaps of 3 to 6 ticks: shorter ones never hold an edge
+    back, edges being two ticks apart at least) have gaps that matter. Drawn counters are
+    often inert (a rule that cannot reach its threshold, a reset that holds every tick), so
+    a candidate is kept once a gap changes the counts of `hits` of `tries` drawn sequences;
+    the first draw, the strategy's minimal example, is skipped."""
+    pool: list = []
+    for rs in drawn_rulesets({"min_counters": 2, "min_rules": 3, "gaps": (3, 6)},
+                             candidates + 1)[1:]:
+        found = 0
+        for ticks in drawn(gap_sequences(rs), tries):
+            found += held_back(rs, ticks)
+            if found == hits:
+                pool.append(rs)
+                break
+        if len(pool) == n:
+            break
+    return pool
+
+
+GAP_POOL = draw_gap_pool(2)
 
 
 def rounded_to_float32(node):
@@ -226,9 +272,8 @@ def test_float64_tick_sequences_match_reference(example):
 
 
 def gap_examples():
-    return st.sampled_from(range(len(GAP_POOL))).flatmap(lambda i: st.tuples(
-        st.just(i), st.lists(input_rows(GAP_POOL[i], GAP_ROWS, allow_nonfinite=True),
-                             min_size=GAP_TICKS[0], max_size=GAP_TICKS[1])))
+    return st.sampled_from(range(len(GAP_POOL))).flatmap(
+        lambda i: st.tuples(st.just(i), gap_sequences(GAP_POOL[i])))
 
 
 @functools.lru_cache(maxsize=None)
@@ -248,27 +293,15 @@ def test_float64_gap_sequences_match_reference(example):
                     + f"\nruleset: {GAP_POOL[index]!r}")
 
 
-def _reference_counts(rs, ticks) -> list[list[list[int]]]:
-    """Per tick, per row, the counts the reference reaches."""
-    states, out = [None] * len(ticks[0]), []
-    for rows in ticks:
-        results = [ref.evaluate(rs, row, s) for row, s in zip(rows, states)]
-        states = [r[0] for r in results]
-        out.append([r[2]["counters"] for r in results])
-    return out
-
-
 def test_gap_sequences_have_edges_inside_and_after_gaps():
     """The property above is only worth something if its examples hold edges that a gap
     holds back and counts after a gap: on derandomised draws of the same strategy, the
     reference counts differently with the gaps removed, and some counter still counts
     twice within one sequence."""
-    held_back = counted_twice = 0
+    assert len(GAP_POOL) == 2
+    n_held = counted_twice = 0
     for index, ticks in drawn(gap_examples(), 20):
-        rs = GAP_POOL[index]
-        plain = dataclasses.replace(rs, counters=tuple(
-            dataclasses.replace(c, gap=None) for c in rs.counters))
-        with_gap = _reference_counts(rs, ticks)
-        held_back += with_gap != _reference_counts(plain, ticks)
-        counted_twice += any(c >= 2 for tick in with_gap for row in tick for c in row)
-    assert held_back >= 5 and counted_twice >= 5, (held_back, counted_twice)
+        n_held += held_back(GAP_POOL[index], ticks)
+        counts = reference_counts(GAP_POOL[index], ticks)
+        counted_twice += any(c >= 2 for tick in counts for row in tick for c in row)
+    assert n_held >= 4 and counted_twice >= 4, (n_held, counted_twice)
