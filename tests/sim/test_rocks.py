@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import numpy as np
@@ -16,16 +17,23 @@ from digfuzz.sim.rocks import Rock, RockSpec, effective_pull, passive_coefficien
 from .helpers import hold, quiet_env
 
 
-def pull_until_free(breakout: float, direction=(0.0, 0.0, 1.0), rate=2e5, f_max=3e5, lateral=1.0):
-    """Ramp an external pull on an anchored rock; return the force at release (or None)."""
+@contextlib.contextmanager
+def one_rock(spec: RockSpec, lateral: float = 1.0, dt: float = 1e-3):
+    """(client, rock, dt) in a bare world: gravity, no ground, a far-away dummy robot body."""
     c = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
     try:
         c.setGravity(0, 0, -9.81)
-        dt = 1e-3
         c.setTimeStep(dt)
         dummy = c.createMultiBody(0.0, c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[0.1] * 3),
                                   basePosition=[5, 5, 5])
-        rock = Rock(c, RockSpec(position=(1.0, 0.0, -0.3), breakout=breakout), dummy, 0, lateral)
+        yield c, Rock(c, spec, dummy, 0, lateral), dt
+    finally:
+        c.disconnect()
+
+
+def pull_until_free(breakout: float, direction=(0.0, 0.0, 1.0), rate=2e5, f_max=3e5, lateral=1.0):
+    """Ramp an external pull on an anchored rock; return the force at release (or None)."""
+    with one_rock(RockSpec(position=(1.0, 0.0, -0.3), breakout=breakout), lateral) as (c, rock, dt):
         u = np.asarray(direction, dtype=float)
         u /= np.linalg.norm(u)
         f = 0.0
@@ -37,8 +45,6 @@ def pull_until_free(breakout: float, direction=(0.0, 0.0, 1.0), rate=2e5, f_max=
             c.applyExternalForce(rock.body, -1, (f * u).tolist(), list(rock.spec.position), pybullet.WORLD_FRAME)
             c.stepSimulation()
         return None
-    finally:
-        c.disconnect()
 
 
 @pytest.mark.parametrize("breakout", [2e3, 8e3, 40e3])
@@ -92,21 +98,12 @@ def test_a_freed_rock_in_the_soil_moves_only_while_pushed():
     (it has soil to push aside); above the ground the same kick carries it much farther."""
 
     def travel(depth):
-        c = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
-        try:
-            c.setGravity(0, 0, -9.81)
-            dt = 1e-3
-            c.setTimeStep(dt)
-            dummy = c.createMultiBody(0.0, c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[0.1] * 3),
-                                      basePosition=[5, 5, 5])
-            rock = Rock(c, RockSpec(position=(1.0, 0.0, depth), breakout=0.0), dummy, 0)
+        with one_rock(RockSpec(position=(1.0, 0.0, depth), breakout=0.0)) as (c, rock, dt):
             c.resetBaseVelocity(rock.body, [1.0, 0.0, 0.0])
             for _ in range(300):
                 rock.physics_step(dt, surface_z=0.0)
                 c.stepSimulation()
             return abs(rock.position()[0] - 1.0)
-        finally:
-            c.disconnect()
 
     assert travel(-0.3) < 0.03
     assert travel(0.5) > 0.25
