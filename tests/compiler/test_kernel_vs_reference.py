@@ -300,7 +300,7 @@ def test_gap_sequences_have_edges_inside_and_after_gaps():
     twice within one sequence."""
     assert len(GAP_POOL) == 2
     n_held = counted_twice = 0
-    for index, ticks in drawn(gap_examples(), 20):
+    for index, ticks in drawn(gap_examples(), 60):
         n_held += held_back(GAP_POOL[index], ticks)
         counts = reference_counts(GAP_POOL[index], ticks)
         counted_twice += any(c >= 2 for tick in counts for row in tick for c in row)
