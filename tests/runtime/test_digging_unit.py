@@ -167,3 +167,33 @@ def test_trajectory_files_and_plots(tmp_path):
     for fn in (plots.plot_dig, plots.plot_transport):
         png = fn(ep, ctx, tmp_path / f"{fn.__name__}.png")
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@dataclass
+class BackOffKernel:
+    """Δx = -0.5 every tick: the rules keep backing the tooth off (a stone that never gives)."""
+
+    def init_state(self, n):
+        return {}
+
+    def step(self, state, x):
+        n = len(x["p3"])
+        return state, {"Δx": np.full(n, -0.5)}, {"rules": np.zeros((n, 1))}
+
+
+def test_the_plan_does_not_run_ahead_of_a_stalled_backed_off_tip():
+    """Backing off moves the target behind the plan; the plan must not make up for it by
+    running on along the path (it used to, and 'finished' the dig with the bucket stuck)."""
+    io = IoSpec(inputs=IO.inputs, outputs=(VarSpec("Δx", -1.0, 1.0),))
+    cfg = dg.DiggingConfig(kernel=BackOffKernel(), io=io, plan=PLAN)
+    stuck = np.array([[PLAN.start[0] - 0.1, -PLAN.depth]])  # the tip held 10 cm into the drag
+    state = dg.init_dig(cfg, obs_at(np.array([PLAN.waypoints()[0]]), np.array([2e6]), 0.0))
+    state = dg.DigState(**{**state.__dict__, "s": np.array([0.35 + 0.08])})
+    obs = obs_at(stuck, np.array([2e6]), 0.0)
+    for _ in range(2000):  # 20 s, long enough to run the whole plan at the slowest speed
+        state, _, _ = dg.dig_step(cfg, state, obs)
+    base, tangent = dg.path_point(PLAN.waypoints(), state.s)
+    ahead = float(np.sum((base - stuck) * tangent))
+    assert state.mode[0] == dg.DIGGING
+    assert ahead <= cfg.lead_max + cfg.run_ahead_max + cfg.speed_range[1] * cfg.dt
+    assert state.dx[0] >= cfg.dx_range[0] - 1e-12  # the back-off is bounded too

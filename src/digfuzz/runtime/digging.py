@@ -90,8 +90,14 @@ class DiggingConfig:
     # m, bounds of the vertical correction: 15 cm below the plan lets the teeth under a lab-size
     # stone; deeper, the cut itself loads the arm like a stone (p3 > 10 MPa at 25 cm)
     dz_range: tuple[float, float] = (-0.15, 0.45)
+    # m, bounds of the along-path correction: a back-off of up to 10 cm frees a lip that rests on
+    # a stone's edge; unbounded, faint repeated back-offs held the target behind a stalled tip
+    dx_range: tuple[float, float] = (-0.10, 0.05)
     speed_range: tuple[float, float] = (0.03, 0.25)  # m/s
     lead_max: float = 0.02  # m, the target waits when the tip lags more than this
+    # m, the plan also waits when the tip lags the plan point by lead_max + this: without it a
+    # back-off (target behind the plan) let the plan run on and 'finish' with the bucket stuck
+    run_ahead_max: float = 0.05
     fill_full: float = 0.95
     dp_window: int = 5  # ticks between the two samples of Δp (the paper leaves the period open)
     return_speed: float = 0.2  # m/s
@@ -180,17 +186,20 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     dz = state.dz + np.where(digging, eff.get("dz", zero) + eff.get("dvz", zero) * dt, 0.0)
     dz = np.clip(dz - dz * dt / cfg.relax_tau, *cfg.dz_range)
     dx = state.dx + np.where(digging, eff.get("dx", zero), 0.0)
-    dx = dx - dx * dt / cfg.relax_tau
+    dx = np.clip(dx - dx * dt / cfg.relax_tau, *cfg.dx_range)
     dv = eff.get("dvx", eff.get("dv", zero))
     speed = np.clip(state.speed + np.where(digging, dv, 0.0), *cfg.speed_range)
 
     points = cfg.plan.waypoints()
     total = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
-    # the plan waits while the tip lags *along* the path (held back by a stall); a
-    # vertical lag (resting on something) must not stop it, or the dig could never go on
-    _, tangent_now = path_point(points, state.s)
+    # the plan waits while the tip lags *along* the path (held back by a stall), behind the
+    # target or too far behind the plan point; a vertical lag (resting on something) must not
+    # stop it, or the dig could never go on
+    base_now, tangent_now = path_point(points, state.s)
     lag = np.sum((state.target - obs.tip_rz) * tangent_now, axis=1)
-    s = state.s + np.where(digging & (lag < cfg.lead_max), speed * dt, 0.0)
+    ahead = np.sum((base_now - obs.tip_rz) * tangent_now, axis=1)
+    moving = (lag < cfg.lead_max) & (ahead < cfg.lead_max + cfg.run_ahead_max)
+    s = state.s + np.where(digging & moving, speed * dt, 0.0)
     base, tangent = path_point(points, s)
     dig_target = base + tangent * dx[:, None] + np.stack([zero, dz], axis=1)
 
