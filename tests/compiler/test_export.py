@@ -9,10 +9,11 @@ import pytest
 
 from digfuzz.cli import main
 from digfuzz.compiler import compile_ruleset
-from digfuzz.compiler.export import MAGIC, load_exported, write_export
+from digfuzz.compiler.export import MAGIC, STATE_KEYS, load_exported, write_export
+from digfuzz.dsl import ast as A
 from digfuzz.errors import CompileError
 from digfuzz.rulesets import path as ruleset_path
-from tests.compiler.test_kernel import grid_table
+from tests.compiler.test_kernel import grid_table, rule, ruleset
 
 SOURCE = "ruleset grid_table  # stands in for the .fz text"
 
@@ -35,6 +36,44 @@ def test_exported_step_matches_the_kernel_at_any_batch(artifact):
         np.testing.assert_allclose(np.asarray(outputs[:, 0]), np.asarray(kernel(x)["y"]),
                                    rtol=0, atol=1e-12)
         assert trace["rules"].shape == (n, 9)
+
+
+def held_and_counted():
+    """Two held outputs off-centre (midpoints 6 and -1.5) and two counters, one with a gap."""
+    outs = (A.OutputVar("y", A.Range(2, 10), default=A.HOLD, uses=("lvl",)),
+            A.OutputVar("z", A.Range(-3, 0), default=A.HOLD, uses=("lvl",)))
+    rules = [rule(A.Is("a", "L"), ("y", "L"), ("z", "S"), number=1),
+             rule(A.Is("b", "M"), ("y", "S"), number=2)]
+    counters = (A.CounterDecl("n", 1, 0.5, A.Is("b", "L")), A.CounterDecl("m", 2, 0.6, gap=3))
+    return ruleset(rules, outputs=outs, counters=counters)
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_loaded_init_state_equals_the_kernels(tmp_path, dtype):
+    kernel = compile_ruleset(held_and_counted(), dtype=dtype)
+    loaded = load_exported(write_export(kernel, tmp_path / "held.dfx", SOURCE), source=SOURCE)
+    for n in (1, 5):
+        want, got = kernel.init_state(n), loaded.init_state(n)
+        assert set(got) == set(want) == set(STATE_KEYS)
+        for key in STATE_KEYS:
+            assert got[key].dtype == want[key].dtype, key
+            np.testing.assert_array_equal(np.asarray(got[key]), np.asarray(want[key]), err_msg=key)
+    np.testing.assert_array_equal(np.asarray(loaded.init_state(2)["hold"]), [[6, -1.5]] * 2)
+    # Nothing fires: a held output keeps its initial value, in the artifact as in the kernel.
+    x = np.zeros((3, 2))
+    _, outputs, _ = loaded.step(loaded.init_state(3), x)
+    np.testing.assert_array_equal(np.asarray(outputs), [[6, -1.5]] * 3)
+
+
+def test_an_artifact_without_an_initial_state_is_refused(artifact, tmp_path):
+    _, path = artifact
+    head, _, payload = path.read_bytes()[len(MAGIC):].partition(b"\n")
+    header = json.loads(head)
+    del header["init_state"]
+    old = tmp_path / "old.dfx"
+    old.write_bytes(MAGIC + json.dumps(header).encode() + b"\n" + payload)
+    with pytest.raises(CompileError, match="initial state"):
+        load_exported(old)
 
 
 def test_a_different_source_is_refused(artifact):

@@ -278,3 +278,43 @@ def test_step_array_gives_the_outputs_and_state_of_step(table64):
     np.testing.assert_array_equal(np.asarray(got[:, 0]), np.asarray(want["y"]))
     for key in want_state:
         np.testing.assert_array_equal(np.asarray(got_state[key]), np.asarray(want_state[key]))
+
+
+# --- tiny strengths: the set keeps its shape however small the strength ----------------------
+
+
+def test_points_membership_is_exact_at_and_beyond_its_knots():
+    from digfuzz.compiler.membership import points
+
+    p = np.asarray([0.0, 0.0, 1.0, 0.9, 1.5, 1e-30, 1.5, 1e-30])  # padded by its last point
+    x = np.asarray([-1.0, 0.0, 1.0, 1.5, 2.0])
+    assert np.asarray(points(x, p)).tolist() == [0.0, 0.0, 0.9, 1e-30, 1e-30]
+
+
+def tiny_strength_ruleset(aggregation, method):
+    """Rule strength 1e-30 (x = 2, past the input term's last knot) onto a steep ramp, whose
+    clip point rounds onto its foot (50 + 1e-30 * 43.75 == 50), and onto a term whose tail
+    1e-25 stays above the strength: y = 1e-30 on (50, 100], w = 1e-30 all over."""
+    def pts(name, *xy):
+        return A.Term(name, "points", tuple(float(v) for v in xy))
+    x = A.InputVar("x", A.Range(0, 2), terms=(pts("a", 0, 0, 1, 0.9, 1.5, 1e-30),))
+    outs = tuple(A.OutputVar(name, A.Range(0, 100), default=-1.0, defuzzifier=method, terms=(t,))
+                 for name, t in (("y", pts("up", 50, 0, 93.75, 1)), ("w", pts("tail", 0, 1, 50, 1e-25))))
+    return A.RuleSet("tiny", operators=(A.OperatorSetting("aggregation", aggregation),),
+                     inputs=(x,), outputs=outs,
+                     blocks=(A.Block("main", (rule(A.Is("x", "a"), ("y", "up"), ("w", "tail")),)),))
+
+
+@pytest.mark.parametrize("aggregation", ["max", "bounded_sum", "normalized_sum"])
+@pytest.mark.parametrize("method", ["centroid", "bisector"])
+def test_a_tiny_strength_keeps_its_whole_output_set(aggregation, method):
+    from digfuzz.compiler import reference as ref
+
+    rs = tiny_strength_ruleset(aggregation, method)
+    k = compile_ruleset(rs, dtype="float64")
+    _, out, trace = k.step(k.init_state(1), np.asarray([[2.0]]))
+    assert float(trace["rules"][0, 0]) == 1e-30
+    assert float(out["y"][0]) == pytest.approx(75.0, abs=1e-9)
+    assert float(out["w"][0]) == pytest.approx(50.0, abs=1e-9)
+    _, want, _ = ref.evaluate(rs, {"x": 2.0})
+    assert want["y"] == pytest.approx(75.0, abs=1e-9) and want["w"] == pytest.approx(50.0, abs=1e-9)

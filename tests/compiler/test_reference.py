@@ -218,6 +218,21 @@ def test_normalized_and_unbounded_sum_keep_the_centroid_of_the_sum():
     assert values[1] == pytest.approx(values[0], abs=1e-12)
 
 
+# A strength far below the term's slope times one ulp: the clip point rounds onto the knot
+# (50 + 1e-200 * 43.75 == 50), yet μ = min(1e-200, term) is 1e-200 all over (50, 100].
+STEEP_RAMP = T("up", "points", 50, 0, 93.75, 1)
+
+
+@pytest.mark.parametrize("aggregation", ["max", "bounded_sum", "normalized_sum"])
+@pytest.mark.parametrize("defuzz,expected", [("centroid", 75.0), ("bisector", 75.0)])
+def test_a_tiny_alpha_clips_a_steep_term_flat(aggregation, defuzz, expected):
+    rs = ruleset([X], [out("y", 0, 100, STEEP_RAMP, defuzzifier=defuzz)],
+                 [rule(IS("x", "a"), ("y", "up"))], ops={"aggregation": aggregation})
+    _, outputs, trace = ref.evaluate(rs, {"x": 1e-200})
+    assert trace["rules"] == [1e-200] and trace["status"] == [0]
+    assert outputs["y"] == pytest.approx(expected, abs=1e-9)
+
+
 def test_non_linear_output_uses_the_midpoint_grid():
     g = T("g", "gaussian", 3.0, 1.5)
     rs = ruleset([X], [out("y", 0, 10, g)], [rule(IS("x", "a"), ("y", "g"))], ops={"resolution": 11})
@@ -403,27 +418,17 @@ def test_evaluate_batch_matches_rows():
 # --- properties over generated rulesets ---------------------------------------------------------------
 
 
-def _has_interior_jump(rs) -> bool:
-    for v in ref.prepare(rs).ruleset.outputs:
-        for t in v.terms:
-            kn = rm.knots(t.shape, t.params) if t.shape in rm.PIECEWISE_LINEAR else []
-            for (x0, y0), (x1, y1) in zip(kn, kn[1:]):
-                if x0 == x1 and y0 != y1 and v.universe.lo < x0 < v.universe.hi:
-                    return True
-    return False
-
-
-# Each example costs a 10^5-point Python integral: few examples, and no long shrinking.
+# Each example costs a 10^5-cell Python integral: few examples, and no long shrinking.
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow],
           phases=[Phase.explicit, Phase.reuse, Phase.generate, Phase.target])
 @given(st.data())
 def test_exact_centroid_matches_a_dense_integral(data):
-    """The closed-form centroid against a brute-force 10^5-point midpoint integral."""
+    """The closed-form centroid against a brute-force 10^5-cell integral from samples of μ
+    (bisected where μ jumps, so jumps and ramps to tiny strengths are held to it too)."""
     rs = data.draw(rulesets(mamdani_only=True, piecewise_linear_only=True, stateful=False,
                             max_outputs=1, max_inputs=2,
                             operators={"defuzzifier": ["centroid"], "implication": ["min", "product"],
                                        "aggregation": ["max", "bounded_sum", "normalized_sum"]}))
-    assume(not _has_interior_jump(rs))  # the midpoint rule is only O(h) across a jump
     plan = ref.prepare(rs)
     var = plan.outputs[0].var
     assume(var.defuzzifier in (None, "centroid"))

@@ -28,13 +28,17 @@ def _safe(den):
 
 def pl_eval(y, xs, ys, yl, yr):
     """mu_t(y) for every term: y (..., M) -> (..., M, T). Exact off the breakpoints; at a
-    jump (a zero-width segment) it takes the right-hand value (only used inside intervals)."""
-    y = y[..., None, None]  # (..., M, 1, 1) against (T, K-1)
-    left, width = xs[:, :-1], xs[:, 1:] - xs[:, :-1]
-    frac = jnp.where(width > 0, jnp.clip((y - left) / _safe(width), 0, 1), (y >= left) * 1.0)
-    val = yl + (ys[:, 0] - yl) * (y[..., 0] >= xs[:, 0])
-    val = val + ordered_sum(frac * (ys[:, 1:] - ys[:, :-1]), axis=-1)
-    return val + (yr - ys[:, -1]) * (y[..., 0] > xs[:, -1])
+    jump (a zero-width segment) it takes the right-hand value (only used inside intervals).
+    Each value comes from its own segment, knot values exactly: a running sum of the
+    segments' rises cancels (1 + (1e-30 - 1) == 0), and a tiny strength clipped by such
+    a zero would lose the set wherever the term is tiny but not 0."""
+    y = y[..., None]  # (..., M, 1) against (T,)
+    k = xs.shape[1]
+    val = jnp.where(y > xs[:, -1], yr, ys[:, -1])
+    for i in reversed(range(k - 1)):  # the first segment whose right end is > y wins
+        x0, x1, y0, y1 = xs[:, i], xs[:, i + 1], ys[:, i], ys[:, i + 1]
+        val = jnp.where(y < x1, y0 + (y - x0) / _safe(x1 - x0) * (y1 - y0), val)
+    return jnp.where(y < xs[:, 0], yl, val)
 
 
 def piece_values(y, terms, piece_term, strength, implication):
@@ -165,6 +169,9 @@ def _bisector(iv, total):
     take = lambda a: jnp.take_along_axis(a, j[:, None], axis=-1)[:, 0]  # noqa: E731
     rest = half - (take(cum) - take(iv["area"]))
     vl, s = take(iv["vl"]), take(iv["slope"])
+    # In units of the interval's height: vl * vl underflows for a tiny strength.
+    top = _safe(jnp.maximum(vl, take(iv["vr"])))
+    vl, s, rest = vl / top, s / top, rest / top
     root = jnp.sqrt(jnp.maximum(vl * vl + 2 * s * rest, 0))
     t = 2 * rest / _safe(vl + root)
     return take(iv["x0"]) + jnp.clip(t, 0, take(iv["len"]))

@@ -1,7 +1,7 @@
 """jax.export artifacts: a serialized step with a JSON header that guards its use.
 
 File layout: one line `DIGFUZZ-EXPORT 1`, one line of JSON header (source SHA-256,
-digfuzz and jax versions, dtype, names, the state's keys), then the bytes of
+digfuzz and jax versions, dtype, names, the state's keys and initial row), then the bytes of
 `jax.export.Exported.serialize()`.
 The exported function is `step(state, x) -> (state, outputs (N, n_outputs), trace)` with a
 symbolic batch size and the ruleset's numbers baked in.
@@ -16,6 +16,7 @@ from pathlib import Path
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import export as jax_export
 
 from ..errors import CompileError, Diagnostic
@@ -38,15 +39,24 @@ def _versions() -> dict:
     return {"digfuzz": __version__, "jax": jax.__version__}
 
 
+def state_dtypes(dtype) -> dict:
+    return {"counts": jnp.int32, "prev": dtype, "since": jnp.int32, "hold": dtype}
+
+
+def initial_rows(kernel: Kernel) -> dict:
+    """One row of the kernel's initial state per key, for the header: the artifact cannot
+    rebuild it (hold starts at each output's midpoint, which the header does not know)."""
+    return {key: np.asarray(value)[0].tolist() for key, value in kernel.init_state(1).items()}
+
+
 def export_kernel(kernel: Kernel, source_text: str | None = None):
     """(header dict, serialized bytes) of the kernel's step for any batch size."""
     dtype = DTYPES[kernel.dtype]
+    dtypes = state_dtypes(dtype)
     n_c, n_o = len(kernel.static["counters"]), len(kernel.output_names)
     (n,) = jax_export.symbolic_shape("n")
-    state_spec = {"counts": jax.ShapeDtypeStruct((n, n_c), jnp.int32),
-                  "prev": jax.ShapeDtypeStruct((n, n_c), dtype),
-                  "since": jax.ShapeDtypeStruct((n, n_c), jnp.int32),
-                  "hold": jax.ShapeDtypeStruct((n, n_o), dtype)}
+    widths = {"counts": n_c, "prev": n_c, "since": n_c, "hold": n_o}
+    state_spec = {k: jax.ShapeDtypeStruct((n, widths[k]), dtypes[k]) for k in STATE_KEYS}
     x_spec = jax.ShapeDtypeStruct((n, len(kernel.input_names)), dtype)
     params = kernel.params
     core_step = kernel_core.make_step(kernel.static)  # unchunked: the batch is symbolic
@@ -60,7 +70,7 @@ def export_kernel(kernel: Kernel, source_text: str | None = None):
         **_versions(), "dtype": kernel.dtype,
         "source_sha256": sha256_text(source_text) if source_text is not None else None,
         "ruleset": ir.name, "inputs": list(ir.input_names), "outputs": list(ir.output_names),
-        "n_counters": n_c, "state": STATE_KEYS,
+        "n_counters": n_c, "state": STATE_KEYS, "init_state": initial_rows(kernel),
     }
     return header, bytes(exported.serialize())
 
@@ -91,11 +101,11 @@ class LoadedExport:
         return tuple(self.header["outputs"])
 
     def init_state(self, batch: int) -> dict:
-        dtype = DTYPES[self.header["dtype"]]
-        n_c, n_o = self.header["n_counters"], len(self.output_names)
-        return {"counts": jnp.zeros((batch, n_c), jnp.int32), "prev": jnp.zeros((batch, n_c), dtype),
-                "since": jnp.full((batch, n_c), kernel_core.SINCE_NONE, jnp.int32),
-                "hold": jnp.zeros((batch, n_o), dtype)}
+        """The compiled kernel's initial state, every row the one stored in the header."""
+        dtypes = state_dtypes(DTYPES[self.header["dtype"]])
+        rows = self.header["init_state"]
+        return {k: jnp.broadcast_to(jnp.asarray(rows[k], dtypes[k]), (batch, len(rows[k])))
+                for k in STATE_KEYS}
 
     def step(self, state, x):
         return self.exported.call(state, jnp.asarray(x, DTYPES[self.header["dtype"]]))
@@ -127,6 +137,8 @@ def load_exported(path, source: str | Path | None = None, check_versions: bool =
     if state != STATE_KEYS:
         _refuse(f"{path}: artifact takes the kernel state {state}, this digfuzz keeps "
                 f"{STATE_KEYS}; recompile it")
+    if set(header.get("init_state", {})) != set(STATE_KEYS):
+        _refuse(f"{path}: artifact does not record the kernel's initial state; recompile it")
     if header.get("dtype") == "float64" and not jax.config.read("jax_enable_x64"):
         _refuse(f"{path}: a float64 artifact needs JAX_ENABLE_X64=1")
     return LoadedExport(header, jax_export.deserialize(bytearray(payload)))

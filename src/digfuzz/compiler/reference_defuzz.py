@@ -58,16 +58,28 @@ def exact_segments(conclusions: Sequence[tuple[float, str, tuple]], lo: float, h
             for a, (l, r) in zip(alphas, raw):
                 clips += _crossing(p, q, l - a, r - a)
         for p2, q2 in _split(p, q, clips):
-            implied = []
-            for a, (l, r) in zip(alphas, raw):
-                v0, v1 = _lerp(l, r, p, q, p2), _lerp(l, r, p, q, q2)
-                implied.append((min(a, v0), min(a, v1)) if implication == "min" else (a * v0, a * v1))
+            implied = [_implied(a, _lerp(l, r, p, q, p2), _lerp(l, r, p, q, q2), implication)
+                       for a, (l, r) in zip(alphas, raw)]
             out += _aggregate_piece(p2, q2, implied, aggregation)
     if aggregation == "normalized_sum":
         top = max([max(m0, m1) for _, _, m0, m1 in out], default=0.0)
         scale = max(1.0, top)
         out = [(x0, x1, m0 / scale, m1 / scale) for x0, x1, m0, m1 in out]
     return out
+
+
+def _implied(a: float, v0: float, v1: float, implication: str) -> tuple[float, float]:
+    """End values of one conclusion on a piece where its term is linear from v0 to v1.
+
+    For min, no clip point lies strictly inside the piece, but one may have rounded onto
+    an end (a tiny alpha against a steep term: 0 + 1e-200 == 0). The piece then lies
+    wholly on one side of alpha, and the midpoint says which: taking min(a, v) at each
+    end instead would give a ramp from v0 to a where the set is flat at a."""
+    if implication != "min":
+        return a * v0, a * v1
+    if (v0 + v1) / 2.0 >= a:
+        return a, a
+    return v0, v1
 
 
 def _aggregate_piece(p: float, q: float, implied: list[tuple[float, float]],
@@ -111,6 +123,9 @@ def segments_moment(segs: Sequence[Segment]) -> float:
 def _solve_partial(x0: float, x1: float, m0: float, m1: float, need: float) -> float:
     """The s in [0, h] with ∫_x0^(x0+s) μ = need, μ linear from m0 to m1."""
     h = x1 - x0
+    top = max(m0, m1)
+    if top > 0.0:  # in units of the segment's height: m0² underflows for a tiny alpha
+        m0, m1, need = m0 / top, m1 / top, need / top
     a = (m1 - m0) / (2.0 * h)
     disc = max(m0 * m0 + 4.0 * a * need, 0.0)
     denom = m0 + math.sqrt(disc)
@@ -234,14 +249,32 @@ def sugeno_value(weights: Sequence[float], values: Sequence[float], how: str,
 
 
 def dense_centroid(mu: Callable[[float], float], lo: float, hi: float,
-                   points: int = 100_000) -> float:
-    """Brute-force midpoint-rule centroid of mu on [lo, hi]; only for checking the exact
-    integration in tests (it is slow and only O(h²) accurate)."""
+                   points: int = 100_000, depth: int = 50) -> float:
+    """Brute-force centroid of mu on [lo, hi] from samples alone (it knows no breakpoints);
+    only for checking the exact integration in tests, and slow.
+
+    Simpson's rule on ``points`` equal cells, exact where mu is linear. A cell where mu is
+    visibly not linear (a kink, or a jump: also a ramp to a tiny alpha far narrower than a
+    cell) is bisected up to ``depth`` times: without that, one jump costs O(h) and a
+    correct centroid misses a 1e-6 tolerance."""
     h = (hi - lo) / points
-    num = den = 0.0
-    for k in range(points):
-        y = lo + (k + 0.5) * h
-        m = mu(y)
-        num += y * m
-        den += m
-    return num / den if den > 0.0 else math.nan  # the set is thinner than a grid cell
+    xs = [lo + k * h for k in range(points)] + [hi]
+    edges = [mu(x) for x in xs]
+    mids = [mu(0.5 * (a + b)) for a, b in zip(xs, xs[1:])]
+    tol = 1e-9 * max(edges + mids)
+    parts = [_simpson_cell(mu, a, b, fa, fm, fb, tol, depth)
+             for a, b, fa, fm, fb in zip(xs, xs[1:], edges, mids, edges[1:])]
+    den = math.fsum(area for area, _ in parts)
+    return math.fsum(m for _, m in parts) / den if den > 0.0 else math.nan
+
+
+def _simpson_cell(mu, a: float, b: float, fa: float, fm: float, fb: float, tol: float,
+                  depth: int) -> tuple[float, float]:
+    """(∫ mu, ∫ y mu) over [a, b], bisecting while mu's midpoint is off its chord by > tol."""
+    m = 0.5 * (a + b)
+    if depth == 0 or abs(fm - 0.5 * (fa + fb)) <= tol:
+        w = (b - a) / 6.0  # Simpson: exact for mu linear, so for the quadratic y mu too
+        return w * (fa + 4.0 * fm + fb), w * (a * fa + 4.0 * m * fm + b * fb)
+    left = _simpson_cell(mu, a, m, fa, mu(0.5 * (a + m)), fm, tol, depth - 1)
+    right = _simpson_cell(mu, m, b, fm, mu(0.5 * (m + b)), fb, tol, depth - 1)
+    return left[0] + right[0], left[1] + right[1]
