@@ -6,17 +6,17 @@ from __future__ import annotations
 
 import functools
 import importlib.util
-import json
 
 import numpy as np
 import pytest
 
 from digfuzz.compiler import compile_ruleset, kernel_core, lower
 from digfuzz.compiler import reference as ref
-from digfuzz.compiler.export import MAGIC, load_exported, write_export
+from digfuzz.compiler.export import load_exported, write_export
 from digfuzz.compiler.module import write_module
 from digfuzz.dsl import parse_checked
 from digfuzz.errors import CompileError
+from tests.compiler.test_export import artifact_without
 
 # rule 1's strength is μ_L(x) = x on [0, 1] (a right shoulder), so x is the counted strength;
 # z >= 0.5 resets the counter.
@@ -224,10 +224,5 @@ def test_an_exported_step_keeps_the_gap_and_its_state(tmp_path):
         counts.append(int(np.asarray(trace["counters"])[0, 0]))
     assert counts == reference_run(" gap 4 ticks", XS)[0]
     # an artifact from before the gap state ("since") is refused, not called and crashed
-    head, _, payload = path.read_bytes()[len(MAGIC):].partition(b"\n")
-    header = json.loads(head)
-    del header["state"]
-    old = tmp_path / "old.dfx"
-    old.write_bytes(MAGIC + json.dumps(header).encode() + b"\n" + payload)
     with pytest.raises(CompileError, match="recompile"):
-        load_exported(old)
+        load_exported(artifact_without(path, "state", tmp_path / "old.dfx"))

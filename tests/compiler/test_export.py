@@ -65,15 +65,19 @@ def test_loaded_init_state_equals_the_kernels(tmp_path, dtype):
     np.testing.assert_array_equal(np.asarray(outputs), [[6, -1.5]] * 3)
 
 
-def test_an_artifact_without_an_initial_state_is_refused(artifact, tmp_path):
-    _, path = artifact
+def artifact_without(path, key: str, out):
+    """A copy of an exported artifact whose header lacks ``key``, as older versions wrote it."""
     head, _, payload = path.read_bytes()[len(MAGIC):].partition(b"\n")
     header = json.loads(head)
-    del header["init_state"]
-    old = tmp_path / "old.dfx"
-    old.write_bytes(MAGIC + json.dumps(header).encode() + b"\n" + payload)
+    del header[key]
+    out.write_bytes(MAGIC + json.dumps(header).encode() + b"\n" + payload)
+    return out
+
+
+def test_an_artifact_without_an_initial_state_is_refused(artifact, tmp_path):
+    _, path = artifact
     with pytest.raises(CompileError, match="initial state"):
-        load_exported(old)
+        load_exported(artifact_without(path, "init_state", tmp_path / "old.dfx"))
 
 
 def test_a_different_source_is_refused(artifact):
