@@ -197,3 +197,56 @@ def test_the_plan_does_not_run_ahead_of_a_stalled_backed_off_tip():
     assert state.mode[0] == dg.DIGGING
     assert ahead <= cfg.lead_max + cfg.run_ahead_max + cfg.speed_range[1] * cfg.dt
     assert state.dx[0] >= cfg.dx_range[0] - 1e-12  # the back-off is bounded too
+
+
+@dataclass
+class RecordingKernel:
+    """No rule action; keeps the Δp3 it was given, scaled back to MPa."""
+
+    seen: list = field(default_factory=list)
+
+    def init_state(self, n):
+        return {}
+
+    def step(self, state, x):
+        self.seen.append(float(np.asarray(x["Δp3"])[0]) * 10.0 - 5.0)
+        n = len(x["p3"])
+        return state, {"Δz": np.zeros(n), "Δvx": np.zeros(n)}, {"rules": np.zeros((n, 1))}
+
+
+def _dp3_seen(p3_series, **cfg_kw):
+    kernel = RecordingKernel()
+    cfg = dg.DiggingConfig(kernel=kernel, io=IO, plan=PLAN, **cfg_kw)
+    rz = np.array([PLAN.waypoints()[0]])
+    state = dg.init_dig(cfg, obs_at(rz, np.array([p3_series[0]]), 0.0))
+    for k, p3 in enumerate(p3_series):
+        state, _, _ = dg.dig_step(cfg, state, obs_at(rz, np.array([p3]), k * cfg.dt))
+    return np.array(kernel.seen)
+
+
+def test_dp_between_window_means_ignores_a_one_sample_rattle_but_keeps_a_rise():
+    rattle = np.full(40, 7e6)
+    rattle[20] = 9.5e6  # one 10 ms spike of 2.5 MPa: a contact rattle
+    literal = _dp3_seen(rattle, dp_mean=False)
+    mean = _dp3_seen(rattle)
+    assert literal.max() == pytest.approx(2.5)  # reads as a sharp rise ("Δp3 is L" from 1.7)
+    assert mean.max() == pytest.approx(2.5 / 5)
+    step = np.concatenate([np.full(20, 7e6), np.full(20, 10e6)])  # a stone: +3 MPa and it stays
+    assert _dp3_seen(step).max() == pytest.approx(3.0)
+    assert _dp3_seen(step, dp_mean=False).max() == pytest.approx(3.0)
+
+
+def test_the_way_back_waits_for_a_tip_that_does_not_follow():
+    """A jammed bucket (the tip does not move) must not see its return target run off up to
+    the start: that lifted a lip still under the stone and wedged it."""
+    kernel = FakeKernel(give_up_at=1)
+    cfg = dg.DiggingConfig(kernel=kernel, io=IO, plan=PLAN)
+    stuck = np.array([[PLAN.start[0] - 0.1, -PLAN.depth]])
+    state = dg.init_dig(cfg, obs_at(stuck, np.array([2e6]), 0.0))
+    entry = PLAN.start[1] + PLAN.depth
+    state = dg.DigState(**{**state.__dict__, "target": stuck.copy(), "s": np.array([entry + 0.1])})
+    obs = obs_at(stuck, np.array([2e6]), 0.0)
+    for _ in range(300):
+        state, _, _ = dg.dig_step(cfg, state, obs)
+    assert state.mode[0] == dg.RETURNING
+    assert np.linalg.norm(state.target[0] - stuck[0]) <= cfg.return_lead + cfg.return_speed * cfg.dt

@@ -14,13 +14,7 @@ FULL_SEEDS = tuple(range(10))
 SCENARIOS = ("S-a", "S-b", "S-c", "S-d", "T-1", "T-2", "T-3", "T-4", "T-5")
 # Scenarios that do not pass honestly yet, with why (see docs/results.md); strict, so a fix
 # shows up as an XPASS failure and the mark must go.
-KNOWN_FAILURES: dict[str, str] = {
-    "S-c": "8 of 10 seeds pass (docs/results.md), seed 2 of the fast three does not: the "
-           "bucket goes 15 cm deeper, but then sits at the stone with the target at or behind "
-           "the tip (the back-off relaxes more slowly than the counter counts), so nothing "
-           "pushes (p3 7-9 MPa, anchor load under 2.5 kN) and rule 5 has counted three tries "
-           "within about 2.5 s of the first contact (seeds 2, 4)",
-}
+KNOWN_FAILURES: dict[str, str] = {}
 
 
 def _runs(name, seeds):

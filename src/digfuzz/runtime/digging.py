@@ -87,9 +87,11 @@ class DiggingConfig:
     gains: dict[str, float] = field(default_factory=lambda: {
         "dx": 0.03, "dz": 0.03, "dvx": 0.002, "dv": 0.002, "dvz": 0.002})
     relax_tau: float = 1.5  # s, decay of the path correction when no rule pushes
-    # m, bounds of the vertical correction: 15 cm below the plan lets the teeth under a lab-size
-    # stone; deeper, the cut itself loads the arm like a stone (p3 > 10 MPa at 25 cm)
-    dz_range: tuple[float, float] = (-0.15, 0.45)
+    # m, bounds of the vertical correction: 20 cm below the plan takes the bucket's lip (which
+    # stands ~4 cm above the teeth at the drag pitch) under a lab-size stone 0.2 m deep; at 15 cm
+    # it caught the bottom edge of the larger ones and shoved them sideways. Deeper, the cut
+    # itself loads the arm like a stone (p3 > 10 MPa)
+    dz_range: tuple[float, float] = (-0.20, 0.45)
     # m, bounds of the along-path correction: a back-off of up to 10 cm frees a lip that rests on
     # a stone's edge; unbounded, faint repeated back-offs held the target behind a stalled tip
     dx_range: tuple[float, float] = (-0.10, 0.05)
@@ -100,8 +102,15 @@ class DiggingConfig:
     run_ahead_max: float = 0.05
     fill_full: float = 0.95
     dp_window: int = 5  # ticks between the two samples of Δp (the paper leaves the period open)
+    # Δp as the difference of the means of the last two dp_window windows, not of two samples:
+    # with two samples a contact rattle (a bucket resting on a stone) read as a sharp rise and
+    # raised the obstacle fact; False gives the paper's literal two-sample difference
+    dp_mean: bool = True
     return_speed: float = 0.2  # m/s
     return_tol: float = 0.03  # m
+    # m, the way back waits while the tip lags its target by more than this: run ahead, it lifted
+    # a bucket whose lip was still under the stone before backing it out, and jammed it there
+    return_lead: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -113,7 +122,8 @@ class DigState:
     speed: np.ndarray  # (N,) m/s
     target: np.ndarray  # (N, 2) commanded tip (r, z)
     joints: np.ndarray  # (N, 3) joint targets th2..th4
-    p_prev: np.ndarray  # (N, W, 3) the last dp_window head pressures, oldest first (for Δp)
+    p_prev: np.ndarray  # (N, W, 3) the last W head pressures, oldest first (for Δp; W = 2 dp_window
+    # with dp_mean, else dp_window)
     kernel: Any
     tries: np.ndarray  # (N,) the ruleset's counter (0 when it has none)
     return_tries: np.ndarray  # (N,) counter value when return_to_start was raised (-1: never)
@@ -126,7 +136,8 @@ def init_dig(cfg: DiggingConfig, obs: Obs) -> DigState:
         mode=np.zeros(n, int), s=np.zeros(n), dz=np.zeros(n), dx=np.zeros(n),
         speed=np.full(n, cfg.plan.speed), target=np.tile(start, (n, 1)),
         joints=np.array(obs.theta[:, 1:], float),
-        p_prev=np.repeat(np.asarray(obs.p_head, float)[:, None, :], cfg.dp_window, axis=1),
+        p_prev=np.repeat(np.asarray(obs.p_head, float)[:, None, :],
+                         cfg.dp_window * (2 if cfg.dp_mean else 1), axis=1),
         kernel=cfg.kernel.init_state(n), tries=np.zeros(n, int), return_tries=np.full(n, -1),
     )
 
@@ -173,9 +184,14 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     dt = cfg.dt
     p = np.asarray(obs.p_head, float)
     # Δp over dp_window control ticks (50 ms): a per-tick difference of a noisy 100 Hz signal
-    # crosses the "L" threshold several times during one rise, which counted as many tries
-    dp = p - state.p_prev[:, 0]
+    # crosses the "L" threshold several times during one rise, which counted as many tries;
+    # with dp_mean, between the means of the last two windows (one rise still reads as one)
     p_hist = np.concatenate([state.p_prev[:, 1:], p[:, None, :]], axis=1)
+    if cfg.dp_mean:
+        w = cfg.dp_window
+        dp = p_hist[:, w:].mean(axis=1) - p_hist[:, :w].mean(axis=1)
+    else:
+        dp = p - state.p_prev[:, 0]
     x = kernel_inputs(cfg.io, obs, dp)
     kstate, outputs, ktrace = cfg.kernel.step(state.kernel, x)
     eff = _effects(cfg, outputs)
@@ -222,7 +238,9 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
                                                        state.target[:, 1]]), start)
     to_via = via - state.target
     dist = np.linalg.norm(to_via, axis=1)
-    step = np.minimum(dist, cfg.return_speed * dt)[:, None] * to_via / np.maximum(dist, 1e-9)[:, None]
+    keeping_up = np.linalg.norm(state.target - obs.tip_rz, axis=1) < cfg.return_lead
+    reach = np.where(keeping_up, np.minimum(dist, cfg.return_speed * dt), 0.0)
+    step = reach[:, None] * to_via / np.maximum(dist, 1e-9)[:, None]
     ret_target = state.target + step
     returning = mode == RETURNING
     arrived = returning & (np.linalg.norm(obs.tip_rz - start, axis=1) < cfg.return_tol)
