@@ -33,8 +33,8 @@ from digfuzz.dsl.expand import expand_variable
 
 KEYWORDS = frozenset(
     "ruleset include operators terms uniform input output in from uses default hold "
-    "defuzzifier fact event above counter counts rearm below gap ticks rule reset when block if "
-    "then is not and or with any very somewhat extremely seldom".split()
+    "defuzzifier fact event above counter counts rearm below gap repeat ticks rule reset when "
+    "block if then is not and or with any very somewhat extremely seldom".split()
 )
 # Vocabulary words and number-like words are legal identifiers in principle, but a
 # generator gains nothing from them and they make failures harder to read.
@@ -537,8 +537,10 @@ def rulesets(
         threshold = draw(st.sampled_from((0.5, 0.3, 0.9)) | _floats(0.05, 1.0))
         # sometimes a re-arm level: 0, equal to T, or anywhere in [0, T]
         rearm = draw(st.none() | st.sampled_from((0.0, threshold)) | _floats(0.0, threshold))
+        # sometimes a repeat: every tick, a few ticks, or anything up to the limit
+        repeat = draw(st.none() | st.sampled_from((1, 2, 3)) | st.integers(1, voc.MAX_GAP_TICKS))
         counters.append(CounterDecl(nm, ref, threshold, reset, rearm=rearm,
-                                    gap=draw(_counter_gaps(gaps))))
+                                    gap=draw(_counter_gaps(gaps)), repeat=repeat))
 
     block_names = next_names(3)
     n_blocks = draw(st.integers(1, min(3, len(rules))))

@@ -19,6 +19,7 @@ ERRORS = {
     "bad-resolution": ("operators { resolution = 1 }\n" + OK_RULE, 5, 13),
     "bad-rearm": ("counter c counts rule 1 above 0.5 rearm below 0.7\n" + OK_RULE, 5, 1),
     "bad-gap": ("counter c counts rule 1 gap 2.5 ticks\n" + OK_RULE, 5, 29),
+    "bad-repeat": ("counter c counts rule 1 repeat 0 ticks\n" + OK_RULE, 5, 32),
     "bad-threshold": ("event e above 1.5\nblock b {\n  rule 1: if x is L then y is M and e\n}\n", 5, 1),
     "bad-weight": ("block b {\n  rule 1: if x is L then y is M with 2\n}\n", 6, 3),
     "default-outside-universe": ("output z in [0, 1] default 3 uses lv\n" + OK_RULE, 5, 1),

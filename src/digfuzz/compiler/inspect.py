@@ -39,7 +39,9 @@ def _rearm_gap_text(ir: IR, c: int) -> str:
     p = ir.params
     rearm = p["counter_rearm"][c] if "counter_rearm" in p else p["counter_thr"][c]
     gap = p["counter_gap"][c] if "counter_gap" in p else 0
-    return f" rearm below {float(rearm):g} gap {int(gap)} ticks"
+    repeat = int(p["counter_repeat"][c]) if "counter_repeat" in p else 0
+    again = f" repeat {repeat} ticks" if repeat else ""
+    return f" rearm below {float(rearm):g} gap {int(gap)} ticks{again}"
 
 
 def ir_text(ruleset_or_ir) -> str:

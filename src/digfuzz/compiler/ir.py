@@ -21,7 +21,8 @@ static layout:
                   "monotone" when every cell has one falling (slot 0) and one rising line}}]
 params: in_lo, in_hi, in_p{g}, weights, event_thr, counter_thr,
   counter_rearm (R, = counter_thr where no rearm is given),
-  counter_gap (N, whole ticks in [0, MAX_GAP_TICKS], 0 where no gap is given), out_lo, out_hi,
+  counter_gap (N, whole ticks in [0, MAX_GAP_TICKS], 0 where no gap is given),
+  counter_repeat (M, whole ticks in [0, MAX_GAP_TICKS], 0 where no repeat is given), out_lo, out_hi,
   out_default, o{i}_x/_y/_yl/_yr (exact), o{i}_g{g} (grid), o{i}_coef (sugeno).
 """
 
@@ -86,13 +87,13 @@ def _shape(params, key, shape):
         yield f"{key} holds a non-finite number"
 
 
-def _gap_problems(gap, n_counters):
+def _ticks_problems(ticks, n_counters, key="counter_gap"):
     """Whole tick counts the kernel can cast to int32 and compare exactly (§6)."""
-    shape_problems = list(_shape({"counter_gap": gap}, "counter_gap", (n_counters,)))
+    shape_problems = list(_shape({key: ticks}, key, (n_counters,)))
     if shape_problems:
         yield from shape_problems
-    elif np.any(gap < 0) or np.any(gap > voc.MAX_GAP_TICKS) or np.any(gap != np.round(gap)):
-        yield f"counter_gap must hold whole numbers in [0, {voc.MAX_GAP_TICKS}], got {gap.tolist()}"
+    elif np.any(ticks < 0) or np.any(ticks > voc.MAX_GAP_TICKS) or np.any(ticks != np.round(ticks)):
+        yield f"{key} must hold whole numbers in [0, {voc.MAX_GAP_TICKS}], got {ticks.tolist()}"
 
 
 def _expr_problems(expr, counts, where):
@@ -237,8 +238,9 @@ def _problems(ir: IR):
     yield from _shape(p, "counter_thr", (len(st["counters"]),))
     if "counter_rearm" in p:
         yield from _shape(p, "counter_rearm", (len(st["counters"]),))
-    if "counter_gap" in p:
-        yield from _gap_problems(p["counter_gap"], len(st["counters"]))
+    for key in ("counter_gap", "counter_repeat"):
+        if key in p:
+            yield from _ticks_problems(p[key], len(st["counters"]), key)
     for rules in st["fact_rules"] + st["event_rules"]:
         if any(not 0 <= r < st["n_rules"] for r in rules):
             yield "a fact or event lists a rule index out of range"

@@ -306,7 +306,11 @@ def counters_update(static, params, state, alpha, resets, live):
     stored = jnp.where(armed, strength, jnp.maximum(strength, thr))
     # an edge inside the gap is consumed (disarmed above) but not counted
     since = jnp.minimum(state["since"], SINCE_NONE - 1) + 1
-    counted = rising & (since >= _gap_ticks(params, thr))
+    # a rule held on (not re-armed since its last count) counts again every `repeat` ticks
+    repeat = _whole_ticks(params, "counter_repeat", thr)
+    held = ~(state["prev"] < thr) & (thr <= strength) & (state["since"] < SINCE_NONE)
+    again = held & (repeat > 0) & (since >= repeat)
+    counted = (rising & (since >= _whole_ticks(params, "counter_gap", thr))) | again
     since = jnp.where(counted, 0, since)
     reset_cols = [resets[c[1]] >= RESET_THRESHOLD if c[1] >= 0 else jnp.zeros_like(live)
                   for c in static["counters"]]
@@ -318,10 +322,11 @@ def counters_update(static, params, state, alpha, resets, live):
             jnp.where(keep, state["since"], since))
 
 
-def _gap_ticks(params, thr):
-    """counter_gap as int32 (whole numbers, validated); 0 for an IR from before gaps."""
-    gap = params.get("counter_gap")
-    return jnp.zeros(thr.shape, jnp.int32) if gap is None else gap.astype(jnp.int32)
+def _whole_ticks(params, key, thr):
+    """counter_gap / counter_repeat as int32 (whole numbers, validated); 0 for an IR from
+    before them."""
+    ticks = params.get(key)
+    return jnp.zeros(thr.shape, jnp.int32) if ticks is None else ticks.astype(jnp.int32)
 
 
 def events_raised(static, params, alpha_cols, zero):

@@ -363,6 +363,7 @@ def lower(ruleset: ast.RuleSet) -> IR:
         "counter_rearm": np.asarray([c.threshold if c.rearm is None else c.rearm
                                      for c in rs.counters], dtype=np.float64),
         "counter_gap": np.asarray([c.gap or 0 for c in rs.counters], dtype=np.float64),
+        "counter_repeat": np.asarray([c.repeat or 0 for c in rs.counters], dtype=np.float64),
         "out_lo": np.asarray([v.universe.lo for v in rs.outputs], dtype=np.float64),
         "out_hi": np.asarray([v.universe.hi for v in rs.outputs], dtype=np.float64),
         "out_default": np.asarray([(v.universe.lo + v.universe.hi) / 2 if v.default == ast.HOLD

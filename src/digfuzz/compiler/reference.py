@@ -279,8 +279,9 @@ def _fallback(op: OutputPlan, held: float) -> float:
 
 def _update_counters(plan: Plan, tick: _Tick, alphas: Sequence[float], state: dict) -> None:
     """§6: count armed crossings of T, re-arm below R, not within N ticks of the last count;
-    reset reads this tick's facts, last tick's counts. ``prev`` encodes the armed flag as
-    ``prev < T``; ``since`` holds the ticks since the last count, None when no gap runs."""
+    a rule held at T or above without re-arming counts again M (repeat) ticks after the last
+    count; reset reads this tick's facts, last tick's counts. ``prev`` encodes the armed flag
+    as ``prev < T``; ``since`` holds the ticks since the last count, None when no gap runs."""
     counts, prev, since = list(state["counts"]), list(state["prev"]), list(state["since"])
     for k, c in enumerate(plan.ruleset.counters):
         a = alphas[plan.rule_index[c.rule]]
@@ -288,9 +289,11 @@ def _update_counters(plan: Plan, tick: _Tick, alphas: Sequence[float], state: di
         r = t if c.rearm is None else c.rearm
         armed = prev[k] < t
         edge = armed and a >= t
+        held = not armed and a >= t
         armed = (a < r) if edge else (armed or a < r)
         elapsed = None if since[k] is None else since[k] + 1
-        counted = edge and _outside_gap(elapsed, c.gap)
+        again = held and bool(c.repeat) and elapsed is not None and elapsed >= c.repeat
+        counted = (edge and _outside_gap(elapsed, c.gap)) or again
         reset = c.reset is not None and tick.degree(c.reset) >= vocabulary.RESET_THRESHOLD
         counts[k] = 0 if reset else counts[k] + int(counted)
         prev[k] = a if armed else max(a, t)

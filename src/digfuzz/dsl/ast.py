@@ -124,14 +124,17 @@ class EventDecl:
 
 @dataclass(frozen=True)
 class CounterDecl:
-    """``counter NAME counts rule REF above T rearm below R gap N ticks reset when EXPR``.
+    """``counter NAME counts rule REF above T rearm below R gap N ticks repeat M ticks
+    reset when EXPR``.
 
     Counts rule REF's firing degree reaching T while armed; it re-arms once the degree
     falls below R (``rearm`` None: R = T, i.e. rising edges, previous tick < T <= this
     tick). An edge less than N ticks after the last count is consumed uncounted (``gap``
     None: N = 0). Set to 0 in a tick where EXPR's degree is >= 0.5, which also ends the
-    gap. ``rule`` is the rule's number (int) or name (str). ``gap`` is an int; it is a
-    float only when the text wrote one (``gap 1.5 ticks``), which the checker refuses.
+    gap. A rule held at T or above without re-arming counts again M ticks after the last
+    count (``repeat`` None: never). ``rule`` is the rule's number (int) or name (str).
+    ``gap`` and ``repeat`` are ints; a float only when the text wrote one (``gap 1.5
+    ticks``), which the checker refuses.
     """
 
     name: str
@@ -142,6 +145,8 @@ class CounterDecl:
     rearm: float | None = None
     gap: int | float | None = None
     gap_span: Span = _span()  # the number after `gap`, for its diagnostics
+    repeat: int | float | None = None
+    repeat_span: Span = _span()  # the number after `repeat`
 
 
 # --- expressions -------------------------------------------------------------------------

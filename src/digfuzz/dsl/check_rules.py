@@ -112,6 +112,7 @@ def check_blocks(ruleset: ast.RuleSet, scope: Scope, sink: DiagnosticSink, used)
                        f"[0, {counter.threshold}]", counter.span,
                        "the counter re-arms when the rule falls below it: 0 <= rearm <= above")
         check_gap(counter, sink)
+        check_repeat(counter, sink)
         if counter.reset is not None:
             check_expr(counter.reset, scope, sink, used)
     for event in ruleset.events:
@@ -129,6 +130,17 @@ def check_gap(counter: ast.CounterDecl, sink: DiagnosticSink) -> None:
         sink.error("bad-gap", f"gap {gap} of '{counter.name}' is not a whole number of ticks in "
                    f"[0, {MAX_GAP_TICKS}]", counter.gap_span,
                    "the gap counts kernel calls, e.g. 'gap 50 ticks'")
+
+
+def check_repeat(counter: ast.CounterDecl, sink: DiagnosticSink) -> None:
+    """`repeat N ticks`: N a whole number in [1, MAX_GAP_TICKS] (non-finite: check_finite's)."""
+    n = counter.repeat
+    if n is None or (isinstance(n, float) and not math.isfinite(n)):
+        return
+    if not isinstance(n, int) or not 1 <= n <= MAX_GAP_TICKS:
+        sink.error("bad-repeat", f"repeat {n} of '{counter.name}' is not a whole number of ticks "
+                   f"in [1, {MAX_GAP_TICKS}]", counter.repeat_span,
+                   "a rule held on counts again every N kernel calls, e.g. 'repeat 200 ticks'")
 
 
 def fact_graph(ruleset: ast.RuleSet, scope: Scope) -> dict[str, set[str]]:

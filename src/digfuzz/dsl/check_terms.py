@@ -59,6 +59,7 @@ def check_finite(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
     for counter in ruleset.counters:
         number(counter.rearm, counter.span, "re-arm level")
         number(counter.gap, counter.gap_span, "gap")
+        number(counter.repeat, counter.repeat_span, "repeat")
     for rule in ruleset.rules:
         number(rule.weight, rule.span, "weight")
 

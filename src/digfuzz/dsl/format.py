@@ -20,7 +20,7 @@ from .vocabulary import EVENT_THRESHOLD
 LINE_WIDTH = 96
 KEYWORDS = frozenset(
     "ruleset include operators terms uniform input output in from uses default hold defuzzifier "
-    "fact event above counter counts rearm below gap ticks rule reset when block if then is not "
+    "fact event above counter counts rearm below gap repeat ticks rule reset when block if then is not "
     "and or with any very somewhat extremely seldom".split()
 )
 _NAME = re.compile(r"[^\W\d]\w*")
@@ -171,6 +171,8 @@ def counter(c: ast.CounterDecl) -> str:
         text += f" rearm below {number(c.rearm)}"
     if c.gap is not None:
         text += f" gap {c.gap if isinstance(c.gap, int) else number(c.gap)} ticks"
+    if c.repeat is not None:
+        text += f" repeat {c.repeat if isinstance(c.repeat, int) else number(c.repeat)} ticks"
     if c.reset is not None:
         text += f" reset when {expr(c.reset)}"
     return text

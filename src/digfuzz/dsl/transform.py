@@ -242,6 +242,8 @@ class ToAst(Transformer):
                 fields["reset"] = item.expr
             elif isinstance(item, _Rearm):
                 fields["rearm"] = item.value
+            elif isinstance(item, _Repeat):  # before _Gap, its base
+                fields["repeat"], fields["repeat_span"] = item.value, item.span
             elif isinstance(item, _Gap):
                 fields["gap"], fields["gap_span"] = item.value, item.span
             else:
@@ -257,6 +259,10 @@ class ToAst(Transformer):
     def gap(self, meta, children):
         (tok,) = self._typed(children, "GAP", "TICKS")
         return _Gap(self._whole_or_float(tok), self._tok(tok))
+
+    def repeat(self, meta, children):
+        (tok,) = self._typed(children, "REPEAT", "TICKS")
+        return _Repeat(self._whole_or_float(tok), self._tok(tok))
 
     def reset(self, meta, children):
         return _Reset(self._typed(children, "RESET", "WHEN")[0])
@@ -352,6 +358,10 @@ class _Gap:
     def __init__(self, value, span):
         self.value = value
         self.span = span
+
+
+class _Repeat(_Gap):
+    pass
 
 
 class _Weight:
