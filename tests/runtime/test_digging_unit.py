@@ -250,3 +250,26 @@ def test_the_way_back_waits_for_a_tip_that_does_not_follow():
         state, _, _ = dg.dig_step(cfg, state, obs)
     assert state.mode[0] == dg.RETURNING
     assert np.linalg.norm(state.target[0] - stuck[0]) <= cfg.return_lead + cfg.return_speed * cfg.dt
+
+
+def test_the_way_back_starts_from_the_tip_not_from_an_unreached_dig_target():
+    """The rules had lifted the dig target 6 cm above a jammed tip when rule 5 gave up: the
+    way back, waiting for the tip to come within return_lead of its target, never started."""
+    kernel = FakeKernel(give_up_at=3)
+    cfg = dg.DiggingConfig(kernel=kernel, io=IO, plan=PLAN)
+    stuck = np.array([[PLAN.start[0] - 0.1, -PLAN.depth]])
+    entry = PLAN.start[1] + PLAN.depth
+    state = dg.init_dig(cfg, obs_at(stuck, np.array([2e6]), 0.0))
+    state = dg.DigState(**{**state.__dict__, "s": np.array([entry + 0.1]), "dz": np.array([0.06])})
+    obs = obs_at(stuck, np.array([2e6]), 0.0)
+    targets = []
+    for _ in range(3):
+        state, _, trace = dg.dig_step(cfg, state, obs)
+        targets.append(trace["target"][0].copy())
+    assert state.mode[0] == dg.RETURNING
+    assert np.linalg.norm(targets[-1] - stuck[0]) <= cfg.return_speed * cfg.dt + 1e-12
+    tip = stuck.copy()
+    for _ in range(40):  # the tip follows: the way back goes on, level at the tip's depth
+        state, _, _ = dg.dig_step(cfg, state, obs_at(tip, np.array([2e6]), 0.0))
+        tip = state.target.copy()
+    assert tip[0, 0] > stuck[0, 0] + 0.05 and abs(tip[0, 1] - stuck[0, 1]) < 1e-9

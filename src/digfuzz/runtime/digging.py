@@ -233,20 +233,24 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     # returning: back out along the drag at the current depth (straight up could be under
     # the stone), then up to the dig start, at return_speed
     start = points[0]
-    back_out = np.abs(start[0] - state.target[:, 0]) > 1e-3
+    # the way back starts from the tip, not from a dig target the stalled tip never reached
+    # (from there the wait below could hold it for good)
+    origin = np.where(start_return[:, None], obs.tip_rz, state.target)
+    back_out = np.abs(start[0] - origin[:, 0]) > 1e-3
     via = np.where(back_out[:, None], np.column_stack([np.full(obs.batch, start[0]),
-                                                       state.target[:, 1]]), start)
-    to_via = via - state.target
+                                                       origin[:, 1]]), start)
+    to_via = via - origin
     dist = np.linalg.norm(to_via, axis=1)
-    keeping_up = np.linalg.norm(state.target - obs.tip_rz, axis=1) < cfg.return_lead
+    keeping_up = np.linalg.norm(origin - obs.tip_rz, axis=1) < cfg.return_lead
     reach = np.where(keeping_up, np.minimum(dist, cfg.return_speed * dt), 0.0)
     step = reach[:, None] * to_via / np.maximum(dist, 1e-9)[:, None]
-    ret_target = state.target + step
+    ret_target = origin + step
     returning = mode == RETURNING
     arrived = returning & (np.linalg.norm(obs.tip_rz - start, axis=1) < cfg.return_tol)
     mode = np.where(arrived, RETURNED, mode)
 
-    target = np.where(digging[:, None], dig_target, np.where(returning[:, None], ret_target, state.target))
+    dig_on = digging & ~start_return  # a row that starts back this tick already heads back
+    target = np.where(dig_on[:, None], dig_target, np.where(returning[:, None], ret_target, state.target))
     rzp = np.column_stack([target, np.full(obs.batch, cfg.plan.pitch)])
     joints, reachable = arm.joint_targets(rzp, state.joints, cfg.arm)
     rate = (joints - state.joints) / dt
