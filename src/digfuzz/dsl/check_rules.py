@@ -123,24 +123,23 @@ def check_blocks(ruleset: ast.RuleSet, scope: Scope, sink: DiagnosticSink, used)
 
 def check_gap(counter: ast.CounterDecl, sink: DiagnosticSink) -> None:
     """`gap N ticks`: N a whole number in [0, MAX_GAP_TICKS] (non-finite: check_finite's)."""
-    gap = counter.gap
-    if gap is None or (isinstance(gap, float) and not math.isfinite(gap)):
-        return
-    if not isinstance(gap, int) or not 0 <= gap <= MAX_GAP_TICKS:
-        sink.error("bad-gap", f"gap {gap} of '{counter.name}' is not a whole number of ticks in "
-                   f"[0, {MAX_GAP_TICKS}]", counter.gap_span,
-                   "the gap counts kernel calls, e.g. 'gap 50 ticks'")
+    _check_ticks(counter, "gap", 0, sink, "the gap counts kernel calls, e.g. 'gap 50 ticks'")
 
 
 def check_repeat(counter: ast.CounterDecl, sink: DiagnosticSink) -> None:
     """`repeat N ticks`: N a whole number in [1, MAX_GAP_TICKS] (non-finite: check_finite's)."""
-    n = counter.repeat
+    _check_ticks(counter, "repeat", 1, sink,
+                 "a rule held on counts again every N kernel calls, e.g. 'repeat 200 ticks'")
+
+
+def _check_ticks(counter: ast.CounterDecl, clause: str, lo: int, sink: DiagnosticSink,
+                 hint: str) -> None:
+    n = getattr(counter, clause)
     if n is None or (isinstance(n, float) and not math.isfinite(n)):
         return
-    if not isinstance(n, int) or not 1 <= n <= MAX_GAP_TICKS:
-        sink.error("bad-repeat", f"repeat {n} of '{counter.name}' is not a whole number of ticks "
-                   f"in [1, {MAX_GAP_TICKS}]", counter.repeat_span,
-                   "a rule held on counts again every N kernel calls, e.g. 'repeat 200 ticks'")
+    if not isinstance(n, int) or not lo <= n <= MAX_GAP_TICKS:
+        sink.error(f"bad-{clause}", f"{clause} {n} of '{counter.name}' is not a whole number of "
+                   f"ticks in [{lo}, {MAX_GAP_TICKS}]", getattr(counter, f"{clause}_span"), hint)
 
 
 def fact_graph(ruleset: ast.RuleSet, scope: Scope) -> dict[str, set[str]]:
