@@ -20,8 +20,8 @@ from .vocabulary import EVENT_THRESHOLD
 LINE_WIDTH = 96
 KEYWORDS = frozenset(
     "ruleset include operators terms uniform input output in from uses default hold defuzzifier "
-    "fact event above counter counts rearm below gap repeat ticks rule reset when block if then is not "
-    "and or with any very somewhat extremely seldom".split()
+    "fact event above counter counts rearm below gap repeat ticks rule reset when block if then "
+    "is not and or with any very somewhat extremely seldom".split()
 )
 _NAME = re.compile(r"[^\W\d]\w*")
 _PRINTABLE_ESCAPES = {"\\": "\\\\", '"': '\\"', "\n": "\\n", "\t": "\\t", "\r": "\\r"}

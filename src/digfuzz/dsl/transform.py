@@ -242,10 +242,8 @@ class ToAst(Transformer):
                 fields["reset"] = item.expr
             elif isinstance(item, _Rearm):
                 fields["rearm"] = item.value
-            elif isinstance(item, _Repeat):  # before _Gap, its base
-                fields["repeat"], fields["repeat_span"] = item.value, item.span
-            elif isinstance(item, _Gap):
-                fields["gap"], fields["gap_span"] = item.value, item.span
+            elif isinstance(item, _Ticks):  # `gap N ticks` or `repeat N ticks`
+                fields[item.clause], fields[f"{item.clause}_span"] = item.value, item.span
             else:
                 fields["threshold"] = item
         return ast.CounterDecl(name, ref, span=self._span(meta), **fields)
@@ -258,11 +256,11 @@ class ToAst(Transformer):
 
     def gap(self, meta, children):
         (tok,) = self._typed(children, "GAP", "TICKS")
-        return _Gap(self._whole_or_float(tok), self._tok(tok))
+        return _Ticks("gap", self._whole_or_float(tok), self._tok(tok))
 
     def repeat(self, meta, children):
         (tok,) = self._typed(children, "REPEAT", "TICKS")
-        return _Repeat(self._whole_or_float(tok), self._tok(tok))
+        return _Ticks("repeat", self._whole_or_float(tok), self._tok(tok))
 
     def reset(self, meta, children):
         return _Reset(self._typed(children, "RESET", "WHEN")[0])
@@ -354,14 +352,13 @@ class _Rearm:
         self.value = value
 
 
-class _Gap:
-    def __init__(self, value, span):
+class _Ticks:
+    """A counter clause counted in ticks: ``clause`` is its field name on CounterDecl."""
+
+    def __init__(self, clause, value, span):
+        self.clause = clause
         self.value = value
         self.span = span
-
-
-class _Repeat(_Gap):
-    pass
 
 
 class _Weight:
