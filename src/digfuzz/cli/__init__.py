@@ -9,6 +9,7 @@ import argparse
 import importlib
 import sys
 
+from .. import __version__
 from ..errors import DslError
 
 # module name -> it defines register(subparsers); the order is the help order.
@@ -17,6 +18,7 @@ COMMAND_MODULES = ("dsl_cmds", "explain", "compile_cmds", "sim_cmds", "run_cmds"
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="digfuzz", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"digfuzz {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMAND_MODULES:
@@ -30,7 +32,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def safe_streams() -> None:
+    """Text stdout/stderr cannot encode (a Greek name on a cp1252 console) is written as
+    backslash escapes (\\u03b1) instead of failing the command."""
+    for stream in (sys.stdout, sys.stderr):
+        if hasattr(stream, "reconfigure"):
+            stream.reconfigure(errors="backslashreplace")
+
+
 def main(argv: list[str] | None = None) -> int:
+    safe_streams()
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -8,12 +8,15 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from ..sim.__main__ import import_pybullet_quietly, scenario_name
+
 DEMO_SCENARIOS = ("S-a", "S-b", "S-c", "S-d", "T-1", "T-2", "T-3")
 
 
 def cmd_demo(args) -> int:
     from .run_cmds import run_one, save
 
+    import_pybullet_quietly()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -43,5 +46,5 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--ruleset", help="rule file or shipped name (default arm_digging)")
-    p.add_argument("--scenarios", nargs="*", help=f"default: {' '.join(DEMO_SCENARIOS)}")
+    p.add_argument("--scenarios", nargs="*", type=scenario_name, help=f"default: {' '.join(DEMO_SCENARIOS)}")
     p.set_defaults(func=cmd_demo)

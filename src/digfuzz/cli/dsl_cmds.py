@@ -15,31 +15,32 @@ def render(diagnostic, sources: dict[str, str]) -> str:
     return diagnostic.render(sources.get(diagnostic.span.file))
 
 
-def check_file(path: str) -> tuple[int, int]:
-    """Print every diagnostic of one file; (errors, warnings)."""
+def check_file(path: str) -> tuple[int, int, list[str]]:
+    """(errors, warnings, every diagnostic rendered) of one file."""
     from ..dsl import check
     from ..dsl.loader import load_unchecked
 
     try:
         ruleset, sources = load_unchecked(path)
     except DslError as err:
-        print(err.render(), file=sys.stderr)
-        return len(err.diagnostics), 0
+        return len(err.diagnostics), 0, [err.render()]
     diagnostics = check(ruleset)
-    for d in diagnostics:
-        print(render(d, sources), file=sys.stderr)
     errors = sum(d.severity == "error" for d in diagnostics)
-    return errors, len(diagnostics) - errors
+    return errors, len(diagnostics) - errors, [render(d, sources) for d in diagnostics]
 
 
 def run_check(args) -> int:
+    """Diagnostics on stderr, one summary line per file on stdout; -q: no output at all."""
     failed = False
     for path in args.files:
-        errors, warnings = check_file(path)
+        errors, warnings, texts = check_file(path)
         failed |= errors > 0
-        if not args.quiet:
-            status = "ok" if not errors else f"{errors} error(s)"
-            print(f"{path}: {status}, {warnings} warning(s)")
+        if args.quiet:
+            continue
+        for text in texts:
+            print(text, file=sys.stderr)
+        status = "ok" if not errors else f"{errors} error(s)"
+        print(f"{path}: {status}, {warnings} warning(s)")
     return 1 if failed else 0
 
 
@@ -97,7 +98,9 @@ def run_fmt(args) -> int:
 def register(subparsers) -> None:
     p = subparsers.add_parser("check", help="parse and check rule files, print every diagnostic")
     p.add_argument("files", nargs="+", metavar="FILE")
-    p.add_argument("-q", "--quiet", action="store_true", help="print diagnostics only")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="print nothing, not even errors: the exit code alone says it "
+                        "(0 ok, 1 an error in some file)")
     p.set_defaults(func=run_check)
 
     p = subparsers.add_parser("fmt", help="print a rule file in canonical form")

@@ -13,6 +13,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..sim.__main__ import import_pybullet_quietly, scenario_name
+
 DEFAULT_RULESET = "arm_digging"
 # Δd and d0 used for every transport run (docs/runtime.md): the lab rig's sonar sees a
 # board face from about 0.6 m, so the resistance region is 0.5 m deep.
@@ -177,6 +179,7 @@ def save(run: Run, out_dir, stem: str | None = None) -> dict[str, Path]:
 
 
 def cmd_run(args) -> int:
+    import_pybullet_quietly()
     run = run_one(args.scenario, args.seed, args.ruleset, args.law, args.gui)
     paths = save(run, args.out, f"{args.scenario}_seed{args.seed}")
     print(run.verdict.line())
@@ -236,6 +239,7 @@ def _label(name: str) -> str:
 
 
 def cmd_campaign(args) -> int:
+    import_pybullet_quietly()
     from ..sim.scenarios import list_scenarios
 
     names = args.scenarios or list_scenarios()
@@ -261,7 +265,7 @@ def cmd_campaign(args) -> int:
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("run", help="run one scenario in closed loop; write trajectory, plot, verdict")
-    p.add_argument("scenario", help="scenario name (digfuzz sim list): S-a ... T-5")
+    p.add_argument("scenario", type=scenario_name, help="scenario name (digfuzz sim list): S-a ... T-5")
     p.add_argument("--ruleset", help=f"rule file or shipped name (default {DEFAULT_RULESET})")
     p.add_argument("--seed", type=int, default=0, help="jitter seed (default 0)")
     p.add_argument("--law", choices=("impedance", "apf"), default="impedance",
@@ -273,7 +277,7 @@ def register(subparsers) -> None:
     c = subparsers.add_parser("campaign", help="success rate of every scenario over jittered seeds")
     c.add_argument("--seeds", type=int, default=10, help="seeds per scenario (default 10)")
     c.add_argument("--first-seed", type=int, default=0)
-    c.add_argument("--scenarios", nargs="*", help="default: all")
+    c.add_argument("--scenarios", nargs="*", type=scenario_name, help="default: all")
     c.add_argument("--ruleset")
     c.add_argument("--law", choices=("impedance", "apf"), default="impedance")
     c.add_argument("--write", metavar="FILE", help="write the markdown table here (e.g. docs/results.md)")
