@@ -16,6 +16,7 @@ from .errors import CompileError as CompileError
 from .errors import Diagnostic as Diagnostic
 from .errors import DslError as DslError
 from .errors import DslSyntaxError as DslSyntaxError
+from .errors import KernelInputError as KernelInputError
 from .errors import SemanticError as SemanticError
 from .span import Span as Span
 
@@ -40,7 +41,23 @@ def load(path):
 
 
 def compile(ruleset, **options):  # noqa: A001 - the verb users expect
-    """Compile a checked RuleSet to a Kernel (see digfuzz.compiler)."""
+    """Compile a checked RuleSet to a jit-compiled Kernel (digfuzz.compiler.compile_ruleset).
+
+    Args:
+        ruleset: a checked RuleSet from `digfuzz.load` / `digfuzz.parse` (or a lowered IR).
+        **options: dtype="float32" (default) or "float64" (needs JAX_ENABLE_X64=1);
+            trace_sets=True to trace each output's aggregated set.
+
+    Returns:
+        A Kernel: `kernel(x)` -> dict output name -> (N,) array; `kernel.step(state, x)` ->
+        (state, outputs, trace) with `state = kernel.init_state(N)`; `kernel.step_array` the
+        trace-free hot path on (N, n_inputs) arrays in `kernel.input_names` order.
+
+    Raises:
+        CompileError: an unsupported dtype, float64 without x64, or a ruleset that cannot be
+            lowered. Calling the kernel with bad inputs raises KernelInputError (a
+            CompileError) naming the expected (N, n_inputs) shape and the input names.
+    """
     from .compiler import compile_ruleset
 
     return compile_ruleset(ruleset, **options)

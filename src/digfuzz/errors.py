@@ -62,6 +62,13 @@ class CompileError(DslError):
     """The ruleset is valid but cannot be lowered or compiled (or an artifact mismatches)."""
 
 
+class KernelInputError(CompileError):
+    """A compiled kernel was called with inputs or state it cannot take: a wrong shape, a
+    missing or unknown input name, a state made for another batch size. The message names
+    the expected shape and the kernel's input names. A CompileError subclass, so code that
+    caught the earlier missing-input CompileError still does."""
+
+
 @dataclass
 class DiagnosticSink:
     """Collects diagnostics during a pass so that one pass reports every problem."""

@@ -6,14 +6,16 @@ Structure is traced once per Kernel; `with_params` swaps numbers without retraci
 
 from __future__ import annotations
 
+import difflib
 import functools
+import operator
 from dataclasses import dataclass, field
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import CompileError, Diagnostic
+from ..errors import CompileError, Diagnostic, KernelInputError
 from . import kernel_core
 from .ir import IR
 from .lower import lower, refresh_structure
@@ -37,10 +39,43 @@ def cast_params(params: dict, dtype: str) -> dict:
     return {k: jnp.asarray(np.asarray(v), DTYPES[dtype]) for k, v in params.items()}
 
 
+# --- input checks: plain Python on shapes before dispatch (no device transfer) -------------
+
+STATE_KEYS = ("counts", "prev", "since", "hold")
+
+
+def input_error(code: str, message: str, hint: str | None = None) -> KernelInputError:
+    return KernelInputError(Diagnostic("error", message, hint=hint, code=code))
+
+
+def _is_number_dtype(dtype) -> bool:
+    return np.dtype(dtype).kind in "biuf" or jnp.issubdtype(dtype, jnp.floating)
+
+
+def _numbers(value, what: str):
+    """`value` as an array of real numbers (a jax array stays where it is), else a
+    KernelInputError naming `what`."""
+    if isinstance(value, (jax.Array, np.ndarray)):
+        arr = value
+    else:
+        try:
+            arr = np.asarray(value)
+        except (TypeError, ValueError) as e:  # e.g. ragged nested lists
+            raise input_error("bad-input-value", f"{what} must be a rectangular array of "
+                                                 f"numbers ({e})") from None
+    if not _is_number_dtype(arr.dtype):
+        got = f"dtype {arr.dtype}" if isinstance(value, (jax.Array, np.ndarray)) else (
+            f"{type(value).__name__} {value!r:.40}")
+        raise input_error("bad-input-value", f"{what} must be real numbers; got {got}")
+    return arr
+
+
 @dataclass(frozen=True, eq=False)
 class Kernel:
     """A compiled ruleset. `step(state, x) -> (state, outputs, trace)`; `kernel(x)` = outputs
-    of one step from `init_state`."""
+    of one step from `init_state`; `step_array` the trace-free hot path. Inputs are checked
+    on their shapes (plain Python, before dispatch): a bad shape, name or state raises
+    KernelInputError naming the expected (N, n_inputs) shape and the input names."""
 
     ir: IR
     dtype: str
@@ -58,23 +93,156 @@ class Kernel:
         return self.ir.output_names
 
     def init_state(self, batch: int) -> dict:
-        return kernel_core.initial_state(self.static, batch, self.params, DTYPES[self.dtype])
+        """The state before the first tick, for a batch of `batch` rows (0 allowed).
+
+        Returns a dict of arrays, one row per batch row: "counts" (batch, n_counters) int32,
+        "prev" (batch, n_counters) and "hold" (batch, n_outputs) in the kernel's dtype
+        (hold starts at each output's universe midpoint), "since" (batch, n_counters)
+        int32. Pass it to `step` / `step_array` with inputs of exactly `batch` rows.
+
+        Raises KernelInputError (code "bad-batch") unless `batch` is a whole number >= 0.
+        """
+        try:
+            rows = operator.index(batch)
+        except TypeError:
+            rows = -1
+        if rows < 0:
+            raise input_error("bad-batch", f"init_state(batch) takes a whole number of rows "
+                                           f">= 0; got {batch!r}")
+        return kernel_core.initial_state(self.static, rows, self.params, DTYPES[self.dtype])
+
+    def _expected(self) -> str:
+        names = ", ".join(self.input_names) or "no inputs"
+        return f"expected inputs of shape (N, {len(self.input_names)}) for {names}"
+
+    def _shape_error(self, shape, where: str = "", one_row: bool = True) -> KernelInputError:
+        """The error for an input array of `shape` that is not (N, n_inputs)."""
+        n = len(self.input_names)
+        head = f"{where}{self._expected()}; got {tuple(shape)}"
+        hint = None
+        if len(shape) == 0:
+            head += ", a scalar"
+            hint = "pass one row per batch element, one column per input, or a dict name -> values"
+        elif len(shape) == 1:
+            if one_row:
+                head += f": a 1-D input is one row of {n} values"
+            else:
+                hint = "step_array takes 2-D arrays only; for one row pass x[None, :]"
+            if n == 1:
+                hint = f"for a batch of {shape[0]} rows pass shape ({shape[0]}, 1)"
+        elif len(shape) == 2 and shape[0] == n:
+            head += ", which looks transposed: one row per input, not per batch row"
+            hint = f"pass x.T, shape ({shape[1]}, {n})"
+        elif len(shape) == 2:
+            head += f": {shape[1]} column(s) for {n} input(s)"
+        else:
+            head += f", a {len(shape)}-D array"
+            hint = "one row per batch element, one column per input"
+        return input_error("bad-input-shape", head, hint)
+
+    def _check_state(self, state, rows: int, where: str = "") -> None:
+        """Raise KernelInputError unless `state` is an init_state(rows)-shaped dict."""
+        hold = state.get("hold") if isinstance(state, dict) else None
+        shape = getattr(hold, "shape", None)
+        if shape is None or not all(k in state for k in STATE_KEYS):
+            got = sorted(state) if isinstance(state, dict) else type(state).__name__
+            raise input_error("bad-state", f"{where}state must be the dict init_state(N) returns "
+                                           f"(keys {', '.join(STATE_KEYS)}); got {got}")
+        if len(shape) != 2 or shape[1] != len(self.output_names) or (
+                getattr(state["counts"], "shape", (0, -1))[1:] != (len(self.static["counters"]),)):
+            raise input_error("bad-state", f"{where}state is not one of this kernel's states "
+                                           f"(hold {tuple(shape)}, expected (N, "
+                                           f"{len(self.output_names)})): make it with init_state")
+        if shape[0] != rows:
+            raise input_error(
+                "state-batch", f"{where}state is for a batch of {shape[0]} rows but the inputs "
+                               f"have {rows} rows", hint=f"use init_state({rows}) for this batch")
+
+    def _dict_matrix(self, x: dict):
+        names = self.input_names
+        unknown = [k for k in x if k not in names]
+        missing = [n for n in names if n not in x]
+        problems = []
+        if unknown:  # a close match among the missing names is the likely typo
+            close = [difflib.get_close_matches(str(k), missing, n=1, cutoff=0.6) for k in unknown]
+            hint = ", ".join(f"{c[0]!r} for {k!r}" for k, c in zip(unknown, close) if c)
+            problems.append(Diagnostic(
+                "error", f"unknown input(s): {', '.join(map(str, unknown))}; the inputs are "
+                         f"{', '.join(names)}", hint=f"did you mean {hint}?" if hint else None,
+                code="unknown-input"))
+        if missing:
+            problems.append(Diagnostic("error", f"missing input(s): {', '.join(missing)} "
+                                                f"(the inputs are {', '.join(names)})",
+                                       code="missing-input"))
+        if problems:
+            raise KernelInputError(problems)
+        cols = [_numbers(x[n], f"input {n}") for n in names]
+        lengths = {}
+        for n, c in zip(names, cols):
+            if c.ndim > 1:
+                raise input_error("bad-input-shape", f"input {n} must be a scalar or a 1-D (N,) "
+                                                     f"array; got shape {tuple(c.shape)}")
+            if c.ndim == 1:
+                lengths[n] = c.shape[0]
+        if len(set(lengths.values())) > 1:
+            each = ", ".join(f"{n} has {k} value{'s' * (k != 1)}" for n, k in lengths.items())
+            raise input_error("input-lengths", f"inputs of unequal length: {each} (every array "
+                                               f"input needs the same N; scalars broadcast)")
+        rows = next(iter(lengths.values()), 1)
+        dtype = DTYPES[self.dtype]
+        if any(isinstance(c, jax.Array) for c in cols):
+            return jnp.stack([jnp.broadcast_to(jnp.asarray(c, dtype), (rows,)) for c in cols],
+                             axis=1)
+        out = np.empty((rows, len(names)), np.dtype(dtype))
+        for j, c in enumerate(cols):
+            out[:, j] = c
+        return jnp.asarray(out)
 
     def as_matrix(self, x) -> jnp.ndarray:
-        """(N, n_inputs) from a matrix or a dict name -> (N,) (scalars broadcast)."""
+        """The (N, n_inputs) matrix in the kernel's dtype from what `step` accepts: an (N,
+        n_inputs) array or nested list, one row (n_inputs,), or a dict name -> scalar or (N,)
+        values (scalars broadcast). Raises KernelInputError for anything else."""
         if isinstance(x, dict):
-            missing = [n for n in self.input_names if n not in x]
-            if missing:
-                raise CompileError(Diagnostic("error", f"missing input(s): {', '.join(missing)}",
-                                              code="missing-input"))
-            cols = [jnp.atleast_1d(jnp.asarray(x[n], DTYPES[self.dtype])) for n in self.input_names]
-            n = max(c.shape[0] for c in cols) if cols else 1
-            return jnp.stack([jnp.broadcast_to(c, (n,)) for c in cols], axis=1)
+            return self._dict_matrix(x)
+        x = _numbers(x, "inputs")
+        n = len(self.input_names)
+        if not (x.ndim == 2 and x.shape[1] == n or x.ndim == 1 and x.shape[0] == n):
+            raise self._shape_error(x.shape)
         x = jnp.asarray(x, DTYPES[self.dtype])
         return x[None, :] if x.ndim == 1 else x
 
     def step(self, state, x):
-        state, outputs, trace = self._step(self.params, state, self.as_matrix(x))
+        """One tick for a batch of N rows, with the trace.
+
+        Args:
+            state: the dict `init_state(N)` returned, or the state a previous step returned
+                for the same N rows.
+            x: the inputs, in universe units (the runtime scales sensor values): an (N,
+                n_inputs) array (numpy, jax or nested lists of numbers) with columns in
+                `input_names` order; a 1-D (n_inputs,) array, read as one row (N = 1); or a
+                dict name -> scalar or (N,) values with exactly the names of `input_names`
+                (scalars broadcast to N; every array needs the same N). N = 0 is allowed.
+
+        Returns:
+            (state, outputs, trace): the new state (same keys and shapes as `init_state(N)`);
+            outputs a dict output name -> (N,) array in the kernel's dtype; trace a dict
+            "rules" (N, n_rules), "facts" (N, n_facts), "events" (N, n_events) bool,
+            "counters" (N, n_counters) int32, "status" (N, n_outputs) int32 bits (1
+            no_rule_fired, 2 sensor_fault, 4 clamped), and with trace_sets "sets".
+
+        Rows with any NaN or ±inf input are faulted (docs/semantics.md §1): their outputs
+        take the no-rule-fired value (the output's default, or its held value for `default
+        hold`), status 3 (no_rule_fired | sensor_fault), their state is left unchanged.
+
+        Raises:
+            KernelInputError: x of a wrong shape (the message names the expected (N,
+                n_inputs) shape, the input names and the shape given, and says when it looks
+                transposed), non-numeric values, missing or unknown dict names, dict arrays
+                of unequal lengths, or a state for another batch size or another kernel.
+        """
+        x = self.as_matrix(x)
+        self._check_state(state, x.shape[0])
+        state, outputs, trace = self._step(self.params, state, x)
         named = {name: outputs[:, o] for o, name in enumerate(self.output_names)}
         if self.trace_sets:
             trace = dict(trace)
@@ -88,12 +256,62 @@ class Kernel:
         return jax.jit(chunked(lambda p, s, x: core(p, s, x)[:2] + ({},), CHUNK))
 
     def step_array(self, state, x):
-        """The hot path: x an (N, n_inputs) array in input order -> (state, (N, n_outputs)
-        outputs), no trace (writing the trace costs more than computing the outputs on
-        large batches) and no per-call dict building. Same bits as `step`."""
+        """The hot path: one tick without the trace (writing the trace costs more than
+        computing the outputs on large batches) and no per-call dict building. Same bits as
+        `step`; faulted (NaN / ±inf) rows likewise take the no-rule-fired value and keep
+        their state (the status bits are only in `step`'s trace).
+
+        Args:
+            state: `init_state(N)` or the state a previous step returned for the same N rows.
+            x: an (N, n_inputs) numpy or jax array (any real dtype; cast to the kernel's),
+                columns in `input_names` order; N = 0 allowed. Not a dict and not a 1-D row
+                (pass x[None, :]): the checks are plain Python on `x.shape`, so the call
+                costs no extra transfer.
+
+        Returns:
+            (state, outputs): outputs an (N, n_outputs) array in the kernel's dtype, columns
+            in `output_names` order.
+
+        Raises:
+            KernelInputError: a dict (use `kernel(x)` / `step` for name -> values), any shape
+                other than (N, n_inputs) (named with the input names; a transposed matrix is
+                called so), non-numeric values, or a state for another batch size.
+        """
+        if isinstance(x, dict):
+            raise input_error(
+                "step-array-dict", f"step_array takes an (N, {len(self.input_names)}) array "
+                                   f"with columns in input_names order "
+                                   f"({', '.join(self.input_names)}), not a dict",
+                hint="use kernel(x) or kernel.step(state, x) for a dict name -> values")
+        if not isinstance(x, (jax.Array, np.ndarray)) or not _is_number_dtype(x.dtype):
+            x = _numbers(x, "step_array's x")  # lists become numpy; non-numbers raise
+        shape = x.shape
+        if len(shape) != 2 or shape[1] != len(self.input_names):
+            raise self._shape_error(shape, "step_array: ", one_row=False)
+        self._check_state(state, shape[0], "step_array: ")
         return self._fast(self.params, state, x)[:2]
 
     def __call__(self, x):
+        """Outputs of one tick from `init_state(N)`: `kernel(x)` = `step(init_state(N), x)[1]`.
+
+        Args:
+            x: as for `step`: an (N, n_inputs) array or nested list with columns in
+                `input_names` order, one (n_inputs,) row, or a dict name -> scalar or (N,)
+                values (exactly the input names; scalars broadcast). Universe units.
+
+        Returns:
+            dict output name -> (N,) array in the kernel's dtype (float32 unless compiled
+            with dtype="float64"). An empty batch ((0, n_inputs), or a dict of empty lists)
+            gives (0,) arrays.
+
+        Rows with any NaN or ±inf input are faulted (docs/semantics.md §1): each output takes
+        its no-rule-fired value (its default; for `default hold`, the universe midpoint
+        `init_state` holds), never a non-finite number, and the row's status (in `step`'s
+        trace) is 3 = no_rule_fired | sensor_fault.
+
+        Raises:
+            KernelInputError: as `step` (wrong shape, names, values).
+        """
         x = self.as_matrix(x)
         return self.step(self.init_state(x.shape[0]), x)[1]
 
@@ -139,7 +357,7 @@ def chunked(step, chunk: int, tile: int = TILE):
 
     def run(params, state, x):
         n = x.shape[0]
-        width = chunk if n > chunk else -(-n // tile) * tile
+        width = chunk if n > chunk else max(1, -(-n // tile)) * tile  # an empty batch: one tile
         pad = -n % width
 
         def split(a):
@@ -164,7 +382,22 @@ def jit_step(static: dict, trace_sets: bool, chunk: int = CHUNK):
 
 
 def compile_ruleset(ruleset, dtype="float32", trace_sets=False) -> Kernel:
-    """Lower a checked RuleSet (or take an IR) and build its jit-compiled kernel."""
+    """Lower a checked RuleSet (or take an IR) and build its jit-compiled kernel.
+
+    Args:
+        ruleset: a checked `dsl.ast.RuleSet` (from `digfuzz.load` / `digfuzz.parse`) or an IR.
+        dtype: "float32" (default) or "float64" (needs JAX_ENABLE_X64=1); a numpy dtype works.
+        trace_sets: also trace each output's aggregated set on its grid (trace["sets"]).
+
+    Returns:
+        A Kernel: `kernel(x)` for outputs, `kernel.step(state, x)` for a tick with state and
+        trace, `kernel.step_array(state, x)` for the trace-free hot path, `init_state(N)`.
+        Nothing is traced until the first call with a given batch shape.
+
+    Raises:
+        CompileError: an unsupported dtype ("bad-dtype"), float64 without x64
+            ("x64-disabled"), or a ruleset that cannot be lowered (e.g. a fact cycle).
+    """
     dtype = resolve_dtype(dtype)
     ir = ruleset if isinstance(ruleset, IR) else lower(ruleset)
     params = cast_params(ir.params, dtype)
