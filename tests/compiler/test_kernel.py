@@ -95,10 +95,12 @@ def test_dict_and_matrix_inputs_agree(table64):
 
 
 def test_fault_rows_take_the_default_and_keep_state(table64):
-    x = pad([[0.3, np.nan], [np.inf, 0.2], [0.3, 0.2]])
+    # The healthy row's value (0.345...) is not the default 0, so taking it is visible.
+    x = pad([[0.3, np.nan], [np.inf, 0.2], [0.1, 0.9]])
     state, out, trace = table64.step(table64.init_state(ROWS), x)
     assert np.all(np.isfinite(np.asarray(out["y"])))
-    assert out["y"][0] == 0.0 and out["y"][1] == 0.0 and out["y"][2] != 0.0
+    assert out["y"][0] == 0.0 and out["y"][1] == 0.0
+    assert float(out["y"][2]) == pytest.approx(0.3450980392156864, abs=1e-12)
     np.testing.assert_array_equal(np.asarray(trace["status"])[:3, 0], [3, 3, 0])
     assert float(np.abs(np.asarray(trace["rules"][:2])).sum()) == 0.0
     start = table64.init_state(ROWS)

@@ -1,7 +1,8 @@
 """Grid defuzzification (outputs that are not piecewise linear) and Sugeno outputs.
 
 Part of the standalone core: imports only jax. The grid is the documented midpoint
-grid y_k = lo + (k + 1/2)(hi - lo)/G (docs/semantics.md §5.1).
+grid y_k = lo + (k + 1/2)(hi - lo)/G (docs/semantics.md §5.1); the kernel passes it in the
+output's local coordinates, lo = 0 (§5.3).
 """
 
 from __future__ import annotations
@@ -60,13 +61,18 @@ def grid_defuzzify(mu, grid, method, lo, hi):
 
 
 def sugeno(weights, coef, x, method, lo, hi):
-    """Takagi-Sugeno output (§5.2): weights (N, T), coef (T, 1 + n_inputs), x (N, n_inputs)."""
-    z = coef[:, 0] + ordered_sum(x[:, None, :] * coef[None, :, 1:], axis=-1)  # no matmul
+    """Takagi-Sugeno output (§5.2): weights (N, T), coef (T, 1 + n_inputs), x (N, n_inputs).
+    The averages are taken of z - lo (the output's local coordinates, §5.3), so their
+    float32 error scales with the terms' spread, not with where the universe lies; the
+    weighted sum is no average and stays absolute."""
+    local = method != "weighted_sum"
+    offset = coef[:, 0] - lo if local else coef[:, 0]
+    z = offset + ordered_sum(x[:, None, :] * coef[None, :, 1:], axis=-1)  # no matmul
     total = ordered_sum(weights, axis=-1)
     fires = total > 0
     num = ordered_sum(weights * z, axis=-1)
-    if method == "weighted_sum":
-        value = jnp.clip(num, lo, hi)
+    if local:
+        value = lo + num / jnp.where(fires, total, 1)  # not clamped (§5.2)
     else:
-        value = num / jnp.where(fires, total, 1)
+        value = jnp.clip(num, lo, hi)
     return jnp.where(fires, value, (lo + hi) / 2), fires

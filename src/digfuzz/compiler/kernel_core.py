@@ -19,7 +19,7 @@ import numpy as np
 from .defuzz import grid_defuzzify, midpoint_grid, sugeno  # core-import
 from .exact import (cell_defuzzify, cell_intervals, defuzzify, intervals,  # core-import
                     sampled_set)  # core-import
-from .membership import SHAPE_FUNCTIONS, apply_hedges  # core-import
+from .membership import SHAPE_FUNCTIONS, apply_hedges, to_local  # core-import
 from .norms import IMPLICATIONS, S_NORMS, T_NORMS, fold, fold_axis  # core-import
 
 NO_RULE_FIRED, SENSOR_FAULT, CLAMPED = 1, 2, 4
@@ -203,11 +203,13 @@ def exact_pieces(out, alpha, aggregation, implication):
     return terms, alpha[rules].T
 
 
-def grid_set(out, o, params, alpha, ops, grid):
-    """The aggregated set on the grid: (N, G); alpha (R, N)."""
+def grid_set(out, o, params, alpha, ops, grid, origin):
+    """The aggregated set on the grid: (N, G); alpha (R, N); grid and the terms' positions
+    relative to `origin`."""
     mu_t = jnp.zeros((out["n_terms"], grid.shape[0]), grid.dtype)
     for g, (shape, term_ids) in enumerate(out["groups"]):
-        vals = SHAPE_FUNCTIONS[shape](grid[None, :], params[f"o{o}_g{g}"][:, None, :])
+        table = to_local(shape, params[f"o{o}_g{g}"], origin)
+        vals = SHAPE_FUNCTIONS[shape](grid[None, :], table[:, None, :])
         mu_t = mu_t.at[np.asarray(term_ids, dtype=np.int32)].set(vals)
     imp, agg = IMPLICATIONS[ops["implication"]], ops["aggregation"]
     if agg == "max":
@@ -226,36 +228,51 @@ def grid_set(out, o, params, alpha, ops, grid):
     return fold(S_NORMS[agg], concl, None)
 
 
+def local_terms(params, o, origin):
+    """Output o's piecewise-linear term tables (xs, ys, yl, yr) with xs relative to origin."""
+    xs, ys, yl, yr = (params[f"o{o}_{k}"] for k in ("x", "y", "yl", "yr"))
+    return xs - origin, ys, yl, yr
+
+
+def to_universe(value, lo, hi):
+    """A defuzzified value in local coordinates back on [lo, hi] (§5.3)."""
+    return jnp.clip(lo + value, lo, hi)
+
+
 def eval_output(out, o, params, alpha, xc, ops, trace_sets):
-    """(value, fires, traced set or None) of output o; alpha (R, N), xc (N, n_inputs)."""
+    """(value, fires, traced set or None) of output o; alpha (R, N), xc (N, n_inputs).
+    Mamdani sets are built and defuzzified in the output's local coordinates y - lo, so
+    float32 rounding is relative to the universe's width wherever it lies (§5.3)."""
     lo, hi = params["out_lo"][o], params["out_hi"][o]
+    width = hi - lo
+    zero = jnp.zeros_like(lo)
     method = out["defuzzifier"]
     if out["kind"] == "sugeno":
         w = term_strengths(out, alpha, ops["aggregation"]).T
         value, fires = sugeno(w, params[f"o{o}_coef"], xc, method, lo, hi)
         return value, fires, None
     dtype = alpha.dtype
-    grid = midpoint_grid(lo, hi, out["resolution"], dtype) if (
+    grid = midpoint_grid(zero, width, out["resolution"], dtype) if (
         trace_sets or out["kind"] == "grid") else None
     if out["kind"] == "grid":
-        mu = grid_set(out, o, params, alpha, ops, grid)
-        value, fires = grid_defuzzify(mu, grid, method, lo, hi)
-        return value, fires, (mu, grid) if trace_sets else None
-    terms = tuple(params[f"o{o}_{k}"] for k in ("x", "y", "yl", "yr"))
+        mu = grid_set(out, o, params, alpha, ops, grid, lo)
+        value, fires = grid_defuzzify(mu, grid, method, zero, width)
+        return to_universe(value, lo, hi), fires, (mu, lo + grid) if trace_sets else None
+    terms = local_terms(params, o, lo)
     piece_term, strength = exact_pieces(out, alpha, ops["aggregation"], ops["implication"])
     spec = {"implication": ops["implication"], "combine": out["combine"], "pairs": out["pairs"],
             "outer": out["outer"], "aggregation": ops["aggregation"]}
     if "cells" in out:  # max aggregation: the per-cell fast path
         spec["cells"] = out["cells"]
-        iv = cell_intervals(terms, strength.T, spec, lo, hi)
+        iv = cell_intervals(terms, strength.T, spec, zero, width)
     else:
-        iv = intervals(terms, piece_term, strength, spec, lo, hi)
-    value, fires = defuzzify(iv, method, lo, hi)
+        iv = intervals(terms, piece_term, strength, spec, zero, width)
+    value, fires = defuzzify(iv, method, zero, width)
     traced = None
     if trace_sets:
         rows = jnp.broadcast_to(grid, (alpha.shape[1], grid.shape[0]))
-        traced = (sampled_set(rows, terms, piece_term, strength, spec, iv), grid)
-    return value, fires, traced
+        traced = (sampled_set(rows, terms, piece_term, strength, spec, iv), lo + grid)
+    return to_universe(value, lo, hi), fires, traced
 
 
 def eval_cell_groups(static, params, alpha):
@@ -272,18 +289,18 @@ def eval_cell_groups(static, params, alpha):
         out0 = static["outputs"][members[0]]
         spec = {"implication": implication, "cells": out0["cells"]}
         method = out0["defuzzifier"]
-        terms = tuple(jnp.stack([params[f"o{o}_{k}"] for o in members])
-                      for k in ("x", "y", "yl", "yr"))
-        beta = jnp.stack([term_strengths(static["outputs"][o], alpha, "max") for o in members])
         lo = params["out_lo"][np.asarray(members, dtype=np.int32)]
         hi = params["out_hi"][np.asarray(members, dtype=np.int32)]
+        terms = tuple(jnp.stack(parts) for parts in zip(*(
+            local_terms(params, o, lo[k]) for k, o in enumerate(members))))
+        beta = jnp.stack([term_strengths(static["outputs"][o], alpha, "max") for o in members])
 
-        def one(terms, beta, lo, hi, spec=spec, method=method):
-            return cell_defuzzify(terms, beta, spec, lo, hi, method)
+        def one(terms, beta, width, spec=spec, method=method):  # local coordinates (§5.3)
+            return cell_defuzzify(terms, beta, spec, jnp.zeros_like(width), width, method)
 
-        values, fires = jax.vmap(one)(terms, beta, lo, hi)
+        values, fires = jax.vmap(one)(terms, beta, hi - lo)
         for k, o in enumerate(members):
-            result[o] = (values[k], fires[k])
+            result[o] = (to_universe(values[k], lo[k], hi[k]), fires[k])
     return result
 
 

@@ -1,12 +1,13 @@
 """Membership functions and hedges: registries of jnp functions (docs/semantics.md §2, §3).
 
-Part of the standalone core: imports only jax. A shape function takes x (any shape) and a
+Part of the standalone core: imports only numpy and jax. A shape function takes x (any shape) and a
 params array whose last axis holds the shape's parameters, broadcast against x.
 """
 
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
 
 def _ratio(num, den):
@@ -112,6 +113,25 @@ SHAPE_FUNCTIONS = {
     "constant": _sugeno_only,
     "linear": _sugeno_only,
 }
+
+
+# Which of a shape's parameters are positions on the universe (the rest are spreads,
+# slopes and exponents): moving to the output's local coordinates shifts exactly these.
+POSITION_PARAMS = {
+    "triangle": (0, 1, 2), "trapezoid": (0, 1, 2, 3), "left_shoulder": (0, 1),
+    "right_shoulder": (0, 1), "singleton": (0,), "gaussian": (0,), "bell": (2,),
+    "sigmoid": (1,), "s_shape": (0, 1), "z_shape": (0, 1), "pi_shape": (0, 1, 2, 3),
+}
+
+
+def to_local(shape, p, origin):
+    """The shape's parameters p (..., n) in coordinates relative to `origin` (y - origin);
+    `points` holds (x, y) pairs, so its even entries are the positions."""
+    n = p.shape[-1]
+    index = range(0, n, 2) if shape == "points" else POSITION_PARAMS.get(shape, ())
+    mask = np.zeros(n, bool)
+    mask[list(index)] = True
+    return jnp.where(mask, p - origin, p)
 
 
 def h_not(mu):
