@@ -1,4 +1,4 @@
-"""Shared test setup: a derandomised hypothesis profile when CI is set, x64 available."""
+"""Shared test setup: one hypothesis profile (derandomised when CI is set), x64 available."""
 
 from __future__ import annotations
 
@@ -6,12 +6,13 @@ import os
 
 from hypothesis import HealthCheck, settings
 
+from tests.profile import PROFILE, examples
+
 settings.register_profile(
-    "ci", derandomize=True, deadline=None, print_blob=True,
-    suppress_health_check=[HealthCheck.too_slow],
+    PROFILE, derandomize=bool(os.environ.get("CI")), deadline=None, print_blob=True,
+    max_examples=examples(100), suppress_health_check=[HealthCheck.too_slow],
 )
-settings.register_profile("dev", deadline=None, suppress_health_check=[HealthCheck.too_slow])
-settings.load_profile("ci" if os.environ.get("CI") else "dev")
+settings.load_profile(PROFILE)
 
 # The kernel is tested in float64 as well as float32; x64 must be on before jax is used.
 os.environ.setdefault("JAX_ENABLE_X64", "1")

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import functools
 import math
-import os
 from dataclasses import replace
 
 import numpy as np
@@ -17,6 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from digfuzz.dsl import ast, vocabulary
+from tests.profile import examples
 from tests.strategies import drawn_rulesets, input_rows, membership_terms, rows_to_array, universes
 
 compiler = pytest.importorskip("digfuzz.compiler")
@@ -24,7 +24,7 @@ jnp = pytest.importorskip("jax.numpy")
 from digfuzz.compiler import membership as kmembership  # noqa: E402
 from digfuzz.compiler import norms as knorms  # noqa: E402
 
-EXAMPLES = 100 if os.environ.get("CI") else 10
+EXAMPLES = examples(100)
 QUICK = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck))
 
 
@@ -80,7 +80,7 @@ def test_batch_equals_a_loop_of_single_rows(example):
     _batch_vs_loop(example, {"outputs", "rules", "facts", "events", "counters", "status"}, 1e-12)
 
 
-@settings(max_examples=10, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=examples(10), deadline=None, suppress_health_check=list(HealthCheck))
 @given(pool_rows(POOL, 6, nonfinite=True))
 def test_batch_equals_a_loop_of_single_rows_bit_for_bit(example):
     """The kernel pads every batch to whole tiles and sums in a fixed order, so a row's
@@ -133,7 +133,7 @@ def _outputs_close(rs, a, b, tol=1e-9):
         assert np.allclose(np.asarray(a[var.name]), np.asarray(b[var.name]), rtol=0, atol=tol * width)
 
 
-ORDER_SETTINGS = settings(max_examples=4, deadline=None, suppress_health_check=list(HealthCheck))
+ORDER_SETTINGS = settings(max_examples=examples(4), deadline=None, suppress_health_check=list(HealthCheck))
 
 
 @ORDER_SETTINGS

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 
 import pytest
 from hypothesis import HealthCheck, Phase, assume, given, settings
@@ -13,6 +12,7 @@ from digfuzz.compiler import reference as ref
 from digfuzz.compiler import reference_defuzz as rd
 from digfuzz.compiler import reference_math as rm
 from digfuzz.dsl import ast, vocabulary
+from tests.profile import examples
 from tests.strategies import rulesets
 
 # --- building small rulesets by hand ----------------------------------------------------------
@@ -419,7 +419,7 @@ def test_evaluate_batch_matches_rows():
 
 
 # Each example costs a 10^5-cell Python integral: few examples, and no long shrinking.
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+@settings(max_examples=examples(12), deadline=None, suppress_health_check=[HealthCheck.too_slow],
           phases=[Phase.explicit, Phase.reuse, Phase.generate, Phase.target])
 @given(st.data())
 def test_exact_centroid_matches_a_dense_integral(data):
@@ -451,7 +451,7 @@ def _check():
 
 
 @pytest.mark.skipif(_check() is None, reason="digfuzz.dsl.check not available yet")
-@settings(max_examples=200 if os.environ.get("CI") else 60, deadline=None,
+@settings(max_examples=examples(200), deadline=None,
           suppress_health_check=[HealthCheck.too_slow])
 @given(rulesets())
 def test_generated_rulesets_check_clean(rs):

@@ -14,6 +14,7 @@ from digfuzz.dsl import format_ruleset, format_source, parse
 from digfuzz.dsl.parser import parse_tree, parse_with_comments
 from digfuzz.rulesets import names
 from digfuzz.rulesets import path as shipped
+from tests.profile import examples
 from tests.strategies import rulesets
 
 BASE = """ruleset r "demo"
@@ -161,7 +162,7 @@ def commented(draw):
     return "\n".join(out) + "\n"
 
 
-@settings(max_examples=40)
+@settings(max_examples=examples(40))
 @given(commented())
 def test_no_comment_is_lost_and_formatting_is_idempotent(text):
     out = format_source(text)
@@ -185,7 +186,7 @@ def commented_between_tokens(draw):
     return "".join(pieces) + text[last:]
 
 
-@settings(max_examples=30)
+@settings(max_examples=examples(30))
 @given(commented_between_tokens())
 def test_comments_between_any_two_tokens_are_kept(text):
     out = format_source(text)

@@ -12,6 +12,7 @@ from digfuzz.dsl.format import KEYWORDS
 from digfuzz.dsl.parser import lark_parser
 from digfuzz.dsl.syntax_errors import terminal_texts
 from digfuzz.errors import DslSyntaxError
+from tests.profile import examples
 
 
 def padded(strategy):
@@ -33,7 +34,7 @@ def grammar_texts():
     return from_lark(parser, start="start", explicit=explicit)
 
 
-@settings(max_examples=200, suppress_health_check=list(HealthCheck))
+@settings(max_examples=examples(200), suppress_health_check=list(HealthCheck))
 @given(grammar_texts())
 def test_grammar_text_parses_and_round_trips(text):
     try:

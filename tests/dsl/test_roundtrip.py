@@ -8,10 +8,11 @@ from hypothesis import given, settings
 from digfuzz.dsl import check, format_ruleset, parse
 from digfuzz.errors import DslSyntaxError
 from digfuzz.rulesets import path as shipped
+from tests.profile import examples
 from tests.strategies import rulesets
 
 
-@settings(max_examples=100)
+@settings(max_examples=examples(100))
 @given(rulesets())
 def test_format_then_parse_is_identity(ruleset):
     text = format_ruleset(ruleset)
@@ -19,7 +20,7 @@ def test_format_then_parse_is_identity(ruleset):
     assert format_ruleset(parse(text)) == text
 
 
-@settings(max_examples=30)
+@settings(max_examples=examples(30))
 @given(rulesets())
 def test_generated_rulesets_check_without_errors(ruleset):
     errors = [d for d in check(parse(format_ruleset(ruleset))) if d.severity == "error"]
