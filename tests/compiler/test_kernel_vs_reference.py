@@ -2,9 +2,9 @@
 
 Compiling a kernel costs seconds, so the rulesets come from a fixed pool, drawn once
 from ``tests.strategies`` with a derandomised hypothesis run, and each kernel is
-compiled once; hypothesis then draws (pool ruleset, batch of input rows) examples,
-200 per property when CI is set. float64 must agree within 1e-9, float32 within
-1e-5, both relative to the output's range.
+compiled once; hypothesis then draws (pool ruleset, batch of input rows) examples.
+float64 must agree within 1e-9 of the output's range; float32 within the error bound of
+docs/semantics.md §5.3 (`float32_bound`).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import os
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -20,11 +20,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from digfuzz.compiler import reference as ref
+from digfuzz.compiler import reference_defuzz as rd
 from digfuzz.compiler.kernel_core import SINCE_NONE
+from tests.profile import examples
 from tests.strategies import drawn, drawn_rulesets, input_rows, rows_to_array
 
 compiler = pytest.importorskip("digfuzz.compiler")
-EXAMPLES = 200 if os.environ.get("CI") else 30
+EXAMPLES = examples(200)
 ROWS = 20
 
 # (strategy options, how many rulesets): the pool mixes what the kernel does differently.
@@ -131,18 +133,67 @@ def _close(a: float, b: float, tol: float) -> bool:
     return math.isfinite(a) and abs(a - b) <= tol
 
 
+EPS32 = float(np.finfo(np.float32).eps)
+# docs/semantics.md §5.3: the float32 error, in units of eps32 times the output's scale.
+FLOAT32_ULPS = 16
+
+
+def _concluding(rs, r_trace, name) -> list[float]:
+    return [a for rule, a in zip(rs.rules, r_trace["rules"])
+            if any(c.target == name for c in rule.conclusions)]
+
+
+def _sugeno_spread(rs, row, out) -> float:
+    """The largest magnitude a Sugeno output's average is taken over: |c0 - lo| plus every
+    |c_i x_i| of a linear term (the sums the kernel rounds)."""
+    lo, spread = out.universe.lo, 0.0
+    for t in out.terms:
+        if t.shape == "linear":
+            parts = [abs(t.params[0] - lo)] + [abs(c * row[v.name]) for c, v in
+                                               zip(t.params[1:], rs.inputs)]
+        else:
+            parts = [abs(t.params[0] - lo)]
+        spread = max(spread, math.fsum(parts))
+    return spread
+
+
+def float32_bound(rs, row, name, r_value, r_trace) -> float:
+    """How far the float32 kernel may be from the float64 reference on the same float32
+    inputs and parameters (§5.3): FLOAT32_ULPS eps32 of the output's scale (its width, or
+    for a Sugeno output the magnitude of what it averages), divided by the strongest rule
+    concluding it (a strength's rounding moves the value by about eps32 * width / alpha),
+    plus one float32 step of the value itself (its representation)."""
+    out = next(o for o in rs.outputs if o.name == name)
+    scale = out.universe.hi - out.universe.lo
+    if out.terms and all(t.shape in ("constant", "linear", "singleton") for t in out.terms):
+        scale = max(scale, _sugeno_spread(rs, row, out))
+    alpha = max(_concluding(rs, r_trace, name), default=1.0)
+    step = float(np.spacing(np.float32(abs(r_value))))
+    return FLOAT32_ULPS * EPS32 * scale / min(1.0, max(alpha, FLOAT32_FIRING_FLOOR)) + step
+
+
 MAXIMA = ("mean_of_maximum", "smallest_of_maximum", "largest_of_maximum")
 
 
-def _near_tie(rs, row, name, kv, rv, rel) -> bool:
+# The kernel's maxima count degrees within 256 eps of the top as tied (exact.py _maxima),
+# the reference within 1e-12: in float32 two plateaus that close are one maximum.
+KERNEL_TIE32 = 256 * EPS32
+
+
+def _near_tie(rs, row, name, kv, rv, r_trace) -> bool:
     """A maxima defuzzifier jumps between near-equal maxima: accept the kernel's answer when
-    μ_Y there is within rel of μ_Y at the reference's answer (float32 cannot split the tie)."""
+    μ_Y there is within the kernel's tie tolerance of μ_Y at the reference's answer, or when
+    the reference with that tolerance gives it (float32 cannot split the tie)."""
     op = next(o for o in ref.prepare(rs).outputs if o.var.name == name)
     if op.sugeno or op.defuzzifier not in MAXIMA or not math.isfinite(kv):
         return False
     mu = ref.output_membership(rs, row, name)
     top = mu(rv)
-    return mu(kv) >= top - rel * max(1.0, top)
+    if mu(kv) >= top - KERNEL_TIE32 * max(1.0, top):
+        return True
+    with mock.patch.object(rd, "TIE", KERNEL_TIE32):
+        tied = ref.evaluate(rs, row)[1][name]
+    return _close(kv, tied, float32_bound(rs, row, name, tied, r_trace))
 
 
 # Below this, whether an output fires at all is decided by float32 rounding (eps ~1.2e-7,
@@ -155,14 +206,13 @@ def _firing_undecidable(rs, r_trace, name, k_status, r_status) -> bool:
     rule concluding it fired with a strength float32 cannot tell from zero."""
     if (k_status & 1) == (r_status & 1):
         return False
-    strengths = [a for rule, a in zip(rs.rules, r_trace["rules"])
-                 if any(c.target == name for c in rule.conclusions)]
-    return max(strengths, default=0.0) < FLOAT32_FIRING_FLOOR
+    return max(_concluding(rs, r_trace, name), default=0.0) < FLOAT32_FIRING_FLOOR
 
 
-def compare_tick(rs, k_out, k_trace, rows, ref_results, rel: float, full_trace: bool,
+def compare_tick(rs, k_out, k_trace, rows, ref_results, rel: float | None, full_trace: bool,
                  allow_ties: bool = False) -> list[str]:
-    """Every disagreement, as a readable line (empty when they agree).
+    """Every disagreement, as a readable line (empty when they agree). Outputs agree within
+    rel times their width, or (rel None: float32) within `float32_bound`.
 
     ``allow_ties`` (float32 only) accepts two ill-conditioned cases and nothing else: a
     maxima defuzzifier choosing between near-equal maxima, and a fire/no-fire decision on
@@ -174,12 +224,14 @@ def compare_tick(rs, k_out, k_trace, rows, ref_results, rel: float, full_trace: 
         for i, (name, width) in enumerate(widths.items()):
             kv = float(np.asarray(k_out[name])[j])
             fired = not any(b & 3 for b in r_trace["status"])
-            if allow_ties and fired and _near_tie(rs, row, name, kv, r_out[name], rel):
+            if allow_ties and fired and _near_tie(rs, row, name, kv, r_out[name], r_trace):
                 continue
             if allow_ties and _firing_undecidable(rs, r_trace, name, int(k_status[i]),
                                                   int(r_trace["status"][i])):
                 continue
-            if not _close(kv, r_out[name], rel * width):
+            tol = (float32_bound(rs, row, name, r_out[name], r_trace) if rel is None
+                   else rel * width)
+            if not _close(kv, r_out[name], tol):
                 bad.append(f"row {j} {row}: output {name} kernel {kv!r} reference {r_out[name]!r} "
                            f"(status ref {r_trace['status']})")
         if not full_trace:
@@ -227,7 +279,7 @@ def test_float32_single_step_matches_reference(example):
     rows32 = [{v.name: float(x[j, c]) for c, v in enumerate(rs.inputs)} for j in range(len(rows))]
     _, out, trace = k.step(k.init_state(len(rows)), x)
     results = [ref.evaluate(rs32, row) for row in rows32]
-    bad = compare_tick(rs32, out, trace, rows32, results, 1e-5, full_trace=False,
+    bad = compare_tick(rs32, out, trace, rows32, results, None, full_trace=False,
                        allow_ties=True)
     if bad:
         _fail(index, bad)
