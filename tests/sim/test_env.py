@@ -20,7 +20,7 @@ TRACE_CODE = """
 from digfuzz.sim.env import Command, ExcavatorEnv
 from digfuzz.sim.planned import observation_hash
 from digfuzz.sim.scenarios import load_scenario
-env = ExcavatorEnv.from_scenario(load_scenario("S-c"))
+env = load_scenario("S-c").make_env()
 obs = [env.reset(seed=7)]
 for k in range(120):
     obs.append(env.step(Command(joint_velocity=(-0.1, 0.3, 0.1 * (k % 3)), swing_velocity=0.0)))

@@ -43,10 +43,34 @@ class EnvConfig:
 
 @dataclass(frozen=True)
 class Command:
+    """One control period's command. Either `cylinder_velocity` (m/s) or `joint_velocity` (rad/s),
+    3 values each (boom, arm, bucket), or neither (hold); either `swing_torque` (N m) or
+    `swing_velocity` (rad/s), or neither (swing velocity 0). Both of a pair, a triple of another
+    length or a non-number raise at construction; the values are stored as floats (tuples for
+    the triples). NaN/inf are accepted here and read as 0 by `step()`."""
+
     cylinder_velocity: tuple[float, float, float] | None = None
     joint_velocity: tuple[float, float, float] | None = None
     swing_torque: float | None = None
     swing_velocity: float | None = None
+
+    def __post_init__(self):  # built every control step: the usual float forms pass untouched
+        cyl, joint = self.cylinder_velocity, self.joint_velocity
+        torque, speed = self.swing_torque, self.swing_velocity
+        if cyl is not None:
+            if joint is not None:
+                raise ValueError("Command: give cylinder_velocity or joint_velocity, not both")
+            if (checked := _triple("cylinder_velocity", cyl)) is not cyl:
+                object.__setattr__(self, "cylinder_velocity", checked)
+        elif joint is not None and (checked := _triple("joint_velocity", joint)) is not joint:
+            object.__setattr__(self, "joint_velocity", checked)
+        if torque is not None:
+            if speed is not None:
+                raise ValueError("Command: give swing_torque or swing_velocity, not both")
+            if type(torque) is not float:
+                object.__setattr__(self, "swing_torque", _number("swing_torque", torque))
+        elif speed is not None and type(speed) is not float:
+            object.__setattr__(self, "swing_velocity", _number("swing_velocity", speed))
 
 
 @dataclass(frozen=True)
@@ -61,6 +85,35 @@ class Observation:
     sonar_range: float
     sonar_valid: bool
     fill: float
+
+
+def _number(name: str, value) -> float:
+    if isinstance(value, (str, bytes)):
+        raise TypeError(f"Command.{name} must be a number, got {value!r}")
+    if not isinstance(value, (int, float)) and np.ndim(value) != 0:
+        raise ValueError(f"Command.{name} must be one number, got shape {np.shape(value)}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"Command.{name} must be a number, got {value!r}") from None
+
+
+def _triple(name: str, value) -> tuple[float, float, float]:
+    """`value` itself when it is already a tuple of 3 floats, else a new one (or an error)."""
+    if (type(value) is tuple and len(value) == 3 and type(value[0]) is float and type(value[1]) is float
+            and type(value[2]) is float):
+        return value
+    if isinstance(value, (tuple, list)):
+        size = len(value)
+    else:
+        size = -1 if isinstance(value, str) or np.ndim(value) != 1 else len(value)
+    if size != 3:
+        got = f"{size} values" if size >= 0 else repr(value)
+        raise ValueError(f"Command.{name} needs 3 values (boom, arm, bucket), got {got}")
+    try:
+        return tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise TypeError(f"Command.{name} needs 3 numbers (boom, arm, bucket), got {value!r}") from None
 
 
 def _clean(values, n: int) -> list[float]:
@@ -133,14 +186,6 @@ class ExcavatorEnv:
         self.world = None
         self.rng = np.random.default_rng(0)
         self._obs: Observation | None = None
-
-    @classmethod
-    def from_scenario(cls, scenario, jitter_seed=None) -> "ExcavatorEnv":
-        from .scenarios import load_scenario
-
-        if isinstance(scenario, str):
-            scenario = load_scenario(scenario, jitter_seed=jitter_seed)
-        return cls(scenario.env_config)
 
     # --- episode -----------------------------------------------------------------------------
     def reset(self, seed: int = 0) -> Observation:

@@ -2,8 +2,9 @@
 transport cases, each with its plan and jitter ranges for Monte-Carlo runs.
 
 `load_scenario(name, jitter_seed=None)` turns a file into a frozen `Scenario` whose `env_config`
-is ready for `ExcavatorEnv`. Rock breakout factors are resolved against the machine's maximum tip
-force at the dig pose (hydraulics.max_tip_force).
+is ready for `ExcavatorEnv`; `scenario.make_env()` (or `make_env(name, jitter_seed)`) builds one
+(this module imports `env`, never the other way round). Rock breakout factors are resolved
+against the machine's maximum tip force at the dig pose (hydraulics.max_tip_force).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 
 from . import hydraulics, kinematics
 from .config import get_machine
-from .env import EnvConfig
+from .env import EnvConfig, ExcavatorEnv
 from .rocks import RockSpec
 from .scene import ObstacleSpec
 from .sonar import SonarConfig, transducer_offsets
@@ -61,6 +62,20 @@ class Scenario:
     transport: TransportPlan | None = None
     jitter: dict = field(default_factory=dict)
     max_tip_force: float = math.nan  # N, at the dig start pose
+
+    def make_env(self, **overrides) -> ExcavatorEnv:
+        """An `ExcavatorEnv` for this scenario; keyword arguments replace `EnvConfig` fields
+        (e.g. ``noise=NoiseConfig.off()``, ``gui=True``)."""
+        return ExcavatorEnv(replace(self.env_config, **overrides) if overrides else self.env_config)
+
+
+def make_env(scenario: str | Scenario, jitter_seed: int | None = None, **overrides) -> ExcavatorEnv:
+    """`load_scenario(name, jitter_seed).make_env(**overrides)`; a `Scenario` is used as given."""
+    if isinstance(scenario, str):
+        scenario = load_scenario(scenario, jitter_seed=jitter_seed)
+    elif jitter_seed is not None:
+        raise ValueError("jitter_seed applies to a scenario name, not to a loaded Scenario")
+    return scenario.make_env(**overrides)
 
 
 def list_scenarios() -> list[str]:
