@@ -1,11 +1,15 @@
 """The one error family of the API: DslError and its subclasses.
 
 A DslError holds one or more Diagnostics; str(error) renders each as
-``file:line:col: severity: message`` followed by the source line and a caret.
+``file:line:col: severity: message`` followed by the source line and a caret. Its
+source is the text of the one file the diagnostics are in, or a mapping file name ->
+text (the loader's, for a file and its includes): each diagnostic then shows its own
+file's line.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from .span import NO_SPAN, Span
@@ -35,15 +39,21 @@ class Diagnostic:
 class DslError(Exception):
     """Base of every error the front end, the compiler or a loader raises for bad input."""
 
-    def __init__(self, diagnostics: list[Diagnostic] | Diagnostic, source: str | None = None):
+    def __init__(self, diagnostics: list[Diagnostic] | Diagnostic,
+                 source: str | Mapping[str, str] | None = None):
         if isinstance(diagnostics, Diagnostic):
             diagnostics = [diagnostics]
         self.diagnostics: list[Diagnostic] = list(diagnostics)
         self.source = source
         super().__init__(self.render())
 
+    def source_of(self, diagnostic: Diagnostic) -> str | None:
+        if isinstance(self.source, Mapping):
+            return self.source.get(diagnostic.span.file)
+        return self.source
+
     def render(self) -> str:
-        return "\n".join(d.render(self.source) for d in self.diagnostics)
+        return "\n".join(d.render(self.source_of(d)) for d in self.diagnostics)
 
     @property
     def first(self) -> Diagnostic:

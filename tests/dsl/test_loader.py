@@ -38,7 +38,7 @@ def test_include_cycle_is_a_positioned_error(tmp_path):
         load(tmp_path / "main.fz")
     d = info.value.first
     assert d.code == "include-cycle" and "levels.fz -> again.fz -> levels.fz" in d.message
-    assert d.span.file.endswith("again.fz") and (d.span.line, d.span.col) == (1, 1)
+    assert d.span.file.endswith("again.fz") and (d.span.line, d.span.col) == (1, 9)
 
 
 def test_missing_include_is_a_positioned_error(tmp_path):
@@ -46,7 +46,7 @@ def test_missing_include_is_a_positioned_error(tmp_path):
     with pytest.raises(DslError) as info:
         load(tmp_path / "main.fz")
     d = info.value.first
-    assert d.code == "missing-file" and (d.span.line, d.span.col) == (2, 1)
+    assert d.code == "missing-file" and (d.span.line, d.span.col) == (2, 9)  # the string
 
 
 def test_library_may_hold_only_terms(tmp_path):

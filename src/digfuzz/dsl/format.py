@@ -251,11 +251,12 @@ def format_ruleset(r: ast.RuleSet, notes: Notes | None = None) -> str:
 
 def format_source(text: str, filename: str = "<string>") -> str:
     """Canonical text of a ruleset file, with every comment of `text` kept."""
+    from ..span import normalise
     from .format_comments import attach
     from .parser import parse_with_comments
 
     tree, ruleset, comments = parse_with_comments(text, filename)
-    return format_ruleset(ruleset, attach(tree, comments, text))
+    return format_ruleset(ruleset, attach(tree, comments, normalise(text)))  # as tokens count
 
 
 def lost_in_formatting(text: str, canonical: str, filename: str = "<string>") -> str | None:

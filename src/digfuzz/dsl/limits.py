@@ -11,6 +11,10 @@ from ..errors import Diagnostic, DslSyntaxError
 from ..span import Span
 
 MAX_FILE_BYTES = 1 << 20  # 1 MiB of UTF-8 text
+MAX_TOTAL_BYTES = 8 << 20  # a file and all it includes, read by one load()
+MAX_INCLUDED_FILES = 256  # distinct files included by one load()
+MAX_INCLUDE_DEPTH = 32  # a library including a library including ...
+MAX_INCLUDE_PATH = 4096  # characters of one include path (PATH_MAX on Linux)
 MAX_DEPTH = 64  # nesting of parentheses / not / and / or in one expression
 MAX_RULES = 10_000
 MAX_NAME_LENGTH = 128  # characters, after NFKC normalisation

@@ -1,5 +1,12 @@
 """Text -> AST: the lazily built LALR parser, the pre-parse checks, the transformer call.
 
+Before lexing, the text is normalised (`span.normalise`: no leading BOM, CRLF read as LF,
+the code outside comments and strings in NFC), and every position, error source and
+excerpt counts in that text. LF is then the only line break: any other character that
+an editor may show as one (a lone CR, VT, FF, NEL, U+2028, U+2029) is refused wherever it
+is, comments and strings included, since the parser would not see the line break the
+reader sees.
+
 The Lark object is built once, on first use, so `import digfuzz.dsl` never loads lark.
 """
 
@@ -10,11 +17,22 @@ from contextvars import ContextVar
 from functools import lru_cache
 
 from ..errors import Diagnostic, DslSyntaxError
-from ..span import Span
+from ..span import Span, normalise, position
 from . import limits
 
 # Trojan Source (CVE-2021-42574): text that displays differently from how it parses.
 BIDI_CONTROLS = re.compile("[\u202a-\u202e\u2066-\u2069\u200e\u200f\u061c]")
+
+# Line breaks other than LF (after CRLF -> LF): shown as one by some editor, not by the lexer.
+LINE_BREAKS = {
+    "\r": "a carriage return (U+000D) not followed by a line feed",
+    "\v": "a vertical tab (U+000B)",
+    "\f": "a form feed (U+000C)",
+    "\x85": "a next-line character (U+0085)",
+    "\u2028": "a line separator (U+2028)",
+    "\u2029": "a paragraph separator (U+2029)",
+}
+_LINE_BREAK = re.compile("[" + "".join(LINE_BREAKS) + "]")
 
 
 # Where the lexer reports COMMENT tokens while `parse_with_comments` runs; None otherwise.
@@ -39,10 +57,17 @@ def lark_parser():
     )
 
 
-def position(text: str, offset: int) -> tuple[int, int]:
-    """1-based line and column of a character offset."""
-    line = text.count("\n", 0, offset) + 1
-    return line, offset - (text.rfind("\n", 0, offset) + 1) + 1
+def check_line_breaks(text: str, filename: str) -> None:
+    found = _LINE_BREAK.search(text)
+    if found:
+        line, col = position(text, found.start())
+        raise DslSyntaxError(Diagnostic(
+            "error", f"{LINE_BREAKS[found.group()]}: only LF or CRLF ends a line",
+            Span(filename, line, col, line, col + 1),
+            "save the file with LF or CRLF line ends" if found.group() == "\r" else
+            "an editor may show a line break here that the parser does not see; remove it, "
+            f"or in a string write it as \\u{ord(found.group()):04x}", "bad-line-break",
+        ), text)
 
 
 def check_bidi(text: str, filename: str) -> None:
@@ -58,12 +83,15 @@ def check_bidi(text: str, filename: str) -> None:
 
 
 def parse_tree(text: str, filename: str = "<string>", start: str = "start"):
-    """The lark tree of `text`, after the size, bidi and depth checks."""
+    """The lark tree of `text` (normalised: see the module's doc), after the size, line
+    break, bidi and depth checks."""
     from lark.exceptions import UnexpectedInput
 
     from .syntax_errors import syntax_error
 
     limits.check_size(text, filename)
+    text = normalise(text)
+    check_line_breaks(text, filename)
     check_bidi(text, filename)
     try:
         tree = lark_parser().parse(text, start=start)
@@ -78,7 +106,8 @@ def parse_tree(text: str, filename: str = "<string>", start: str = "start"):
 
 def parse(text: str, filename: str = "<string>", start: str = "start"):
     """Syntax only: text -> RuleSet (names are not resolved; see check.py)."""
-    return tree_to_ruleset(parse_tree(text, filename, start), text, filename)
+    tree = parse_tree(text, filename, start)
+    return tree_to_ruleset(tree, normalise(text), filename)
 
 
 def parse_with_comments(text: str, filename: str = "<string>", start: str = "start"):
@@ -89,7 +118,7 @@ def parse_with_comments(text: str, filename: str = "<string>", start: str = "sta
         tree = parse_tree(text, filename, start)
     finally:
         _comment_sink.reset(reset)
-    return tree, tree_to_ruleset(tree, text, filename), sink
+    return tree, tree_to_ruleset(tree, normalise(text), filename), sink
 
 
 def tree_to_ruleset(tree, text: str, filename: str):
