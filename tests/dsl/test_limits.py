@@ -81,9 +81,13 @@ def test_keywords_are_never_names():
             parse(HEAD + f"fact {kw}\n")
 
 
-def test_unicode_names_are_nfkc_normalised():
-    ruleset = parse("ruleset \ufb01le\ninput Δp3 in [0, 1]\n")  # the 'fi' ligature
-    assert ruleset.name == "file" and ruleset.inputs[0].name == "Δp3"
+def test_unicode_names_are_kept_and_compatibility_characters_refused():
+    assert parse("ruleset r\ninput Δp3 in [0, 1]\n").inputs[0].name == "Δp3"
+    with pytest.raises(DslSyntaxError) as info:  # NFKC would make the 'fi' ligature 'fi'
+        parse("ruleset \ufb01le\n")
+    d = info.value.first
+    assert (d.code, d.span.line, d.span.col) == ("compat-character", 1, 9)
+    assert "'file'" in d.hint
 
 
 def test_non_integer_rule_number():

@@ -2,7 +2,7 @@
 
 Spans never take part in equality (``compare=False``), so ``parse(format(ast)) == ast``
 is a meaningful round trip. Numbers are Python floats (ints where the language
-says "count"). Names are NFKC-normalised strings.
+says "count"). Names are strings as written, in NFC (never NFKC: see names.py).
 
 Declarations are grouped by kind in ``RuleSet``; within a kind they keep source
 order. The formatter prints the kinds in the order of the fields below.

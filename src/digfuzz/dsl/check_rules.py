@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 
 from ..errors import DiagnosticSink
 from . import ast
-from .check_terms import Scope, did_you_mean
-from .vocabulary import MAX_GAP_TICKS
+from .check_terms import Scope
+from .names import closest_keyword, did_you_mean
+from .vocabulary import HEDGES, MAX_GAP_TICKS
 
 
 def walk(expr):
@@ -22,6 +24,42 @@ def walk(expr):
             stack.extend(reversed(node.operands))
 
 
+def swallowed_declaration(name: str, scope: Scope) -> str | None:
+    """A hint where `name` follows a typo of `fact`/`event` among the labels of a uniform
+    term set: `uniform` takes every name after it, so `fcat hot` on the next line is two
+    labels, not a declaration."""
+    for ts in scope.termsets.values():
+        labels = ts.partition.labels if ts.partition else ()
+        for before, label in pairwise(labels):
+            keyword = closest_keyword(before, ("fact", "event")) if label == name else None
+            if keyword is not None:
+                return (f"'{before} {name}' reads as two labels of term set '{ts.name}' (line "
+                        f"{ts.span.line}): did you mean '{keyword} {name}'?")
+    return None
+
+
+def other_kind(name: str, scope: Scope) -> str | None:
+    """How a premise uses `name`, declared as something it was not used as."""
+    if name in scope.inputs:
+        return f"'{name}' is an input: write '{name} is TERM'"
+    if name in scope.outputs:
+        return f"'{name}' is an output: premises read inputs, facts and counters"
+    if name in scope.facts:
+        return f"'{name}' is a fact: a fact is used alone, 'if {name} then ...'"
+    if name in scope.counters:
+        return f"'{name}' is a counter: compare it, e.g. '{name} >= 3'"
+    if name in scope.events:
+        return f"'{name}' is an event: events are raised, not read"
+    return None
+
+
+def hedge_hint(node: ast.Is) -> str | None:
+    """`x is vry then`: the term looks like a hedge, which needs a term after it."""
+    hedge = closest_keyword(node.term, HEDGES) if node.term else None
+    return (f"'{node.term}' looks like the hedge '{hedge}', which comes before a term: "
+            f"'{node.var} is {hedge} TERM'") if hedge else None
+
+
 def check_expr(expr, scope: Scope, sink: DiagnosticSink, used: set[tuple[str, str | None]]) -> None:
     names = {**scope.variables, **scope.facts, **scope.counters}
     for node in walk(expr):
@@ -30,28 +68,29 @@ def check_expr(expr, scope: Scope, sink: DiagnosticSink, used: set[tuple[str, st
                 if node.var in scope.outputs:
                     sink.error("output-in-premise", f"output '{node.var}' cannot be a premise",
                                node.span, "premises read inputs, facts and counters")
+                elif node.var in scope.facts:
+                    sink.error("term-on-fact", f"'{node.var}' is a fact and takes no term",
+                               node.span, f"a fact is used alone: 'if {node.var} then ...'")
                 else:
-                    sink.error("unknown-variable", f"unknown input '{node.var}'", node.span,
-                               did_you_mean(node.var, scope.inputs))
+                    hint = other_kind(node.var, scope) or did_you_mean(node.var, scope.inputs)
+                    sink.error("unknown-variable", f"unknown input '{node.var}'", node.span, hint)
                 continue
             used.add((node.var, node.term))
             if node.term is not None and node.term not in scope.terms.get(node.var, {}):
                 sink.error("unknown-term", f"'{node.var}' has no term '{node.term}'", node.span,
-                           did_you_mean(node.term, scope.terms.get(node.var, {})))
+                           did_you_mean(node.term, scope.terms.get(node.var, {}))
+                           or hedge_hint(node))
         elif isinstance(node, ast.FactRef):
             used.add((node.name, None))
             if node.name not in scope.facts:
-                hint = (f"'{node.name}' is an input: write '{node.name} is TERM'"
-                        if node.name in scope.inputs else
-                        f"'{node.name}' is a counter: compare it, e.g. '{node.name} >= 3'"
-                        if node.name in scope.counters else
-                        f"'{node.name}' is an event: events are raised, not read"
-                        if node.name in scope.events else did_you_mean(node.name, names))
+                hint = (other_kind(node.name, scope) or did_you_mean(node.name, names)
+                        or swallowed_declaration(node.name, scope))
                 sink.error("unknown-fact", f"unknown fact '{node.name}'", node.span, hint)
         elif isinstance(node, ast.CounterCmp):
             if node.counter not in scope.counters:
                 sink.error("unknown-counter", f"unknown counter '{node.counter}'", node.span,
-                           did_you_mean(node.counter, scope.counters))
+                           other_kind(node.counter, scope)
+                           or did_you_mean(node.counter, scope.counters))
 
 
 def check_conclusion(c: ast.Conclusion, scope: Scope, sink: DiagnosticSink) -> None:
@@ -72,7 +111,10 @@ def check_conclusion(c: ast.Conclusion, scope: Scope, sink: DiagnosticSink) -> N
         code = "unknown-variable" if c.term is not None else "unknown-fact"
         kind = "output" if c.term is not None else "fact or event"
         pool = scope.outputs if c.term is not None else {**scope.facts, **scope.events}
-        sink.error(code, f"unknown {kind} '{c.target}'", c.span, did_you_mean(c.target, pool))
+        hint = (f"'{c.target}' is a counter: it counts a rule, no rule concludes it"
+                if c.target in scope.counters else did_you_mean(c.target, pool)
+                or (swallowed_declaration(c.target, scope) if c.term is None else None))
+        sink.error(code, f"unknown {kind} '{c.target}'", c.span, hint)
 
 
 def check_blocks(ruleset: ast.RuleSet, scope: Scope, sink: DiagnosticSink, used) -> None:

@@ -2,21 +2,16 @@
 
 from __future__ import annotations
 
-import difflib
 import math
 from dataclasses import dataclass, field
 
 from ..errors import DiagnosticSink
 from . import ast
 from .expand import termset_terms
+from .names import check_names, did_you_mean
 from .vocabulary import (
     DEFUZZIFIERS, MAMDANI_DEFUZZIFIERS, OPERATOR_KEYS, SHAPES, SUGENO_DEFUZZIFIERS,
 )
-
-
-def did_you_mean(name: str, candidates) -> str | None:
-    close = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
-    return f"did you mean '{close[0]}'?" if close else None
 
 
 @dataclass
@@ -72,8 +67,10 @@ def all_terms(ruleset: ast.RuleSet):
 
 
 def declare_names(ruleset: ast.RuleSet, sink: DiagnosticSink) -> Scope:
-    """Variables, facts, events and counters share one namespace; term sets have their own."""
+    """Variables, facts, events and counters share one namespace; term sets have their own.
+    Names that look alike or mix scripts draw warnings (names.check_names)."""
     scope = Scope(has_includes=bool(ruleset.includes))
+    check_names(ruleset, sink)
     seen: dict[str, str] = {}
     groups = (("input", ruleset.inputs, scope.inputs), ("output", ruleset.outputs, scope.outputs),
               ("fact", ruleset.facts, scope.facts), ("event", ruleset.events, scope.events),

@@ -15,14 +15,10 @@ from collections import Counter
 
 from . import ast
 from .format_comments import END, HEADER, OPERATORS, Notes
-from .vocabulary import EVENT_THRESHOLD
+from .names import name_problem
+from .vocabulary import EVENT_THRESHOLD, KEYWORDS
 
 LINE_WIDTH = 96
-KEYWORDS = frozenset(
-    "ruleset include operators terms uniform input output in from uses default hold defuzzifier "
-    "fact event above counter counts rearm below gap repeat ticks rule reset when block if then "
-    "is not and or with any very somewhat extremely seldom".split()
-)
 _NAME = re.compile(r"[^\W\d]\w*")
 _PRINTABLE_ESCAPES = {"\\": "\\\\", '"': '\\"', "\n": "\\n", "\t": "\\t", "\r": "\\r"}
 
@@ -46,8 +42,9 @@ def string(text: str) -> str:
 
 
 def is_plain_name(text: str) -> bool:
+    """Whether `text` reads back as this name: one NAME token the transformer accepts."""
     return bool(_NAME.fullmatch(text)) and text not in KEYWORDS and \
-        unicodedata.normalize("NFKC", text) == text
+        unicodedata.is_normalized("NFC", text) and name_problem(text) is None
 
 
 def expr(e, nested: bool = False) -> str:

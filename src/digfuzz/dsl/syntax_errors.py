@@ -3,7 +3,10 @@
 Two layers: a generic message built from what the parser would have accepted (terminal
 names mapped to words), and, for the usual confusions, a specific message chosen by
 lark's `match_examples`, which replays labelled malformed snippets and picks the label
-whose parser state matches the failing one.
+whose parser state matches the failing one. Before both, a name where a keyword belongs
+is read as a typo of the nearest keyword (`inptu` -> `input`, `vry` -> `very`), and a
+character the lexer stops at, or a name it took, is checked for the invisible and
+compatibility characters that names.py refuses.
 """
 
 from __future__ import annotations
@@ -12,6 +15,8 @@ from functools import lru_cache
 
 from ..errors import Diagnostic, DslSyntaxError
 from ..span import Span
+from .names import char_problem, closest_keyword, difference, fold, name_problem
+from .vocabulary import ITEM_KEYWORDS
 
 DECLARATIONS = ("INCLUDE", "OPERATORS", "TERMS", "INPUT", "OUTPUT", "FACT", "EVENT", "COUNTER",
                 "BLOCK")
@@ -157,19 +162,106 @@ def example_states(start: str) -> tuple[tuple[int, str, tuple], ...]:
 
 
 def classify(exc, start: str):
-    """The label of the example failing in the same parser state, preferring one that
-    also fails on the same kind of token. Like lark's `match_examples`, but keyed on the
-    LALR state alone: that compares whole stacks, so it would miss the same mistake
-    made one parenthesis deeper."""
+    """(label, whether its example failed on the same kind of token) of the example failing
+    in the same parser state, preferring one that also fails on the same kind of token.
+    Like lark's `match_examples`, but keyed on the LALR state alone: that compares whole
+    stacks, so it would miss the same mistake made one parenthesis deeper."""
     if exc.state is None or start != "start":  # the examples are whole ruleset files
-        return None
+        return None, False
     token = getattr(getattr(exc, "token", None), "type", "")
     same_state = [(t, label) for pos, t, label in example_states(start)
                   if pos == exc.state.position]
     for t, label in same_state:
         if t == token:
-            return label
-    return same_state[0][1] if same_state else None
+            return label, True
+    return (same_state[0][1], False) if same_state else (None, False)
+
+
+@lru_cache(maxsize=1)
+def _lexer():
+    """The grammar's terminals as one context-free lexer, built once (`Lark.lex` builds
+    one per call). The keyword/NAME split does not depend on the parser state."""
+    from .parser import lark_parser
+
+    return lark_parser()._build_lexer()
+
+
+def tokens_before(text: str, pos: int) -> list:
+    """The tokens of `text` that start before offset `pos` (comments left out)."""
+    from lark.lexer import LexerThread
+
+    out = []
+    try:
+        for tok in LexerThread.from_text(_lexer(), text).lex(None):
+            if tok.start_pos >= pos:
+                break
+            out.append(tok)
+    except Exception:  # noqa: BLE001, S110 - a lexer error past what parsed: keep the rest
+        pass
+    return out
+
+
+def misspelt(what: str, tok, keyword: str, filename: str, code: str,
+             hint: str | None = None) -> Diagnostic:
+    """`unknown keyword 'inptu': did you mean 'input'?`, at the word; the hint says why a
+    word that looks right is wrong (case, a look-alike letter)."""
+    word = str(tok)
+    if word.casefold() == keyword:
+        hint = "keywords are lower case"
+    elif fold(word) == keyword:
+        hint = difference(word, keyword) or hint
+    return Diagnostic("error", f"unknown {what} '{word}': did you mean '{keyword}'?",
+                      _span_of(filename, tok), hint, code)
+
+
+def _ordered(keywords) -> list[str]:
+    """Item keywords in the grammar's order first, then the rest alphabetically."""
+    keywords = set(keywords)
+    return [k for k in ITEM_KEYWORDS if k in keywords] + sorted(keywords - set(ITEM_KEYWORDS))
+
+
+def _span_of(filename: str, tok) -> Span:
+    return Span(filename, tok.line, tok.column, tok.end_line, tok.end_column)
+
+
+def typo_diagnostic(tok, accepts: set[str], terminals: dict[str, str], text: str,
+                    filename: str) -> Diagnostic | None:
+    """A diagnostic for a misspelt keyword or hedge near the unexpected token `tok`."""
+    before = tokens_before(text, tok.start_pos) if tok.type != "$END" else \
+        tokens_before(text, len(text))
+    if tok.type == "NAME" and len(before) >= 2 and before[-1].type == "NAME" and \
+            before[-2].type in ("IS",) + HEDGES and _in_premise(before):
+        # `x is vry L`: the hedge was taken for the term, and the term is what fails.
+        hedge = closest_keyword(str(before[-1]), [h.lower() for h in HEDGES])
+        if hedge is not None:
+            return misspelt("hedge", before[-1], hedge, filename, "unknown-hedge",
+                            "the hedges are not, very, somewhat, extremely and seldom")
+    # `from [0, 1]` takes a unit name and `uniform` any number of labels, so a misspelt
+    # keyword at the start of the next line is swallowed and the parse fails a little later.
+    for i in range(len(before) - 1, max(len(before) - 5, 0), -1):
+        cand, prev = before[i], before[i - 1]
+        if cand.type == "NAME" and prev.type in ("RSQB", "NAME") and prev.end_line < cand.line:
+            keyword = closest_keyword(str(cand), ITEM_KEYWORDS)
+            if keyword is not None:
+                return misspelt("keyword", cand, keyword, filename, "unknown-keyword")
+    if tok.type == "NAME":
+        offered = _ordered(terminals[t] for t in accepts if is_keyword(t, terminals))
+        if set(DECLARATIONS) <= accepts:  # an item starts here: `rule`, `defuzzifier` too
+            offered += [k for k in ITEM_KEYWORDS + ("defuzzifier",) if k not in offered]
+        keyword = closest_keyword(str(tok), offered)  # on a tie, one the parser accepts
+        if keyword is not None:
+            return misspelt("keyword", tok, keyword, filename, "unknown-keyword")
+    return None
+
+
+def _in_premise(before) -> bool:
+    """Whether the tokens end inside a premise (`if ...`, `reset when ...`)."""
+    for tok in reversed(before):
+        if tok.type in ("IF", "WHEN"):
+            return True
+        if tok.type in ("THEN", "RULE", "COUNTER", "LBRACE", "RBRACE"):
+            return False
+    return False
 
 
 def syntax_error(exc, text: str, filename: str, start: str = "start") -> DslSyntaxError:
@@ -179,6 +271,10 @@ def syntax_error(exc, text: str, filename: str, start: str = "start") -> DslSynt
     if isinstance(exc, UnexpectedCharacters):
         char = text[exc.pos_in_stream]
         span = Span(filename, exc.line, exc.column, exc.line, exc.column + 1)
+        problem = char_problem(char)
+        if problem is not None:
+            code, message, hint = problem
+            return DslSyntaxError(Diagnostic("error", message, span, hint, code), text)
         hint = "a string ends at a '\"' on the same line" if char == '"' else (
             "names are letters, digits and '_'; comments start with '#'")
         message = f"unexpected character {char!r}"
@@ -194,9 +290,24 @@ def syntax_error(exc, text: str, filename: str, start: str = "start") -> DslSynt
         if tok.type == "NAME":
             found = f"name {str(tok)!r}"
     accepts = getattr(exc, "accepts", None) or getattr(exc, "expected", set())
+    if tok is not None and tok.type == "NAME":
+        problem = name_problem(str(tok))
+        if problem is not None:  # `ｉｎｐｕｔ x`: a fullwidth keyword is a name, and a bad one
+            i, code, message, hint = problem
+            col = tok.column + i
+            return DslSyntaxError(Diagnostic("error", message, Span(filename, tok.line, col,
+                                                                   tok.line, col + 1), hint, code),
+                                  text)
+    if tok is not None:
+        typo = typo_diagnostic(tok, set(accepts), terminals, text, filename)
+        if typo is not None:
+            return DslSyntaxError(typo, text)
     message = f"unexpected {found}; expected {expected_words(accepts, terminals)}"
     code, hint = "syntax", None
-    label = classify(exc, start)
+    label, same_token = classify(exc, start)
+    if label is not None and not same_token and tok is not None and tok.type == "NAME" and \
+            set(DECLARATIONS) <= set(accepts):
+        label = None  # a name where an item starts is no misplaced rule
     if label is not None:
         code, specific, hint = label
         message = f"{specific} (found {found})"

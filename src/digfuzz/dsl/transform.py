@@ -3,7 +3,12 @@
 No lookups and no I/O happen here: unknown names, bad numbers and includes are the
 checker's and the loader's business. The only errors raised are about literals that
 the grammar cannot express precisely (a rule number that is not a whole number, an
-invalid escape) and the name-length limit; they are positioned DslSyntaxErrors.
+invalid escape), names the lexer takes but the language refuses (invisible or
+compatibility characters: names.py) and the name-length limit; they are positioned
+DslSyntaxErrors.
+
+Names are kept as written, in NFC (never NFKC: that would turn a fullwidth `ｉｓ` into
+the keyword `is`).
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from ..errors import Diagnostic, DslSyntaxError
 from ..span import Span
 from . import ast
 from .limits import MAX_NAME_LENGTH
+from .names import closest_keyword, name_problem
 
 _ESCAPES = {"\\": "\\", '"': '"', "n": "\n", "t": "\t", "r": "\r"}
 
@@ -66,6 +72,8 @@ class ToAst(Transformer):
     def __init__(self, filename: str):
         super().__init__(visit_tokens=False)
         self.filename = filename
+        self._name_tokens: list[Token] = []  # the NAME of every name so far, in order
+        self._labels: tuple = (None, [])  # the last UniformPartition and its label tokens
 
     # --- leaves ------------------------------------------------------------------
     def _span(self, meta) -> Span:
@@ -76,7 +84,13 @@ class ToAst(Transformer):
 
     def name(self, meta, children):
         (tok,) = children
-        text = unicodedata.normalize("NFKC", str(tok))
+        text = unicodedata.normalize("NFC", str(tok))  # a no-op: the parser's text is NFC
+        problem = name_problem(str(tok))
+        if problem is not None:
+            i, code, message, hint = problem
+            col = tok.column + i
+            _fail(Span(self.filename, tok.line, col, tok.line, col + 1), message, code, hint)
+        self._name_tokens.append(tok)
         if len(text) > MAX_NAME_LENGTH:
             _fail(self._tok(tok), f"name is {len(text)} characters long, over the limit of "
                   f"{MAX_NAME_LENGTH}", "limit-name")
@@ -154,14 +168,32 @@ class ToAst(Transformer):
     # --- term sets -----------------------------------------------------------------------
     def uniform_termset(self, meta, children):
         name, partition, *body = self._typed(children, "TERMS")
+        if body and self._labels[0] is partition:
+            self._swallowed_termset(self._labels[1])
         return ast.TermSet(name, partition, tuple(body[0]) if body else (), self._span(meta))
+
+    def _swallowed_termset(self, labels: list[Token]) -> None:
+        """`uniform` takes every name after it, so a misspelt `terms NAME { ... }` on a
+        later line reads as two more labels and a body of extra terms: refuse that."""
+        if len(labels) < 3:
+            return
+        typo, _ = labels[-2:]
+        if typo.line > labels[-3].end_line and typo.line == labels[-1].line:
+            keyword = closest_keyword(str(typo), ("terms",))
+            if keyword is not None:
+                _fail(self._tok(typo), f"unknown keyword '{typo}': did you mean '{keyword}'?",
+                      "unknown-keyword", f"as written, '{typo}' is a label of the term set on "
+                      f"line {labels[0].line}")
 
     def listed_termset(self, meta, children):
         name, body = self._typed(children, "TERMS")
         return ast.TermSet(name, None, tuple(body), self._span(meta))
 
     def uniform(self, meta, children):
-        return ast.UniformPartition(tuple(self._typed(children, "UNIFORM")), self._span(meta))
+        labels = tuple(self._typed(children, "UNIFORM"))
+        partition = ast.UniformPartition(labels, self._span(meta))
+        self._labels = (partition, self._name_tokens[-len(labels):])
+        return partition
 
     def term_body(self, meta, children):
         return list(children)

@@ -40,6 +40,17 @@ SHAPES: dict[str, Shape] = {
 
 HEDGES = ("not", "very", "somewhat", "extremely", "seldom")
 
+# The reserved words of grammar.lark (a test keeps the two in step): never names.
+KEYWORDS = frozenset(
+    "ruleset include operators terms uniform input output in from uses default hold defuzzifier "
+    "fact event above counter counts rearm below gap repeat ticks rule reset when block if then "
+    "is not and or with any very somewhat extremely seldom".split()
+)
+# The keywords that begin a top-level item, in the grammar's order (then `rule`, which
+# belongs in a block but is often typed at the top level).
+ITEM_KEYWORDS = ("ruleset", "include", "operators", "terms", "input", "output", "fact", "event",
+                 "counter", "block", "rule")
+
 T_NORMS = (
     "min", "product", "bounded_difference", "drastic", "einstein", "hamacher", "nilpotent_min",
 )
