@@ -33,11 +33,12 @@ def parse(text: str, filename: str = "<string>"):
     return parse_checked(text, filename)
 
 
-def load(path):
-    """Read, parse (with includes) and check a .fz file; raises DslError."""
+def load(path, *, include_root=None):
+    """Read, parse (with includes) and check a .fz file; raises DslError. Includes must
+    lie inside the file's folder, or inside `include_root` when given."""
     from .dsl import load as _load
 
-    return _load(path)
+    return _load(path, include_root=include_root)
 
 
 def compile(ruleset, **options):  # noqa: A001 - the verb users expect

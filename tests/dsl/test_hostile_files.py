@@ -146,6 +146,15 @@ def test_include_root_widens_the_boundary_by_keyword(project):
     assert err.first.code == "include-outside" and "include root" in err.first.message
 
 
+def test_the_public_load_takes_the_include_root_too(project):
+    main_file = write_main(project, "../outside/secret.fz")
+    (project.parent / "outside" / "secret.fz").write_text(LEVELS, encoding="utf-8")
+    with pytest.raises(DslError) as info:
+        digfuzz.load(main_file)
+    assert info.value.first.code == "include-outside"
+    assert [t.name for t in digfuzz.load(main_file, include_root=project.parent).termsets] == ["lv"]
+
+
 # --- what is not a regular file ----------------------------------------------------------
 
 

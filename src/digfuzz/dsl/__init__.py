@@ -43,10 +43,12 @@ def parse_checked(text: str, filename: str = "<string>"):
     return ruleset
 
 
-def load(path):
+def load(path, *, include_root=None):
+    """A checked RuleSet from a .fz file (loader.load): includes inside the file's folder
+    or `include_root`."""
     from .loader import load as _load
 
-    return _load(path)
+    return _load(path, include_root=include_root)
 
 
 def format_ruleset(ruleset) -> str:

@@ -17,7 +17,7 @@ MAX_INCLUDE_DEPTH = 32  # a library including a library including ...
 MAX_INCLUDE_PATH = 4096  # characters of one include path (PATH_MAX on Linux)
 MAX_DEPTH = 64  # nesting of parentheses / not / and / or in one expression
 MAX_RULES = 10_000
-MAX_NAME_LENGTH = 128  # characters, after NFKC normalisation
+MAX_NAME_LENGTH = 128  # characters, of the NFC text
 
 # Tree nodes that are one level of expression nesting.
 _NESTING = frozenset({"paren", "negation", "and_expr", "or_expr"})
