@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -132,19 +132,75 @@ def _soil_overrides(name: str, j: dict) -> tuple[tuple[str, float], ...]:
     return tuple(out)
 
 
-def load_scenario(name: str, jitter_seed: int | None = None) -> Scenario:
-    path = SCENARIO_DIR / f"{name}.toml"
+class ScenarioFileError(ValueError):
+    """A scenario file that does not follow the schema: names the file, table and key."""
+
+
+def _names(cls) -> frozenset[str]:
+    return frozenset(f.name for f in fields(cls))
+
+
+# The keys each table of a scenario file may hold; anything else is an error, not ignored.
+SCHEMA: dict[str, frozenset[str]] = {
+    "scenario": frozenset({"label", "description", "kind", "machine", "soil"}),
+    "dig": _names(DigPlan),
+    "transport": _names(TransportPlan),
+    "rocks": frozenset({"name", "shape", "size", "density", "along", "top_depth", "breakout"}),
+    "obstacles": frozenset({"kind", "name", "angle", "radius", "size", "base_z"}),
+    "sonar": _names(SonarConfig) - {"mount_offsets"},
+    "jitter": JITTER_KEYS,
+}
+REQUIRED = {"scenario": frozenset({"label", "description", "kind"})}
+KINDS = ("dig", "transport")
+
+
+def _check_table(path: Path, table: str, raw: dict) -> None:
+    unknown = sorted(set(raw) - SCHEMA[table])
+    if unknown:
+        raise ScenarioFileError(f"{path.name}: [{table}] has unknown key(s) {unknown}; "
+                                f"known: {sorted(SCHEMA[table])}")
+    missing = sorted(REQUIRED.get(table, frozenset()) - set(raw))
+    if missing:
+        raise ScenarioFileError(f"{path.name}: [{table}] lacks {missing}")
+
+
+def check_schema(path: Path, raw: dict) -> None:
+    """Every table and key of a parsed scenario file is one the loader reads."""
+    unknown = sorted(set(raw) - set(SCHEMA))
+    if unknown:
+        hint = " (machine and soil go under [scenario])" if {"machine", "soil"} & set(unknown) else ""
+        raise ScenarioFileError(f"{path.name}: unknown top-level key(s) {unknown}{hint}; "
+                                f"known tables: {sorted(SCHEMA)}")
+    if "scenario" not in raw:
+        raise ScenarioFileError(f"{path.name}: no [scenario] table")
+    for table, value in raw.items():
+        for entry in value if isinstance(value, list) else [value]:
+            if not isinstance(entry, dict):
+                raise ScenarioFileError(f"{path.name}: {table} must be a table")
+            _check_table(path, table, entry)
+    kind = raw["scenario"]["kind"]
+    if kind not in KINDS or kind not in raw:
+        raise ScenarioFileError(f"{path.name}: [scenario] kind {kind!r} needs a [{kind}] table "
+                                f"(kinds: {', '.join(KINDS)})")
+
+
+def load_scenario(name: str, jitter_seed: int | None = None, *,
+                  directory: Path = SCENARIO_DIR) -> Scenario:
+    """The scenario `name` (a file `name.toml` in `directory`), its jitter drawn with
+    `jitter_seed` (None: the nominal values). Raises ScenarioFileError for a key the loader
+    would not read (so an edit never silently does nothing) and ValueError for a name with
+    no file."""
+    path = Path(directory) / f"{name}.toml"
     if not path.is_file():
-        raise ValueError(f"unknown scenario {name!r}; known: {list_scenarios()}")
+        known = sorted(p.stem for p in Path(directory).glob("*.toml"))
+        raise ValueError(f"unknown scenario {name!r}; known: {known}")
     raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    check_schema(path, raw)
     head = raw["scenario"]
     jitter = {k: tuple(v) for k, v in raw.get("jitter", {}).items()}
-    unknown = sorted(set(jitter) - JITTER_KEYS)
-    if unknown:
-        raise ValueError(f"{path.name}: unknown jitter keys {unknown}; known: {sorted(JITTER_KEYS)}")
     j = _sample_jitter(jitter, jitter_seed)
-    machine = get_machine(raw.get("machine", "lab"))
-    soil = raw.get("soil", "sandy_loam")
+    machine = get_machine(head.get("machine", "lab"))
+    soil = head.get("soil", "sandy_loam")
     dig = transport = None
     tip_force = math.nan
     rocks: list[RockSpec] = []
