@@ -36,7 +36,26 @@ def resolve_dtype(dtype) -> str:
 
 
 def cast_params(params: dict, dtype: str) -> dict:
-    return {k: jnp.asarray(np.asarray(v), DTYPES[dtype]) for k, v in params.items()}
+    # cast on the host (numpy rounds to float32 the same way), then a plain transfer of a
+    # fresh copy: an eager jnp cast, or jnp.asarray, is an XLA compile per parameter shape
+    # (7 for arm_digging, ~0.06 s each)
+    return {k: jax.device_put(np.array(v, dtype=np.dtype(DTYPES[dtype])))
+            for k, v in params.items()}
+
+
+def host_initial_state(static: dict, batch: int, params: dict, dtype) -> dict:
+    """kernel_core.initial_state in numpy (the same numbers: (lo + hi) / 2 in the kernel's
+    dtype); eager jnp there is an XLA compile per op and shape, ~0.7 s for a first state."""
+    n_c, n_o = len(static["counters"]), len(static["outputs"])
+    dtype = np.dtype(dtype)
+    lo, hi = (np.asarray(params[k]).astype(dtype, copy=False) for k in ("out_lo", "out_hi"))
+    mid = (lo + hi) / dtype.type(2)
+    return {
+        "counts": np.zeros((batch, n_c), np.int32),
+        "prev": np.zeros((batch, n_c), dtype),
+        "since": np.full((batch, n_c), kernel_core.SINCE_NONE, np.int32),
+        "hold": np.broadcast_to(mid.astype(dtype), (batch, n_o)).copy(),
+    }
 
 
 # --- input checks: plain Python on shapes before dispatch (no device transfer) -------------
@@ -109,7 +128,8 @@ class Kernel:
         if rows < 0:
             raise input_error("bad-batch", f"init_state(batch) takes a whole number of rows "
                                            f">= 0; got {batch!r}")
-        return kernel_core.initial_state(self.static, rows, self.params, DTYPES[self.dtype])
+        state = host_initial_state(self.static, rows, self.params, DTYPES[self.dtype])
+        return {k: jax.device_put(v) for k, v in state.items()}  # fresh arrays, no compile
 
     def _expected(self) -> str:
         names = ", ".join(self.input_names) or "no inputs"
@@ -291,6 +311,28 @@ class Kernel:
         self._check_state(state, shape[0], "step_array: ")
         return self._fast(self.params, state, x)[:2]
 
+    def tick(self, batch: int, rules: bool = True) -> Tick:
+        """The controller's single-call path for a fixed batch of `batch` rows: one jitted
+        call per tick on one packed parameter array and one packed state, returning one
+        packed readout (outputs, facts, events, counters, status and, with `rules`, the
+        rule strengths), so a tick is one dispatch and one device-to-host copy. Same bits
+        as `step` (tests/compiler/test_kernel_tick.py). Cached per (batch, rules)."""
+        try:
+            rows = operator.index(batch)
+        except TypeError:
+            rows = -1
+        if rows < 0:
+            raise input_error("bad-batch", f"tick(batch) takes a whole number of rows >= 0; "
+                                           f"got {batch!r}")
+        key = (rows, bool(rules))
+        if key not in self._ticks:
+            self._ticks[key] = Tick(self, rows, bool(rules))
+        return self._ticks[key]
+
+    @functools.cached_property
+    def _ticks(self) -> dict:
+        return {}
+
     def __call__(self, x):
         """Outputs of one tick from `init_state(N)`: `kernel(x)` = `step(init_state(N), x)[1]`.
 
@@ -326,6 +368,127 @@ class Kernel:
         ir.validate()
         step = self._step if static == self.static else jit_step(static, self.trace_sets)
         return Kernel(ir, self.dtype, self.trace_sets, cast_params(merged, self.dtype), static, step)
+
+
+class Tick:
+    """`Kernel.tick(batch, rules)`: one tick for a fixed batch as one jitted call.
+
+    `state = tick.init_state()`, then per tick `state, r = tick(state, x)` with x an
+    (batch, n_inputs) numpy array in the kernel's dtype (input_names order). `state` is one
+    packed device array (it never comes back to the host); `r` is one numpy (batch, width)
+    array in the kernel's dtype whose columns `tick.columns` names: "outputs", "facts",
+    "events" (1 or 0), "counters" and "status" (int32 bits, read them with `tick.ints`),
+    and "rules" when built with rules=True. The parameters are one flat array passed to
+    every call (not closed over: XLA would constant-fold them, and a folded a*b+c need not
+    round like the compiled one)."""
+
+    def __init__(self, kernel: Kernel, batch: int, rules: bool):
+        self.kernel, self.batch, self.rules = kernel, batch, rules
+        dtype = np.dtype(DTYPES[kernel.dtype])
+        self.dtype = dtype
+        keys = sorted(kernel.params)
+        shapes = {k: tuple(np.shape(kernel.params[k])) for k in keys}
+        sizes = {k: int(np.prod(shapes[k], dtype=np.int64)) for k in keys}
+        offsets = dict(zip(keys, np.cumsum([0] + [sizes[k] for k in keys]).tolist()))
+        flat = [np.asarray(kernel.params[k]).astype(dtype, copy=False).ravel() for k in keys]
+        self._params = jax.device_put(np.concatenate(flat) if flat else np.zeros(0, dtype))
+        static = kernel.static
+        n_o, n_c = len(static["outputs"]), len(static["counters"])
+        n_f, n_e = len(static["fact_rules"]), len(static["event_rules"])
+        widths = [("outputs", n_o), ("facts", n_f), ("events", n_e), ("counters", n_c),
+                  ("status", n_o)] + ([("rules", static["n_rules"])] if rules else [])
+        ends = np.cumsum([w for _, w in widths]).tolist()
+        self.columns = {name: slice(end - w, end) for (name, w), end in zip(widths, ends)}
+        self.width = ends[-1]
+        # packed state: counts, prev, since, hold (ints as their bits)
+        cuts = np.cumsum([n_c, n_c, n_c, n_o]).tolist()
+        self._state_cols = dict(zip(STATE_KEYS, (slice(e - w, e) for e, w in
+                                                  zip(cuts, (n_c, n_c, n_c, n_o)))))
+        self.state_width = cuts[-1]
+        self._shape = (batch, len(kernel.input_names))
+        core = chunked(kernel_core.make_step(static, kernel.trace_sets), CHUNK)
+        to_bits, from_bits = _int_codec(dtype)
+
+        def unflatten(flat):
+            return {k: flat[offsets[k]:offsets[k] + sizes[k]].reshape(shapes[k]) for k in keys}
+
+        def run(flat, packed, x):
+            state = {k: packed[:, sl] for k, sl in self._state_cols.items()}
+            state["counts"] = from_bits(state["counts"])
+            state["since"] = from_bits(state["since"])
+            state, outputs, trace = core(unflatten(flat), state, x)
+            packed = jnp.concatenate([to_bits(state["counts"]), state["prev"],
+                                      to_bits(state["since"]), state["hold"]], axis=1)
+            parts = [outputs, trace["facts"], trace["events"].astype(dtype),
+                     to_bits(trace["counters"]), to_bits(trace["status"])]
+            if rules:
+                parts.append(trace["rules"])
+            return packed, jnp.concatenate([p.astype(dtype) if p.dtype != dtype else p
+                                            for p in parts], axis=1)
+
+        self._run = jax.jit(run)
+        self._to_bits_host = _host_int_codec(dtype)
+
+    def init_state(self):
+        """The packed state of `Kernel.init_state(batch)`, on the device."""
+        state = host_initial_state(self.kernel.static, self.batch, self.kernel.params, self.dtype)
+        return jax.device_put(self.pack_state(state))
+
+    def pack_state(self, state: dict) -> np.ndarray:
+        """A `Kernel.init_state`-style dict as this tick's packed state (numpy)."""
+        enc = self._to_bits_host[0]
+        cols = [enc(np.asarray(state["counts"], np.int32)), np.asarray(state["prev"], self.dtype),
+                enc(np.asarray(state["since"], np.int32)), np.asarray(state["hold"], self.dtype)]
+        return np.concatenate(cols, axis=1).astype(self.dtype, copy=False)
+
+    def unpack_state(self, packed) -> dict:
+        """The packed state as the dict `Kernel.step` takes and returns (numpy arrays)."""
+        packed = np.asarray(packed)
+        out = {k: packed[:, sl] for k, sl in self._state_cols.items()}
+        dec = self._to_bits_host[1]
+        out["counts"], out["since"] = dec(out["counts"]), dec(out["since"])
+        return out
+
+    def _shape_error(self, shape) -> KernelInputError:
+        if len(shape) != 2 or shape[1] != self._shape[1]:
+            return self.kernel._shape_error(shape, f"tick({self.batch}): ", one_row=False)
+        return input_error("tick-batch", f"tick({self.batch}) takes exactly {self.batch} rows; "
+                                         f"got {shape[0]}", hint=f"use kernel.tick({shape[0]})")
+
+    def ints(self, readout: np.ndarray, name: str) -> np.ndarray:
+        """An int32 block of the readout ("counters" or "status")."""
+        return self._to_bits_host[1](readout[:, self.columns[name]])
+
+    def __call__(self, state, x):
+        """(packed state, readout) of one tick. x: a (batch, n_inputs) numpy array in
+        universe units, cast on the host to the kernel's dtype if it is not in it (as `step`
+        casts); any other shape raises KernelInputError."""
+        if x.shape != self._shape:
+            raise self._shape_error(x.shape)
+        if x.dtype != self.dtype:
+            x = x.astype(self.dtype)
+        state, readout = self._run(self._params, state, x)
+        return state, np.asarray(readout)
+
+    def warm(self) -> Tick:
+        """Compile now (one tick on zeros, result dropped) rather than on the first call."""
+        self(self.init_state(), np.zeros(self._shape, self.dtype))
+        return self
+
+
+def _int_codec(dtype: np.dtype):
+    """int32 <-> the kernel's float dtype, exactly: the bits for float32, the value for
+    float64 (every int32 is a float64)."""
+    if dtype.itemsize == 4:
+        return (lambda a: jax.lax.bitcast_convert_type(a.astype(jnp.int32), dtype),
+                lambda a: jax.lax.bitcast_convert_type(a, jnp.int32))
+    return (lambda a: a.astype(dtype), lambda a: a.astype(jnp.int32))
+
+
+def _host_int_codec(dtype: np.dtype):
+    if dtype.itemsize == 4:  # a view of the same itemsize needs no copy, strided or not
+        return (lambda a: np.asarray(a, np.int32).view(dtype), lambda a: a.view(np.int32))
+    return (lambda a: np.asarray(a, dtype), lambda a: np.asarray(a).astype(np.int32))
 
 
 CHUNK = 2048  # rows per slice of a large batch: keeps each slice's temporaries in cache
