@@ -39,12 +39,11 @@ class Obs:
 def stack(observations) -> Obs:
     """Stack simulator observations (anything with the documented attributes)."""
     observations = list(observations)
-    cols = {}
-    for f in fields(Obs):
-        values = [np.asarray(getattr(o, f.name), dtype=bool if f.name == "sonar_valid" else float)
-                  for o in observations]
-        cols[f.name] = np.stack(values)
-    return Obs(**cols)
+    return Obs(**{name: np.array([getattr(o, name) for o in observations], dtype=dtype)
+                  for name, dtype in _OBS_DTYPES})
+
+
+_OBS_DTYPES = tuple((f.name, bool if f.name == "sonar_valid" else float) for f in fields(Obs))
 
 
 @dataclass(frozen=True)

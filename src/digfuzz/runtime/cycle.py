@@ -46,19 +46,30 @@ def advance(phases: np.ndarray, events: dict[str, np.ndarray]) -> np.ndarray:
     """Batched: ``events`` maps event name -> (N,) bool. A fault wins over any other event;
     otherwise at most one table entry matches a phase, so the order does not matter."""
     phases = np.asarray(phases, dtype=int)
-    out = phases.copy()
+    out = phases
     for (src, event), dst in TRANSITIONS.items():
-        if event == FAULT:
+        if event == FAULT or event not in events:
             continue
-        fired = np.asarray(events.get(event, False), dtype=bool)
+        fired = np.asarray(events[event], dtype=bool)
         out = np.where((phases == src) & fired, dst, out)
-    fault = np.asarray(events.get(FAULT, False), dtype=bool)
-    stoppable = ~np.isin(phases, TERMINAL)
+    if FAULT not in events:
+        return out.copy() if out is phases else out
+    fault = np.asarray(events[FAULT], dtype=bool)
+    stoppable = ~among(phases, TERMINAL)
     return np.where(fault & stoppable, STOPPED, out)
 
 
+def among(phases, values) -> np.ndarray:
+    """``np.isin(phases, values)`` for a few phase numbers (without isin's set machinery)."""
+    phases = np.asarray(phases)
+    out = phases == values[0]
+    for v in values[1:]:
+        out = out | (phases == v)
+    return out
+
+
 def in_transport(phases: np.ndarray) -> np.ndarray:
-    return np.isin(np.asarray(phases), TRANSPORT_PHASES)
+    return among(phases, TRANSPORT_PHASES)
 
 
 def names(phases) -> list[str]:

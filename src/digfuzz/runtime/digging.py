@@ -18,14 +18,15 @@ knows about rocks: lifting over, digging deeper and giving up are the rules' doi
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import functools
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from . import arm
 from .controller import Commands, Obs
-from .kernel_io import IoSpec, effect_of, kernel_inputs
+from .kernel_io import IoSpec, KernelIo
 
 # digging modes, per row
 DIGGING, RETURNING, FINISHED, RETURNED = 0, 1, 2, 3
@@ -54,16 +55,45 @@ class DigPlan:
                          [r0 - self.entry - self.length, bottom]])
 
 
+@dataclass(frozen=True, eq=False)
+class PathGeometry:
+    """A polyline's segments, their lengths and unit tangents, and its arc-length table:
+    computed once per plan (the tick only looks them up)."""
+
+    points: np.ndarray  # (P, 2)
+    seg: np.ndarray  # (P-1, 2)
+    seg_len: np.ndarray  # (P-1,)
+    tangent: np.ndarray  # (P-1, 2) seg / seg_len
+    cum: np.ndarray  # (P,) arc length at each point
+    total: float  # path length
+    # per segment: start arc length, length, start point, seg, tangent (one gather per call)
+    table: np.ndarray  # (P-1, 8)
+
+    @classmethod
+    def of(cls, points: np.ndarray) -> PathGeometry:
+        points = np.asarray(points, float)
+        seg = np.diff(points, axis=0)
+        seg_len = np.linalg.norm(seg, axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+        tangent = seg / seg_len[:, None]
+        table = np.column_stack([cum[:-1], seg_len, points[:-1], seg, tangent])
+        return cls(points, seg, seg_len, tangent, cum,
+                   float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1))), table)
+
+    def at(self, s: np.ndarray):
+        """(N, 2) points and (N, 2) unit tangents at arc lengths s (s clipped onto the path;
+        min/max where np.clip would give +0 for a -0 at the start: the same point)."""
+        s = np.minimum(np.maximum(s, 0.0), self.cum[-1])
+        # 0 <= s <= cum[-1] (or NaN, sorted last): the segment index is in [0, P-1]
+        k = np.minimum(self.cum.searchsorted(s, "right") - 1, len(self.table) - 1)
+        row = self.table.take(k, axis=0)
+        frac = (s - row[:, 0]) / row[:, 1]
+        return row[:, 2:4] + frac[:, None] * row[:, 4:6], row[:, 6:8]
+
+
 def path_point(points: np.ndarray, s: np.ndarray):
     """(N, 2) points and (N, 2) unit tangents at arc lengths s along a polyline."""
-    seg = np.diff(points, axis=0)
-    seg_len = np.linalg.norm(seg, axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
-    s = np.clip(s, 0.0, cum[-1])
-    k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
-    frac = (s - cum[k]) / seg_len[k]
-    tangent = seg[k] / seg_len[k][:, None]
-    return points[k] + frac[:, None] * seg[k], tangent
+    return PathGeometry.of(points).at(s)
 
 
 def distance_to_path(points: np.ndarray, xy: np.ndarray) -> np.ndarray:
@@ -111,6 +141,23 @@ class DiggingConfig:
     # m, the way back waits while the tip lags its target by more than this: run ahead, it lifted
     # a bucket whose lip was still under the stone before backing it out, and jammed it there
     return_lead: float = 0.05
+    # the rule strengths in the trace (the loop records them; off, the kernel's readout is
+    # shorter and the trace's "rules" is None)
+    trace_rules: bool = True
+    # a compiled Kernel is called through its single-call path (Kernel.tick: one packed call
+    # per tick); False, or a kernel without one, goes through kernel.step with a dict
+    fast_kernel: bool = True
+
+    @functools.cached_property
+    def path(self) -> PathGeometry:
+        """The plan's polyline, computed once (the plan is frozen)."""
+        return PathGeometry.of(self.plan.waypoints())
+
+    @functools.cached_property
+    def kio(self) -> KernelIo:
+        """The scalings and effects as arrays, and how the kernel is called."""
+        return KernelIo.build(self.kernel, self.io, self.gains, fast=self.fast_kernel,
+                              rules=self.trace_rules, event=RETURN_EVENT)
 
 
 @dataclass(frozen=True)
@@ -138,134 +185,120 @@ def init_dig(cfg: DiggingConfig, obs: Obs) -> DigState:
         joints=np.array(obs.theta[:, 1:], float),
         p_prev=np.repeat(np.asarray(obs.p_head, float)[:, None, :],
                          cfg.dp_window * (2 if cfg.dp_mean else 1), axis=1),
-        kernel=cfg.kernel.init_state(n), tries=np.zeros(n, int), return_tries=np.full(n, -1),
+        kernel=cfg.kio.init_state(n), tries=np.zeros(n, int), return_tries=np.full(n, -1),
     )
-
-
-def _effects(cfg: DiggingConfig, outputs) -> dict[str, np.ndarray]:
-    out = {}
-    for name, value in outputs.items():
-        eff = effect_of(name)
-        spec = cfg.io.output(name)
-        if eff is None or spec is None:
-            continue
-        out[eff] = spec.to_physical(np.asarray(value, float), cfg.gains.get(eff, 1.0))
-    return out
-
-
-def _names(kernel, attr: str) -> list[str]:
-    """Event/counter/fact names: on the kernel itself or on its IR."""
-    names = getattr(kernel, attr, None)
-    if names is None:
-        names = getattr(getattr(kernel, "ir", None), attr, ())
-    return list(names)
-
-
-def _counter(trace, kernel, name="tries") -> np.ndarray | None:
-    counters = trace.get("counters")
-    if counters is None:
-        return None
-    if isinstance(counters, dict):
-        return np.asarray(counters[name]) if name in counters else None
-    names = _names(kernel, "counter_names")
-    return np.asarray(counters)[:, names.index(name)] if name in names else None
-
-
-def _event(trace, kernel, name) -> np.ndarray | None:
-    events = trace.get("events")
-    names = _names(kernel, "event_names")
-    if events is None or name not in names:
-        return None
-    return np.asarray(events)[:, names.index(name)].astype(bool)
 
 
 def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     """One tick for the batch: returns (state, Commands, trace)."""
     dt = cfg.dt
+    n = obs.batch
     p = np.asarray(obs.p_head, float)
     # Δp over dp_window control ticks (50 ms): a per-tick difference of a noisy 100 Hz signal
     # crosses the "L" threshold several times during one rise, which counted as many tries;
     # with dp_mean, between the means of the last two windows (one rise still reads as one)
     p_hist = np.concatenate([state.p_prev[:, 1:], p[:, None, :]], axis=1)
     if cfg.dp_mean:
-        w = cfg.dp_window
-        dp = p_hist[:, w:].mean(axis=1) - p_hist[:, :w].mean(axis=1)
+        w = cfg.dp_window  # a mean is a sum over the axis, then / w (np.mean, without its wrapper)
+        dp = np.add.reduce(p_hist[:, w:], axis=1) / w - np.add.reduce(p_hist[:, :w], axis=1) / w
     else:
         dp = p - state.p_prev[:, 0]
-    x = kernel_inputs(cfg.io, obs, dp)
-    kstate, outputs, ktrace = cfg.kernel.step(state.kernel, x)
-    eff = _effects(cfg, outputs)
+    kstate, eff, tries, give_up, (rules, facts, events, outputs) = cfg.kio.run(
+        state.kernel, obs, dp)
     digging = state.mode == DIGGING
+    # np.count_nonzero: the cheapest "how many" of a small bool array
+    all_dig = np.count_nonzero(digging) == n
 
-    # rule effects, only while digging
-    zero = np.zeros(obs.batch)
-    dz = state.dz + np.where(digging, eff.get("dz", zero) + eff.get("dvz", zero) * dt, 0.0)
-    dz = np.clip(dz - dz * dt / cfg.relax_tau, *cfg.dz_range)
-    dx = state.dx + np.where(digging, eff.get("dx", zero), 0.0)
-    dx = np.clip(dx - dx * dt / cfg.relax_tau, *cfg.dx_range)
-    dv = eff.get("dvx", eff.get("dv", zero))
-    speed = np.clip(state.speed + np.where(digging, dv, 0.0), *cfg.speed_range)
+    # rule effects, only while digging (eff columns: EFFECTS, 0 where no output drives one);
+    # min/max bound like np.clip (the bounds are not 0), without its wrapper
+    dz = state.dz + _while(digging, all_dig, eff[:, 1] + eff[:, 3] * dt)
+    lo, hi = cfg.dz_range
+    dz = np.minimum(np.maximum(dz - dz * dt / cfg.relax_tau, lo), hi)
+    dx = state.dx + _while(digging, all_dig, eff[:, 0])
+    lo, hi = cfg.dx_range
+    dx = np.minimum(np.maximum(dx - dx * dt / cfg.relax_tau, lo), hi)
+    lo, hi = cfg.speed_range
+    speed = np.minimum(np.maximum(state.speed + _while(digging, all_dig, eff[:, 4]), lo), hi)
 
-    points = cfg.plan.waypoints()
-    total = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+    path = cfg.path
     # the plan waits while the tip lags *along* the path (held back by a stall), behind the
     # target or too far behind the plan point; a vertical lag (resting on something) must not
     # stop it, or the dig could never go on
-    base_now, tangent_now = path_point(points, state.s)
-    lag = np.sum((state.target - obs.tip_rz) * tangent_now, axis=1)
-    ahead = np.sum((base_now - obs.tip_rz) * tangent_now, axis=1)
+    base_now, tangent_now = path.at(state.s)
+    lag = np.add.reduce((state.target - obs.tip_rz) * tangent_now, axis=1)
+    ahead = np.add.reduce((base_now - obs.tip_rz) * tangent_now, axis=1)
     moving = (lag < cfg.lead_max) & (ahead < cfg.lead_max + cfg.run_ahead_max)
     s = state.s + np.where(digging & moving, speed * dt, 0.0)
-    base, tangent = path_point(points, s)
-    dig_target = base + tangent * dx[:, None] + np.stack([zero, dz], axis=1)
+    base, tangent = path.at(s)
+    dig_target = base + tangent * dx[:, None]
+    dig_target[:, 1] += dz  # (r + 0.0 before: the same number, r is never -0)
 
-    mode = state.mode.copy()
-    tries = _counter(ktrace, cfg.kernel)
-    tries = state.tries if tries is None else np.asarray(tries, int)
-    give_up = _event(ktrace, cfg.kernel, RETURN_EVENT)
-    give_up = np.zeros(obs.batch, bool) if give_up is None else give_up
+    tries = state.tries if tries is None else tries
+    if give_up is None:
+        give_up = np.zeros(n, bool)
     start_return = digging & give_up
     # the give-up rule read the counter as of the previous tick (docs/semantics.md §6)
     return_tries = np.where(start_return, state.tries, state.return_tries)
-    done = digging & ~give_up & ((s >= total) | (obs.fill >= cfg.fill_full))
-    mode = np.where(start_return, RETURNING, np.where(done, FINISHED, mode))
-
-    # returning: back out along the drag at the current depth (straight up could be under
-    # the stone), then up to the dig start, at return_speed
-    start = points[0]
-    # the way back starts from the tip, not from a dig target the stalled tip never reached
-    # (from there the wait below could hold it for good)
-    origin = np.where(start_return[:, None], obs.tip_rz, state.target)
-    back_out = np.abs(start[0] - origin[:, 0]) > 1e-3
-    via = np.where(back_out[:, None], np.column_stack([np.full(obs.batch, start[0]),
-                                                       origin[:, 1]]), start)
-    to_via = via - origin
-    dist = np.linalg.norm(to_via, axis=1)
-    keeping_up = np.linalg.norm(origin - obs.tip_rz, axis=1) < cfg.return_lead
-    reach = np.where(keeping_up, np.minimum(dist, cfg.return_speed * dt), 0.0)
-    step = reach[:, None] * to_via / np.maximum(dist, 1e-9)[:, None]
-    ret_target = origin + step
+    done = digging & ~give_up & ((s >= path.total) | (obs.fill >= cfg.fill_full))
+    mode = np.where(start_return, RETURNING, np.where(done, FINISHED, state.mode))
     returning = mode == RETURNING
-    arrived = returning & (np.linalg.norm(obs.tip_rz - start, axis=1) < cfg.return_tol)
-    mode = np.where(arrived, RETURNED, mode)
 
     dig_on = digging & ~start_return  # a row that starts back this tick already heads back
-    target = np.where(dig_on[:, None], dig_target, np.where(returning[:, None], ret_target, state.target))
-    rzp = np.column_stack([target, np.full(obs.batch, cfg.plan.pitch)])
+    if np.count_nonzero(returning):
+        ret_target, arrived = _way_back(cfg, state, obs, start_return, returning)
+        mode = np.where(arrived, RETURNED, mode)
+        target = np.where(dig_on[:, None], dig_target,
+                          np.where(returning[:, None], ret_target, state.target))
+    else:
+        target = np.where(dig_on[:, None], dig_target, state.target)
+    rzp = np.empty((n, 3))
+    rzp[:, :2] = target
+    rzp[:, 2] = cfg.plan.pitch
     joints, reachable = arm.joint_targets(rzp, state.joints, cfg.arm)
     rate = (joints - state.joints) / dt
     omega = arm.track(obs.theta[:, 1:], joints, rate, cfg.arm)
     held = (mode == FINISHED) | (mode == RETURNED)
-    omega = np.where(held[:, None], 0.0, omega)
-    cmds = Commands(omega, np.full(obs.batch, np.nan), np.zeros(obs.batch))
+    if np.count_nonzero(held):
+        omega = np.where(held[:, None], 0.0, omega)
+    cmds = Commands(omega, np.full(n, np.nan), np.zeros(n))
 
-    new = replace(state, mode=mode, s=s, dz=dz, dx=dx, speed=speed, target=target, joints=joints,
-                  p_prev=p_hist, kernel=kstate, tries=tries, return_tries=return_tries)
+    new = DigState(mode=mode, s=s, dz=dz, dx=dx, speed=speed, target=target, joints=joints,
+                   p_prev=p_hist, kernel=kstate, tries=tries, return_tries=return_tries)
     trace = {"mode": mode, "s": s, "dz": dz, "target": target, "reachable": reachable,
-             "return_tries": return_tries,
-             "tries": tries, "rules": ktrace.get("rules"), "facts": ktrace.get("facts"),
-             "events": ktrace.get("events"), "outputs": outputs}
+             "return_tries": return_tries, "tries": tries, "rules": rules, "facts": facts,
+             "events": events, "outputs": outputs}
     return new, cmds, trace
+
+
+def _while(mask, everyone: bool, v):
+    """np.where(mask, v, 0.0); v itself when every row is in (the same numbers)."""
+    return v if everyone else np.where(mask, v, 0.0)
+
+
+def _way_back(cfg: DiggingConfig, state: DigState, obs: Obs, start_return, returning):
+    """(target, arrived) of the returning rows: back out along the drag at the current
+    depth (straight up could be under the stone), then up to the dig start, at
+    return_speed. Computed for every row (the others' values are not used)."""
+    dt = cfg.dt
+    start = cfg.path.points[0]
+    # the way back starts from the tip, not from a dig target the stalled tip never reached
+    # (from there the wait below could hold it for good)
+    origin = np.where(start_return[:, None], obs.tip_rz, state.target)
+    back_out = np.abs(start[0] - origin[:, 0]) > 1e-3
+    to_via = np.empty_like(origin)  # to (start r, own z) when backing out, else to the start
+    to_via[:, 0] = start[0] - origin[:, 0]
+    to_via[:, 1] = np.where(back_out, origin[:, 1], start[1]) - origin[:, 1]
+    dist = _norm(to_via)
+    keeping_up = _norm(origin - obs.tip_rz) < cfg.return_lead
+    reach = np.where(keeping_up, np.minimum(dist, cfg.return_speed * dt), 0.0)
+    step = reach[:, None] * to_via / np.maximum(dist, 1e-9)[:, None]
+    arrived = returning & (_norm(obs.tip_rz - start) < cfg.return_tol)
+    return origin + step, arrived
+
+
+def _norm(v: np.ndarray) -> np.ndarray:
+    """np.linalg.norm(v, axis=1) for real (N, k) v: the same sum of squares and root."""
+    return np.sqrt(np.add.reduce(v * v, axis=1))
 
 
 @dataclass(frozen=True)

@@ -65,13 +65,37 @@ class Episode:
 
 def _channels(cmds: Commands) -> tuple[np.ndarray, np.ndarray]:
     use_torque = np.isfinite(cmds.swing_torque)
-    ch = np.column_stack([cmds.joint_velocity, np.where(use_torque, cmds.swing_torque, 0.0),
-                          np.where(use_torque, 0.0, np.nan_to_num(cmds.swing_velocity))])
+    velocity = cmds.swing_velocity
+    if not np.isfinite(velocity).all():
+        velocity = np.nan_to_num(velocity)
+    ch = np.empty((len(use_torque), N_CHANNELS))
+    ch[:, :3] = cmds.joint_velocity
+    ch[:, 3] = np.where(use_torque, cmds.swing_torque, 0.0)
+    ch[:, 4] = np.where(use_torque, 0.0, velocity)
     return ch, use_torque
 
 
 def _sensors(obs: Obs) -> np.ndarray:
     return np.column_stack([obs.p_head, obs.p_rod, obs.theta, obs.theta_dot, obs.tip_rz, obs.fill])
+
+
+def control_tick(controller: Controller, state, sstate: sf.SafetyState, obs: Obs, now: float,
+                 scfg: sf.SafetyConfig):
+    """The controller and the safety layer for one tick: (controller state, safety state,
+    the safe Commands, the controller's trace, safety bits, fault records)."""
+    state, cmds, trace = controller.step(state, obs)
+    phase = trace.get("phase")
+    in_transport = (cycle.in_transport(phase) if phase is not None
+                    else np.zeros(obs.batch, bool))
+    ch, use_torque = _channels(cmds)
+    sstate, safe, bits, faults = sf.safety_step(
+        sstate, ch, sensors=_sensors(obs), stamp=obs.t, sonar=_sonar_reading(obs),
+        in_transport=in_transport, now=now, cfg=scfg)
+    held = sstate.stopped | ((bits & sf.HOLD_BITS) != 0)
+    torque = use_torque & ~held
+    out = Commands(safe[:, :3], np.where(torque, safe[:, 3], np.nan),
+                   np.where(torque, np.nan, safe[:, 4]))
+    return state, sstate, out, trace, bits, faults
 
 
 def _sonar_reading(obs: Obs) -> np.ndarray:
@@ -101,22 +125,16 @@ def run_episode(envs, controller: Controller, command_cls: Callable[..., Any], *
     t0 = obs.t.copy()
     for k in range(int(round(cfg.max_time / cfg.dt))):
         now = t0 + k * cfg.dt
-        state, cmds, trace = controller.step(state, obs)
+        state, sstate, out, trace, bits, faults = control_tick(
+            controller, state, sstate, obs, float(np.max(now)), scfg)
         phase = trace.get("phase", np.zeros(len(envs), int))
-        ch, use_torque = _channels(cmds)
-        sstate, safe, bits, faults = sf.safety_step(
-            sstate, ch, sensors=_sensors(obs), stamp=obs.t, sonar=_sonar_reading(obs),
-            in_transport=cycle.in_transport(phase), now=float(np.max(now)), cfg=scfg)
         episode.faults.extend(faults)
-        held = sstate.stopped | ((bits & sf.HOLD_BITS) != 0)
-        out = Commands(safe[:, :3], np.where(use_torque & ~held, safe[:, 3], np.nan),
-                       np.where(use_torque & ~held, np.nan, safe[:, 4]))
         episode.ticks.append(_record(now, obs, out, trace, bits, sstate.stopped))
         raw = [env.step(command_cls(**out.row(i))) for i, env in enumerate(envs)]
         obs = stack(hook(i, o) for i, o in enumerate(raw))
         if record_truth:
             episode.truth.append([env.info() for env in envs])
-        if np.all(np.isin(phase, cycle.TERMINAL) | sstate.stopped):
+        if np.all(cycle.among(phase, cycle.TERMINAL) | sstate.stopped):
             break
     return episode
 

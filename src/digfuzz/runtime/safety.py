@@ -14,7 +14,8 @@ velocity channel goes to zero (``zero_hold``). An all-stop is a hold that never 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+import functools
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -48,9 +49,19 @@ class SafetyConfig:
     sonar_invalid_ticks: int = 5
 
     def arrays(self):
+        """(lo, hi, max_step, zero_hold) as arrays, built once (the config is frozen; the
+        arrays are read-only)."""
+        return self._arrays
+
+    @functools.cached_property
+    def _arrays(self):
         n = len(self.lo)
         zero = np.array(self.zero_hold or (False,) * n, dtype=bool)
-        return np.array(self.lo, float), np.array(self.hi, float), np.array(self.max_step, float), zero
+        out = (np.array(self.lo, float), np.array(self.hi, float),
+               np.array(self.max_step, float), zero)
+        for a in out:
+            a.setflags(write=False)
+        return out
 
 
 @dataclass(frozen=True)
@@ -71,8 +82,8 @@ def init_safety(initial_command) -> SafetyState:
 def sensor_faults(sensors, stamp, now, cfg: SafetyConfig):
     """(N,) bits: any non-finite sensor in the row; its sample time older than max_age."""
     sensors = np.asarray(sensors, dtype=float)
-    bits = np.where(np.any(~np.isfinite(sensors.reshape(len(sensors), -1)), axis=1),
-                    SENSOR_NONFINITE, 0)
+    bits = np.where(np.logical_and.reduce(np.isfinite(sensors.reshape(len(sensors), -1)), axis=1),
+                    0, SENSOR_NONFINITE)
     stamp = np.asarray(stamp, dtype=float)
     stale = ~np.isfinite(stamp) | (now - stamp > cfg.max_age)
     return bits | np.where(stale, SENSOR_STALE, 0)
@@ -93,14 +104,16 @@ def sonar_faults(sonar, in_transport, sonar_bad, cfg: SafetyConfig):
 def limit_command(command, last, cfg: SafetyConfig):
     """Hold non-finite channels, then rate-limit and saturate. Returns (cmd, bits)."""
     lo, hi, step, zero = cfg.arrays()
-    hold_value = np.where(zero, 0.0, last)
     finite = np.isfinite(command)
-    cmd = np.where(finite, command, hold_value)
-    bits = np.where(np.all(finite, axis=1), 0, COMMAND_NONFINITE)
+    if np.count_nonzero(finite) == finite.size:
+        cmd, bits = command, np.zeros(len(command), int)
+    else:
+        cmd = np.where(finite, command, np.where(zero, 0.0, last))
+        bits = np.where(np.logical_and.reduce(finite, axis=1), 0, COMMAND_NONFINITE)
     limited = np.clip(cmd, last - step, last + step)
-    bits |= np.where(np.any(limited != cmd, axis=1), RATE_LIMITED, 0)
+    bits |= np.where(np.logical_or.reduce(limited != cmd, axis=1), RATE_LIMITED, 0)
     clipped = np.clip(limited, lo, hi)
-    bits |= np.where(np.any(clipped != limited, axis=1), SATURATED, 0)
+    bits |= np.where(np.logical_or.reduce(clipped != limited, axis=1), SATURATED, 0)
     return clipped, bits
 
 
@@ -118,14 +131,15 @@ def safety_step(state: SafetyState, command, *, sensors, stamp, sonar, in_transp
     stopped = state.stopped | ((bits & STOP_BITS) != 0)
     cmd, c_bits = limit_command(command, state.last, cfg)
     bits |= c_bits
-    _, _, _, zero = cfg.arrays()
+    zero = cfg.arrays()[3]
     hold = stopped | ((bits & HOLD_BITS) != 0)
-    held = np.where(zero, 0.0, state.last)
-    safe = np.where(hold[:, None], held, cmd)
+    if np.count_nonzero(hold):
+        safe = np.where(hold[:, None], np.where(zero, 0.0, state.last), cmd)
+    else:
+        safe = cmd
     safe = np.where(np.isfinite(safe), safe, 0.0)  # belt and braces: never a NaN out
     records = fault_records(bits, state.active, now, stopped & ~state.stopped)
-    new = replace(state, last=safe, stopped=stopped, sonar_bad=sonar_bad,
-                  active=bits & LOGGED_BITS)
+    new = SafetyState(last=safe, stopped=stopped, sonar_bad=sonar_bad, active=bits & LOGGED_BITS)
     return new, safe, bits, records
 
 
@@ -133,6 +147,8 @@ def fault_records(bits, previous, now, newly_stopped):
     """One record per fault onset (a bit set now that was clear last tick), plus the stop."""
     out = []
     onset = (bits & LOGGED_BITS) & ~previous
+    if not (np.count_nonzero(onset) or np.count_nonzero(newly_stopped)):
+        return out
     for row in np.flatnonzero(onset):
         for bit, name in FAULT_NAMES.items():
             if onset[row] & bit:

@@ -8,7 +8,7 @@ A dig-only scenario ends after the lift (``finish``); a transport-only one start
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -169,8 +169,10 @@ def cycle_step(cfg: CycleConfig, state: CycleState, obs: Obs):
     cmd_joint = np.zeros((n, 3))
     tau = np.full(n, np.nan)
     swing_vel = np.zeros(n)
-    tip = state.tip.copy()
+    tip = state.tip
     dig_state, events = state.dig, {}
+    # what no row needs is skipped (the rows' values would all be thrown away);
+    # np.count_nonzero is the cheapest "any" of a small bool array
 
     if cfg.dig is not None:
         dig_state, dig_cmd, dig_trace = dig_step(cfg.dig, state.dig, obs)
@@ -178,20 +180,25 @@ def cycle_step(cfg: CycleConfig, state: CycleState, obs: Obs):
         in_dig = phase == cycle.DIG
         cmd_joint = np.where(in_dig[:, None], dig_cmd.joint_velocity, cmd_joint)
         # the dig ends when the path is done, the bucket is full, or the bucket is back
-        ended = in_dig & np.isin(dig_state.mode, (FINISHED, RETURNED))
+        ended = in_dig & ((dig_state.mode == FINISHED) | (dig_state.mode == RETURNED))
         events[cycle.DIG_DONE] = ended
-        here = np.array([kin.fk(t, cfg.arm.machine) for t in obs.theta])
-        tip = np.where(in_dig[:, None], here, tip)
+        if np.count_nonzero(in_dig):
+            here = np.array([kin.fk(t, cfg.arm.machine) for t in obs.theta.tolist()])
+            tip = np.where(in_dig[:, None], here, tip)
 
     lifting = phase == cycle.LIFT
-    lift_tip, lifted = _lift(cfg, tip, obs)
-    tip = np.where(lifting[:, None], lift_tip, tip)
-    events[cycle.LIFTED] = lifting & lifted & (cfg.transport is not None)
-    events[cycle.FINISH] = lifting & lifted & (cfg.transport is None)
+    if np.count_nonzero(lifting):
+        lift_tip, lifted = _lift(cfg, tip, obs)
+        tip = np.where(lifting[:, None], lift_tip, tip)
+        lifted = lifting & lifted
+    else:
+        lifted = lifting
+    events[cycle.LIFTED] = lifted & (cfg.transport is not None)
+    events[cycle.FINISH] = lifted & (cfg.transport is None)
 
     swing_state = state.swing
     if cfg.transport is not None:
-        moving = np.isin(phase, cycle.TRANSPORT_PHASES)
+        moving = cycle.in_transport(phase)
         back = phase == cycle.SWING_BACK
         st, tau_s, swing_tip, sw_trace = _swing(cfg, state, obs, tip, back)
         swing_state = _select(moving, st, state.swing)
@@ -209,23 +216,30 @@ def cycle_step(cfg: CycleConfig, state: CycleState, obs: Obs):
 
     # boom/arm/bucket follow the commanded tip outside the dig
     outside = phase != cycle.DIG
-    joints, _ = arm.joint_targets(tip, state.joints, cfg.arm)
-    rate = (joints - state.joints) / dt
-    omega = arm.track(obs.theta[:, 1:], joints, rate, cfg.arm)
-    cmd_joint = np.where(outside[:, None], omega, cmd_joint)
-    terminal = np.isin(phase, cycle.TERMINAL)
-    cmd_joint = np.where(terminal[:, None], 0.0, cmd_joint)
-    tau = np.where(terminal, np.nan, tau)
-    swing_vel = np.where(terminal, 0.0, swing_vel)
+    if np.count_nonzero(outside):
+        joints, _ = arm.joint_targets(tip, state.joints, cfg.arm)
+        rate = (joints - state.joints) / dt
+        omega = arm.track(obs.theta[:, 1:], joints, rate, cfg.arm)
+        cmd_joint = np.where(outside[:, None], omega, cmd_joint)
+        joints = np.where(outside[:, None], joints, obs.theta[:, 1:])
+    else:
+        joints = np.array(obs.theta[:, 1:], float)
+    terminal = (phase == cycle.DONE) | (phase == cycle.STOPPED)
+    if np.count_nonzero(terminal):
+        cmd_joint = np.where(terminal[:, None], 0.0, cmd_joint)
+        tau = np.where(terminal, np.nan, tau)
+        swing_vel = np.where(terminal, 0.0, swing_vel)
 
     new_phase = cycle.advance(phase, events)
-    swing_state = _restart_swing(cfg, new_phase, phase, swing_state, obs, tip)
-    starting = (new_phase != phase) & np.isin(new_phase, cycle.TRANSPORT_PHASES)
-    z0 = np.where(starting, bucket_bottom(obs.theta, cfg.arm.machine), state.swing_z0)
-    timer = np.where(new_phase == phase, state.timer + dt, 0.0)
-    new = replace(state, phase=new_phase, dig=dig_state, swing=swing_state, tip=tip,
-                  joints=np.where(outside[:, None], joints, obs.theta[:, 1:]), timer=timer,
-                  swing_z0=z0)
+    changed = new_phase != phase
+    if swing_state is not None and np.count_nonzero(changed):
+        swing_state = _restart_swing(cfg, new_phase, phase, swing_state, obs, tip)
+    starting = changed & cycle.in_transport(new_phase)
+    z0 = np.where(starting, bucket_bottom(obs.theta, cfg.arm.machine), state.swing_z0) \
+        if np.count_nonzero(starting) else state.swing_z0
+    timer = np.where(changed, 0.0, state.timer + dt)
+    new = CycleState(phase=new_phase, dig=dig_state, swing=swing_state, tip=tip, joints=joints,
+                     timer=timer, swing_dir=state.swing_dir, swing_z0=z0)
     trace.update(phase=new_phase, events={k: np.asarray(v) for k, v in events.items()})
     return new, Commands(cmd_joint, tau, swing_vel), trace
 
@@ -242,7 +256,7 @@ def _restart_swing(cfg, new_phase, phase, swing_state, obs, tip):
     """A fresh transport state when a swing (out or back) begins."""
     if swing_state is None:
         return None
-    starting = (new_phase != phase) & np.isin(new_phase, cycle.TRANSPORT_PHASES)
+    starting = (new_phase != phase) & cycle.in_transport(new_phase)
     if not np.any(starting):
         return swing_state
     fresh = tr.init_transport(obs.theta[:, 0], tip[:, 1], obs.batch)
