@@ -233,17 +233,14 @@ def _pool_init(*args) -> None:
 
 
 def warm_kernel(ruleset: str):
-    """Compile the ruleset (cached per process by run_cmds.compiled) and run one kernel
-    step on a one-row batch, the shape the digging controller steps, so the jit compile
-    (or its read from the disk cache) happens here rather than in the first episode."""
-    import numpy as np
-
+    """Compile the ruleset (cached per process by run_cmds.compiled) and its one-row tick,
+    the path the digging controller steps (with the rule trace the loop records), so the
+    jit compile (or its read from the disk cache) happens here rather than in the first
+    episode."""
     from ..cli.run_cmds import compiled
 
     _, kernel, _, _ = compiled(ruleset)
-    state, _, _ = kernel.step(kernel.init_state(1), {n: np.zeros(1) for n in kernel.input_names})
-    for leaf in state.values():
-        getattr(leaf, "block_until_ready", lambda: None)()
+    kernel.tick(1, rules=True).warm()
     return kernel
 
 
