@@ -225,7 +225,10 @@ def init_worker(ruleset: str, needs_kernel: bool, compile_cache: bool = True) ->
 
 def _pool_init(*args) -> None:
     """A pool's initializer: an exception is kept and raised by the worker's episodes (one
-    raised here would only break the pool and lose the message)."""
+    raised here would only break the pool and lose the message). A worker runs one
+    episode at a time, so its kernel calls run inline rather than on jax's dispatch thread
+    (benchmarks/README.md, "Closed loop": about half the call's cost); set before jax loads."""
+    os.environ.setdefault("JAX_CPU_ENABLE_ASYNC_DISPATCH", "false")
     try:
         init_worker(*args)
     except BaseException as exc:  # noqa: BLE001 - re-raised by run_episode
