@@ -1,7 +1,10 @@
 """`ExcavatorEnv`: reset/step over one pybullet client; controllers see only `Observation`.
 
-One `step()` = one control period: physics_hz // control_hz physics steps with the cylinder
-servo, soil and rock forces applied every physics step, then the sensors are sampled.
+One `step()` = one control period, then the sensors are sampled. `EnvConfig.physics` picks how:
+"reference": physics_hz // control_hz physics steps, the cylinder servo, soil and rock forces in
+Python on every one; "fast" (default): pybullet velocity motors set from the same servo law once
+per period and fast_physics_hz // control_hz physics substeps run in C, with the reference servo
+taking over near rocks and obstacles (docs/simulator.md, "Fast actuation").
 """
 
 from __future__ import annotations
@@ -22,13 +25,27 @@ from .sensors import NoiseConfig, read_sensors, sigma_vector
 from .sonar import Sonar, SonarConfig, transducer_offsets
 
 
+PHYSICS_MODES = ("fast", "reference")
+CLEAR_TICKS = 20  # fast physics: control steps of the reference servo after a near contact
+
+
 @dataclass(frozen=True)
 class EnvConfig:
     machine: str = "lab"
-    physics_hz: int = 1000
+    # "reference": the cylinder servo in Python on every physics step; "fast": pybullet velocity
+    # motors set from the same servo law once per actuation step, physics substeps in C
+    # (docs/simulator.md, "Fast actuation")
+    physics: str = "fast"
+    physics_hz: int = 1000  # physics steps/s of the reference servo (fast: near contacts)
+    # fast: physics steps/s of pybullet's substeps under the velocity motors, away from contacts
+    fast_physics_hz: int = 500
     # cylinder servo/soil/rock forces are recomputed at this rate and held over the physics
-    # substeps in between (pybullet numSubSteps keeps applied forces across them); None = physics_hz
+    # substeps in between (pybullet numSubSteps keeps applied forces across them);
+    # None = physics_hz (reference) or control_hz (fast)
     actuation_hz: int | None = None
+    # pybullet's constraint-solver iterations per physics step (contacts, anchors, fast-mode
+    # motors); None = pybullet's default, 50
+    solver_iterations: int | None = None
     control_hz: int = 100
     sonar: SonarConfig = field(default_factory=SonarConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
@@ -171,12 +188,23 @@ class ExcavatorEnv:
         self.config = config or EnvConfig()
         self.machine = get_machine(self.config.machine)
         cfg = self.config
-        act = cfg.actuation_hz or cfg.physics_hz
-        if cfg.physics_hz % act or act % cfg.control_hz:
-            raise ValueError("need physics_hz = k * actuation_hz and actuation_hz = m * control_hz")
-        self.inner = cfg.physics_hz // act  # physics steps per actuation step
+        if cfg.physics not in PHYSICS_MODES:
+            raise ValueError(f"physics must be one of {PHYSICS_MODES}, not {cfg.physics!r}")
+        fast = cfg.physics == "fast"
+        act = cfg.actuation_hz or (cfg.control_hz if fast else cfg.physics_hz)
+        hz = cfg.fast_physics_hz if fast else cfg.physics_hz
+        if hz % act or act % cfg.control_hz or cfg.physics_hz % cfg.control_hz:
+            raise ValueError("need physics_hz (fast: fast_physics_hz) = k * actuation_hz, actuation_hz = "
+                             "m * control_hz and physics_hz = n * control_hz")
+        self.inner = hz // act  # physics steps per actuation step
         self.substeps = act // cfg.control_hz  # actuation steps per control step
         self.dt = 1.0 / act
+        # fast physics: (dt, inner, substeps) of its own steps and of the reference servo's,
+        # which takes over near contacts
+        self._stepping = {False: (self.dt, self.inner, self.substeps),
+                          True: (1.0 / cfg.physics_hz, 1, cfg.physics_hz // cfg.control_hz)}
+        self._in_reference = False
+        self._clear_ticks = 0
         mode = pybullet.GUI if self.config.gui else pybullet.DIRECT
         self.client = _connect(mode)
         self.robot: Excavator | None = None
@@ -191,16 +219,21 @@ class ExcavatorEnv:
     def reset(self, seed: int = 0) -> Observation:
         c = self.client
         c.resetSimulation()
+        self.dt, self.inner, self.substeps = self._stepping[False]
+        self._in_reference, self._clear_ticks = False, 0
         c.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=self.inner if self.inner > 1 else 0,
                                     deterministicOverlappingPairs=1)
+        if self.config.solver_iterations is not None:
+            c.setPhysicsEngineParameter(numSolverIterations=int(self.config.solver_iterations))
         c.setGravity(0.0, 0.0, -9.81)
         self.rng = np.random.default_rng(seed)
-        self.robot = Excavator(c, self.machine)
+        self.robot = Excavator(c, self.machine, self.config.physics)
         theta = self.config.initial_theta or self.machine.home
-        self.robot.reset(theta, self.dt)
+        self.robot.reset(theta, self.dt, self.inner)
         from .world import World  # soil, rocks and obstacles around the robot
 
         self.world = World(c, self.robot, self.config, self.rng)
+        self.world._held = self.inner > 1  # forces held over substeps: rocks use the exact drag
         self.sonar.reset()
         self.t = 0.0
         self._q, self._qd = self.robot.joint_state()
@@ -213,22 +246,44 @@ class ExcavatorEnv:
             raise RuntimeError("call reset() before step()")
         v_cmd = cylinder_command(command, self.arms, self.machine)
         swing = swing_command(command, self.machine)
+        if self.config.physics == "fast":
+            self._choose_stepping()
         self.robot.begin_control_period(v_cmd, swing, self.arms, self._q)
         world_step, robot_step, dt = self.world.before_physics_step, self.robot.physics_step, self.dt
         for _ in range(self.substeps):
             robot_step(dt, world_step)
         self.robot.end_control_period()
         self.t += self.substeps * dt
-        self._q, self._qd = self.robot.joint_state()
+        self._q, self._qd = self.robot.period_state()
         self.arms = self.robot.moment_arms(self._q)
         self.world.after_control_step(self.t, self._q)
         self._obs = self._observe(period_mean=True)
         return self._obs
 
+    def _choose_stepping(self) -> None:
+        """Fast physics: the reference servo (Python, every physics step) while the bucket is
+        near a rock or the machine near an obstacle, and for CLEAR_TICKS after; the velocity
+        motors everywhere else. The switch keeps the cylinder forces."""
+        if self.world.near_contact:
+            self._clear_ticks = CLEAR_TICKS
+        elif self._clear_ticks:
+            self._clear_ticks -= 1
+        want = self._clear_ticks > 0
+        if want == self._in_reference:
+            return
+        self._in_reference = want
+        self.dt, self.inner, self.substeps = self._stepping[want]
+        self.client.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=self.inner if self.inner > 1 else 0)
+        self.world._held = self.inner > 1
+        if want:
+            self.robot.to_reference()
+        else:
+            self.robot.to_fast(self.inner, self.world.last_soil_torque)
+
     def _observe(self, period_mean: bool = False) -> Observation:
         q, qd = self._q, self._qd
         servo = self.robot.servo
-        force = servo.force_sum / self.substeps if period_mean else servo.force.copy()
+        force = servo.force_mean.copy() if period_mean else servo.force.copy()
         p_head, p_rod, th, thd = read_sensors(force, q, qd, self.machine, self.config.noise, self._sigma, self.rng)
         r, z, _ = kinematics.fk(q, self.machine)
         tip = np.array([r * math.cos(q[0]), r * math.sin(q[0]), z])
@@ -243,9 +298,26 @@ class ExcavatorEnv:
         return self.sonar_origins()[0]
 
     def sonar_origins(self) -> np.ndarray:
-        """(k, 3) world positions of every transducer."""
-        link = self.config.sonar.mount_link
-        return np.array([kinematics.link_point(self._q, self.machine, link, o) for o in self._sonar_offsets])
+        """(k, 3) world positions of every transducer (kinematics.link_point on plain floats:
+        the mount link's frame once, then each offset)."""
+        q, m = self._q, self.machine
+        (r0, z0), (lb, la, _) = m.boom_pivot, m.lengths
+        pb = float(q[1])
+        pa = pb - float(q[2])
+        pr, pz, a = r0 + lb * math.cos(pb), z0 + lb * math.sin(pb), pb
+        if self.config.sonar.mount_link == "bucket":
+            pr, pz, a = pr + la * math.cos(pa), pz + la * math.sin(pa), pa - float(q[3])
+        elif self.config.sonar.mount_link != "arm":
+            raise ValueError(f"sonar mount_link must be 'arm' or 'bucket', not {self.config.sonar.mount_link!r}")
+        else:
+            a = pa
+        ca, sa, c1, s1 = math.cos(a), math.sin(a), math.cos(q[0]), math.sin(q[0])
+        out = []
+        for ox, oy, oz in self._sonar_offsets:
+            r = pr + ox * ca - oz * sa
+            z = pz + ox * sa + oz * ca
+            out.append((r * c1 - oy * s1, r * s1 + oy * c1, z))
+        return np.array(out)
 
     def info(self) -> dict:
         q, _ = self.robot.joint_state()

@@ -81,7 +81,10 @@ class Rock:
     def position(self) -> np.ndarray:
         return np.asarray(self.client.getBasePositionAndOrientation(self.body)[0])
 
-    def physics_step(self, dt: float, surface_z: float) -> None:
+    def physics_step(self, dt: float, surface_z: float, held: bool = False) -> None:
+        """Soil support/drag and the anchor check for one step of `dt`. `held`: the forces are
+        held over several physics steps (fast mode); the drag then takes the decay it would have
+        over dt, m (1 - exp(-k dt / m)) / dt, so a long step cannot overshoot."""
         c, spec = self.client, self.spec
         pos = c.getBasePositionAndOrientation(self.body)[0]
         h = 2.0 * spec.half_height
@@ -92,6 +95,8 @@ class Rock:
             # a freed rock rests half-buried and is dragged by the soil it moves through
             vel = c.getBaseVelocity(self.body)[0]
             k = SOIL_DRAG * spec.size[0] * spec.size[0] * embedded
+            if held:
+                k = spec.mass * -math.expm1(-k * dt / spec.mass) / dt
             up = spec.mass * 9.81 * min(1.0, 2.0 * embedded)
             c.applyExternalForce(self.body, -1, [-k * vel[0], -k * vel[1], up - k * vel[2]], pos,
                                  pybullet.WORLD_FRAME)

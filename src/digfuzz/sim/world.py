@@ -1,7 +1,8 @@
 """Everything around the robot: soil (FEE tool force, dug profile, fill, dumping), rocks, obstacles.
 
-Tool and rock forces are applied every physics step (pybullet clears external forces after each
-stepSimulation); the profile, fill, contacts and clearances are updated once per control step.
+Tool and rock forces are applied every actuation step (every physics step in the reference mode;
+pybullet clears external forces after each stepSimulation and holds them over its substeps); the
+profile, fill, contacts and clearances are updated once per control step.
 """
 
 from __future__ import annotations
@@ -20,6 +21,10 @@ BUCKET = 3
 NEAR_GROUND = 0.05  # m: the soil force is evaluated when the tip is this close to the surface
 LOOKAHEAD = 0.03  # m: read the uncut surface ahead of the blade, not the just-cut profile
 CLEARANCE_RANGE = 3.0  # m: beyond this the clearance query reports "far" (inf)
+CONTACT_QUERY = 0.2  # m: contact points are only asked for when something is this close
+# m: fast physics, the reference servo takes over while the bucket is this close to a rock or
+# the machine to an obstacle (contact transients are the reference's; docs/simulator.md)
+NEAR_CONTACT = 0.05
 DUMP_RATE = 2.0  # bucket capacities per second while the bucket is tipped out [assumption]
 
 
@@ -51,6 +56,15 @@ class World:
         self.machine = m
         self._edge = max(0.01, 0.03 * self.lk)  # cutting-edge thickness for the bearing term
         self._apply = client.applyExternalForce
+        # joint torques (boom, arm, bucket) of this step's soil force: the fast servo carries them
+        # at the commanded speed (docs/simulator.md, "Fast actuation")
+        self._soil_torque = [0.0, 0.0, 0.0]
+        # forces held over more than one physics step (set by the env): the rocks' soil drag
+        # then uses its exact decay over the step
+        self._held = False
+        self.last_soil_torque = None  # the soil's joint torques of the last physics step, or None
+        self._watch = getattr(config, "physics", "reference") == "fast"
+        self.near_contact = False  # a rock or obstacle within NEAR_CONTACT (fast physics only)
         self.after_control_step(0.0, None)
 
     @property
@@ -58,17 +72,19 @@ class World:
         return self.fill_volume / self.bucket.capacity
 
     # --- per physics step --------------------------------------------------------------------
-    def before_physics_step(self, states, dt: float) -> None:
-        """External forces for one physics step, from this step's pybullet joint states."""
+    def before_physics_step(self, states, dt: float):
+        """External forces for one physics (actuation) step, from this step's pybullet joint
+        states. Returns the soil's joint torques on boom, arm, bucket (N m), or None without soil."""
         if not (self._soil_active or self.fill_volume > 0.0 or self.rocks):
-            return  # free air: nothing to apply
+            return None  # free air: nothing to apply
+        torque = None
         if self._soil_active or self.fill_volume > 0.0:
             q = [st[0] for st in states]
             r, z, pitch, dr, dz = tip_state(q, [st[1] for st in states], self.machine)
             c1, s1 = math.cos(q[0]), math.sin(q[0])
             cp, sp = math.cos(pitch), math.sin(pitch)
             if self._soil_active:
-                self._apply_soil(r, z, cp, sp, dr, dz, c1, s1)
+                torque = self._apply_soil(r, z, cp, sp, dr, dz, c1, s1, q)
             if self.fill_volume > 0.0:  # payload weight at the cavity centre
                 # cavity centre: half-way along the chord, 0.4 depth toward the mouth (-z_bucket)
                 cr = r - 0.5 * self.lk * cp + 0.4 * self.bucket.depth * sp
@@ -78,15 +94,17 @@ class World:
                             pybullet.WORLD_FRAME)
         for rock in self.rocks:
             p = rock.position()
-            rock.physics_step(dt, self.ground.height(p[0], p[1]))
+            rock.physics_step(dt, self.ground.height(p[0], p[1]), self._held)
+        self.last_soil_torque = torque
+        return torque
 
-    def _apply_soil(self, r, z, cp, sp, v_r, v_z, c1, s1) -> None:
+    def _apply_soil(self, r, z, cp, sp, v_r, v_z, c1, s1, q):
         x, y = r * c1, r * s1
         ahead = LOOKAHEAD if v_r >= 0 else -LOOKAHEAD
         depth = self.ground.height(x + ahead * c1, y + ahead * s1) - z
         if depth <= 0.0:
             self.soil_force[:] = 0.0
-            return
+            return None
         surcharge = self.soil.gamma * self.fill_volume / (self.bucket.width * self.lk)
         # blade = tip -> pivot = -lk (cos pitch, sin pitch) in the dig plane
         f_r, f_z, _ = tool_force(depth, v_r, v_z, -self.lk * cp, -self.lk * sp, self.bucket.width,
@@ -94,6 +112,22 @@ class World:
         force = [f_r * c1, f_r * s1, f_z]
         self.soil_force[:] = force
         self._apply(self.robot.body, BUCKET, force, [x, y, z], pybullet.WORLD_FRAME)
+        return self._tip_torques(q, f_r, f_z)
+
+    def _tip_torques(self, q, f_r: float, f_z: float) -> list[float]:
+        """Joint torques (boom, arm, bucket) of a dig-plane force (f_r, f_z) at the tip: J^T f."""
+        lb, la, lk = self.machine.lengths
+        pb = q[1]
+        pa = pb - q[2]
+        pk = pa - q[3]
+        kr, kz = lk * math.sin(pk), lk * math.cos(pk)
+        ar, az = la * math.sin(pa) + kr, la * math.cos(pa) + kz
+        br, bz = lb * math.sin(pb) + ar, lb * math.cos(pb) + az
+        out = self._soil_torque
+        out[0] = -f_r * br + f_z * bz
+        out[1] = f_r * ar - f_z * az
+        out[2] = f_r * kr - f_z * kz
+        return out
 
     # --- per control step --------------------------------------------------------------------
     def bucket_pose(self):
@@ -122,6 +156,13 @@ class World:
             self._dump(pitch, tip, 1.0 / self.config.control_hz)
         self._tip_prev = (float(tip[0]), float(tip[1]), float(tip[2]))
         self._update_obstacles()
+        if self._watch:
+            near = self.clearance < NEAR_CONTACT
+            for rock in self.rocks:
+                if near:
+                    break
+                near = bool(self.client.getClosestPoints(self.robot.body, rock.body, NEAR_CONTACT, BUCKET, -1))
+            self.near_contact = near
 
     def _dump(self, pitch: float, tip: np.ndarray, dt: float) -> None:
         chord_down = -math.sin(pitch)  # > 0: the open tip end points down
@@ -140,9 +181,11 @@ class World:
             if spec.kind == "target":
                 continue
             for oid in ids:
-                if c.getContactPoints(body, oid):
+                closest = c.getClosestPoints(body, oid, CLEARANCE_RANGE)
+                # contact points sit within pybullet's contact margin (a few cm): none farther out
+                if closest and min(pt[8] for pt in closest) < CONTACT_QUERY and c.getContactPoints(body, oid):
                     touching.append(spec.label())
-                for pt in c.getClosestPoints(body, oid, CLEARANCE_RANGE):
+                for pt in closest:
                     if pt[3] != -1:  # the fixed undercarriage never moves: clearance is the swinging parts'
                         nearest = min(nearest, pt[8])
         self.contacts = sorted(set(touching))
