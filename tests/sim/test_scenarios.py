@@ -80,5 +80,5 @@ def test_an_unknown_jitter_key_is_rejected(tmp_path, monkeypatch):
     text = (scenarios.SCENARIO_DIR / "T-1.toml").read_text(encoding="utf-8")
     (tmp_path / "X-1.toml").write_text(text.replace('"transport.dump_angle"', '"transport.dump_angel"'))
     monkeypatch.setattr(scenarios, "SCENARIO_DIR", tmp_path)
-    with pytest.raises(ValueError, match="unknown jitter keys"):
+    with pytest.raises(ValueError, match=r"X-1.toml: \[jitter\] has unknown key.*dump_angel"):
         scenarios.load_scenario("X-1")

@@ -185,14 +185,15 @@ def check_schema(path: Path, raw: dict) -> None:
 
 
 def load_scenario(name: str, jitter_seed: int | None = None, *,
-                  directory: Path = SCENARIO_DIR) -> Scenario:
+                  directory: Path | None = None) -> Scenario:
     """The scenario `name` (a file `name.toml` in `directory`), its jitter drawn with
-    `jitter_seed` (None: the nominal values). Raises ScenarioFileError for a key the loader
+    `jitter_seed` (None: the nominal values); `directory` defaults to the shipped files. Raises ScenarioFileError for a key the loader
     would not read (so an edit never silently does nothing) and ValueError for a name with
     no file."""
-    path = Path(directory) / f"{name}.toml"
+    folder = Path(SCENARIO_DIR if directory is None else directory)
+    path = folder / f"{name}.toml"
     if not path.is_file():
-        known = sorted(p.stem for p in Path(directory).glob("*.toml"))
+        known = sorted(p.stem for p in folder.glob("*.toml"))
         raise ValueError(f"unknown scenario {name!r}; known: {known}")
     raw = tomllib.loads(path.read_text(encoding="utf-8"))
     check_schema(path, raw)
