@@ -85,7 +85,7 @@ def test_results_markdown_header_has_wall_time_and_workers(serial):
     text = results_markdown(serial.verdicts(), list(SEEDS), "impedance", 12.3, workers=2)
     header = text.splitlines()[2]
     assert "12 s wall time with 2 workers" in header
-    assert "| T-1 | free | 2/2 | 100 % |" in text
+    assert "| T-1 | free | 2/2 | 100 % (34.2-100.0 %) |" in text  # Wilson interval of 2/2
     assert "1 worker on" in results_markdown(serial.verdicts(), list(SEEDS), "impedance", 1.0)
 
 

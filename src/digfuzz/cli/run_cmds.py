@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..experiments.campaign import default_workers
+from ..experiments.stats import wilson_interval
 from ..sim.__main__ import import_pybullet_quietly, scenario_name
 
 DEFAULT_RULESET = "arm_digging"
@@ -212,13 +213,16 @@ def results_markdown(results, seeds, law: str, seconds: float, title: str = "# C
               f"{workers} worker{'s' if workers != 1 else ''} on this machine."),
              "Each seed draws the scenario's jitter ranges (docs/sim-api.md); criteria are in",
              "docs/runtime.md and `digfuzz.runtime.verdicts`.", "",
-             "| scenario | label | passed | success rate | mean of key metrics | failures (seed: reason) |",
+             "| scenario | label | passed | success rate (95 % interval) | mean of key metrics | "
+             "failures (seed: reason) |",
              "|---|---|---|---|---|---|"]
     for name, verdicts in results.items():
         ok = sum(v.ok for v in verdicts)
+        lo, hi = wilson_interval(ok, len(verdicts))
         fails = "; ".join(f"{s}: {v.reason}" for s, v in zip(seeds, verdicts) if not v.ok) or "-"
         lines.append(f"| {name} | {_label(name)} | {ok}/{len(verdicts)} | "
-                     f"{100.0 * ok / max(len(verdicts), 1):.0f} % | {_key_metrics(verdicts)} | {fails} |")
+                     f"{100.0 * ok / max(len(verdicts), 1):.0f} % ({100 * lo:.1f}-{100 * hi:.1f} %) | "
+                     f"{_key_metrics(verdicts)} | {fails} |")
     return "\n".join(lines) + "\n"
 
 
