@@ -27,7 +27,7 @@ import multiprocessing
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field, fields
 
 LAWS = ("impedance", "apf")
@@ -178,7 +178,7 @@ def run_campaign(plan: Plan, progress: Callable[[EpisodeResult], None] | None = 
                        for i, (name, seed) in enumerate(jobs)}
             try:
                 while pending:
-                    done, _ = wait(pending, return_when=FIRST_EXCEPTION)
+                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
                     for fut in done:
                         i = pending.pop(fut)
                         results[i] = fut.result()
