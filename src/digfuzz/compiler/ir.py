@@ -97,57 +97,67 @@ def _ticks_problems(ticks, n_counters, key="counter_gap"):
 
 
 def _expr_problems(expr, counts, where):
-    kind = expr[0]
+    """Problems of one premise program, walked with an explicit stack (no recursion)."""
     n_terms, n_facts, n_counters = counts
-    if kind in ("is", "any"):
-        hedges = expr[2] if kind == "is" else expr[1]
-        if kind == "is" and not 0 <= expr[1] < n_terms:
-            yield f"{where}: input term index {expr[1]} out of range"
-        for h in hedges:
-            if h not in voc.HEDGES:
-                yield f"{where}: unknown hedge {h!r}"
-    elif kind == "fact":
-        if not 0 <= expr[1] < n_facts:
-            yield f"{where}: fact index {expr[1]} out of range"
-    elif kind == "cmp":
-        if not 0 <= expr[1] < n_counters:
-            yield f"{where}: counter index {expr[1]} out of range"
-        if expr[2] not in voc.COUNTER_OPS:
-            yield f"{where}: unknown comparison {expr[2]!r}"
-    elif kind == "not":
-        yield from _expr_problems(expr[1], counts, where)
-    elif kind in ("and", "or"):
-        if len(expr[1]) < 1:
-            yield f"{where}: empty {kind}"
-        for e in expr[1]:
-            yield from _expr_problems(e, counts, where)
-    else:
-        yield f"{where}: unknown op code {kind!r}"
+    stack = [expr]
+    while stack:
+        expr = stack.pop()
+        kind = expr[0]
+        if kind in ("is", "any"):
+            hedges = expr[2] if kind == "is" else expr[1]
+            if kind == "is" and not 0 <= expr[1] < n_terms:
+                yield f"{where}: input term index {expr[1]} out of range"
+            for h in hedges:
+                if h not in voc.HEDGES:
+                    yield f"{where}: unknown hedge {h!r}"
+        elif kind == "fact":
+            if not 0 <= expr[1] < n_facts:
+                yield f"{where}: fact index {expr[1]} out of range"
+        elif kind == "cmp":
+            if not 0 <= expr[1] < n_counters:
+                yield f"{where}: counter index {expr[1]} out of range"
+            if expr[2] not in voc.COUNTER_OPS:
+                yield f"{where}: unknown comparison {expr[2]!r}"
+        elif kind == "not":
+            stack.append(expr[1])
+        elif kind in ("and", "or"):
+            if len(expr[1]) < 1:
+                yield f"{where}: empty {kind}"
+            stack.extend(reversed(expr[1]))
+        else:
+            yield f"{where}: unknown op code {kind!r}"
 
 
 def _facts_used(expr):
-    if expr[0] == "fact":
-        return {expr[1]}
-    if expr[0] == "not":
-        return _facts_used(expr[1])
-    if expr[0] in ("and", "or"):
-        return set().union(*(_facts_used(e) for e in expr[1]))
-    return set()
+    found, stack = set(), [expr]
+    while stack:
+        e = stack.pop()
+        if e[0] == "fact":
+            found.add(e[1])
+        elif e[0] == "not":
+            stack.append(e[1])
+        elif e[0] in ("and", "or"):
+            stack.extend(e[1])
+    return found
 
 
 def _order_problems(st):
+    """Facts are computed before they are read: linear in rules + facts (a chain of
+    thousands of facts is as cheap as a flat ruleset)."""
     n_rules, fact_rules = st["n_rules"], st["fact_rules"]
     placed = [r for level in st["levels"] for r in level]
     if sorted(placed) != list(range(n_rules)):
         yield "levels do not place every rule exactly once"
         return
-    if sorted(st["order"]) != list(range(n_rules)):
+    permutation = sorted(st["order"]) == list(range(n_rules))
+    if not permutation:
         yield "order is not a permutation of the rules"
+    used = [_facts_used(st["exprs"][r]) for r in range(n_rules)]
     ready = {f for f, rules in enumerate(fact_rules) if not rules}
     done: set[int] = set()
     for level, facts in zip(st["levels"], st["facts_after"]):
         for r in level:
-            missing = _facts_used(st["exprs"][r]) - ready
+            missing = used[r] - ready
             if missing:
                 yield f"rule {r} reads fact(s) {sorted(missing)} before they are computed (cycle?)"
         done.update(level)
@@ -155,10 +165,13 @@ def _order_problems(st):
             if not set(fact_rules[f]) <= done:
                 yield f"fact {f} is computed before all its rules ran"
             ready.add(f)
+    if not permutation:
+        return
     position = {r: i for i, r in enumerate(st["order"])}
-    for f, rules in enumerate(fact_rules):
-        for r in range(n_rules):
-            if f in _facts_used(st["exprs"][r]) and any(position[c] > position[r] for c in rules):
+    last = [max((position[c] for c in rules if c in position), default=-1) for rules in fact_rules]
+    for r in range(n_rules):
+        for f in sorted(used[r]):
+            if 0 <= f < len(last) and last[f] > position[r]:
                 yield f"order runs rule {r} before a rule concluding fact {f}"
 
 

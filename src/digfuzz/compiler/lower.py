@@ -76,52 +76,105 @@ def exact_tables(terms):
     return xs, ys, np.asarray([r[2] for r in rows]), np.asarray([r[3] for r in rows])
 
 
-def overlapping_pairs(xs, yl, yr):
-    """Term pairs whose supports overlap with positive length: only they can cross."""
-    lo = np.where(yl > 0, -np.inf, xs[:, 0])
-    hi = np.where(yr > 0, np.inf, xs[:, -1])
-    n = len(xs)
-    return [[a, b] for a in range(n) for b in range(a + 1, n)
-            if max(lo[a], lo[b]) < min(hi[a], hi[b])]
+MAX_PAIRS = 1_000_000  # overlapping term pairs of one exact output (the crossing candidates)
 
 
-def _active_line(xs, ys, yl, yr, mid):
-    """(line index within the term, is it non-zero) of a term on a cell around mid."""
-    k = len(xs)
-    if mid < xs[0]:
-        return 0, yl > 0
-    if mid > xs[-1]:
-        return k, yr > 0
-    for i in range(k - 1):
-        if xs[i] <= mid < xs[i + 1]:
-            return 1 + i, max(ys[i], ys[i + 1]) > 0
-    return k, yr > 0
+def overlapping_pairs(xs, yl, yr, span=NO_SPAN, name="?"):
+    """Term pairs [a, b] (a < b, in order) whose supports overlap with positive length: only
+    they can cross. A sweep over the supports sorted by their left end: the time is
+    n log n plus the number of pairs, which is capped at MAX_PAIRS (a positioned
+    CompileError, `limit-overlap`, instead of a list too large to hold)."""
+    lo = np.where(yl > 0, -np.inf, xs[:, 0]) if len(xs) else np.zeros(0)
+    hi = np.where(yr > 0, np.inf, xs[:, -1]) if len(xs) else np.zeros(0)
+    order = np.argsort(lo, kind="stable")
+    s_lo, s_hi = lo[order], hi[order]
+    end = np.searchsorted(s_lo, s_hi, side="left")  # sorted partners j of i: i < j < end[i]
+    count = np.maximum(end - np.arange(len(lo)) - 1, 0)
+    total = int(count.sum())
+    if total > MAX_PAIRS:
+        _fail(f"output {name!r} has {total} pairs of overlapping terms, over the limit of "
+              f"{MAX_PAIRS}", span, "limit-overlap")
+    first = np.repeat(np.arange(len(lo)), count)
+    offset = np.arange(total) - np.repeat(np.cumsum(count) - count, count)
+    second = first + 1 + offset
+    keep = np.maximum(s_lo[first], s_lo[second]) < np.minimum(s_hi[first], s_hi[second])
+    a, b = order[first[keep]], order[second[keep]]
+    pairs = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
+    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))] if len(pairs) else pairs
+    return pairs.tolist()
+
+
+MAX_LAYOUT = 4_000_000  # (cell, term) entries cell_layout may look at
+
+
+def cell_entries(xs, lo, hi):
+    """(cell bound values, cell midpoints, per term the first middle cell and the first
+    right cell): the cells lie between consecutive distinct breakpoints inside (lo, hi);
+    term t's middle cells (mid in [x_0, x_last)) are [left[t], right[t])."""
+    flat = xs.reshape(-1)
+    inner = np.unique(flat[(flat > lo) & (flat < hi)])
+    values = np.concatenate([[lo], inner, [hi]])
+    mids = (values[:-1] + values[1:]) / 2
+    return values, inner, mids, np.searchsorted(mids, xs[:, 0], "left"), \
+        np.searchsorted(mids, xs[:, -1], "left")
+
+
+def layout_size(xs, yl, yr, lo, hi) -> int:
+    """How many (cell, term) entries cell_layout examines, without building it."""
+    if not len(xs):
+        return 0
+    _, _, mids, left, right = cell_entries(xs, lo, hi)
+    n_c = len(mids)
+    return int(np.sum(right - left) + np.sum(np.where(yl > 0, left, 0))
+               + np.sum(np.where(yr > 0, n_c - right, 0)))
 
 
 def cell_layout(xs, ys, yl, yr, lo, hi):
     """Static layout of the max-aggregation fast path (exact.cell_intervals): cells between
-    consecutive distinct breakpoints inside (lo, hi), each with its active term lines."""
+    consecutive distinct breakpoints inside (lo, hi), each with its active term lines
+    (term order). Per term, its line on a cell around mid: the left constant (line 0,
+    active when yl > 0) for mid < x_0, segment i (line 1 + i, active when it is not 0
+    at both ends) for x_i <= mid < x_(i+1), the right constant (line K, active when
+    yr > 0) from x_last on. Vectorised: time linear in the entries, not cells x terms."""
     n_t, k = xs.shape
     flat = xs.reshape(-1)
-    inner = sorted({float(v) for v in flat if lo < v < hi})
-    sources = [0] + [2 + int(np.flatnonzero(flat == v)[0]) for v in inner] + [1]
-    values = [lo] + inner + [hi]
-    cells = {"lo": [], "hi": [], "lines": [], "terms": []}
-    for i in range(len(values) - 1):
-        mid = (values[i] + values[i + 1]) / 2
-        active = []
-        for t in range(n_t):
-            j, nonzero = _active_line(xs[t], ys[t], yl[t], yr[t], mid)
-            if nonzero:
-                active.append((t, t * (k + 1) + j))
-        cells["lo"].append(sources[i])
-        cells["hi"].append(sources[i + 1])
-        cells["terms"].append([t for t, _ in active])
-        cells["lines"].append([line for _, line in active])
-    width = max([len(a) for a in cells["terms"]] + [1])
+    _, inner, mids, left, right = cell_entries(xs, lo, hi)
+    n_c = len(mids)
+    order = np.argsort(flat, kind="stable")
+    first = order[np.searchsorted(flat[order], inner, "left")]  # first position of each value
+    sources = [0] + (2 + first).tolist() + [1]
+    terms = np.arange(n_t)
+    parts = []  # (cell, term, line) per active entry
+    for mask, start, stop, j in ((yl > 0, np.zeros(n_t, int), left, 0),
+                                 (yr > 0, right, np.full(n_t, n_c), k)):
+        t = terms[mask]
+        cnt = (stop - start)[mask]
+        rep = np.repeat(t, cnt)
+        cell = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt) + np.repeat(
+            start[mask], cnt)
+        parts.append((cell, rep, rep * (k + 1) + j))
+    cnt = right - left
+    rep = np.repeat(terms, cnt)
+    cell = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt) + np.repeat(left, cnt)
+    seg = np.empty(len(rep), dtype=np.int64)  # x_seg <= mid < x_(seg+1), in chunks
+    step = max(1, (1 << 22) // k)
+    for i in range(0, len(rep), step):
+        r, c = rep[i : i + step], cell[i : i + step]
+        seg[i : i + step] = (xs[r] <= mids[c][:, None]).sum(axis=1) - 1
+    nonzero = np.maximum(ys[rep, seg], ys[rep, np.minimum(seg + 1, k - 1)]) > 0
+    parts.append((cell[nonzero], rep[nonzero], rep[nonzero] * (k + 1) + 1 + seg[nonzero]))
+    cell, term, line = (np.concatenate([p[i] for p in parts]) for i in range(3))
+    by = np.lexsort((term, cell))
+    cell, term, line = cell[by], term[by], line[by]
+    counts = np.bincount(cell, minlength=n_c)
+    width = max(int(counts.max(initial=0)), 1)
     pad_term, pad_line = n_t, n_t * (k + 1)
-    cells["terms"] = [a + [pad_term] * (width - len(a)) for a in cells["terms"]]
-    cells["lines"] = [a + [pad_line] * (width - len(a)) for a in cells["lines"]]
+    slot = np.arange(len(cell)) - np.repeat(np.cumsum(counts) - counts, counts)
+    term_rows = np.full((n_c, width), pad_term, dtype=np.int64)
+    line_rows = np.full((n_c, width), pad_line, dtype=np.int64)
+    term_rows[cell, slot], line_rows[cell, slot] = term, line
+    cells = {"lo": sources[:-1], "hi": sources[1:], "lines": line_rows.tolist(),
+             "terms": term_rows.tolist()}
     return order_monotone(cells, xs, ys)
 
 
@@ -164,6 +217,8 @@ MAX_CELL_TERMS = 3  # beyond this many overlapping terms the per-cell sort grows
 def attach_cells(spec, xs, ys, yl, yr, lo, hi):
     """Use the per-cell fast path when few terms overlap anywhere (the common case of
     partitions); otherwise the output stays on the general sorted-candidates path."""
+    if layout_size(xs, yl, yr, lo, hi) > MAX_LAYOUT:
+        return  # too many overlapping terms to lay out: the general path is as exact
     cells = cell_layout(xs, ys, yl, yr, lo, hi)
     if len(cells["terms"][0]) <= MAX_CELL_TERMS:
         spec["cells"] = cells
@@ -204,46 +259,79 @@ def lower_expr(expr, names: _Names):
 
 
 def _facts_in(expr):
-    if expr[0] == "fact":
-        return {expr[1]}
-    if expr[0] == "not":
-        return _facts_in(expr[1])
-    if expr[0] in ("and", "or"):
-        return set().union(*(_facts_in(e) for e in expr[1]))
-    return set()
+    """Fact ids an IR expression reads (an explicit stack: no recursion)."""
+    found, stack = set(), [expr]
+    while stack:
+        e = stack.pop()
+        if e[0] == "fact":
+            found.add(e[1])
+        elif e[0] == "not":
+            stack.append(e[1])
+        elif e[0] in ("and", "or"):
+            stack.extend(e[1])
+    return found
 
 
 def rule_levels(exprs, fact_rules, rules):
-    """Level of each rule: 0 without facts, else 1 + the deepest rule concluding them."""
-    levels: dict[int, int] = {}
+    """Level of each rule: 0 without facts, else 1 + the deepest rule concluding them.
 
-    def level(r, stack):
-        if r in levels:
-            return levels[r]
-        if r in stack:
-            _fail(f"rules conclude and use facts in a cycle (through rule {rules[r].label})",
-                  rules[r].span, "fact-cycle")
-        deps = [c for f in _facts_in(exprs[r]) for c in fact_rules[f]]
-        levels[r] = 1 + max((level(c, stack | {r}) for c in deps), default=-1)
-        return levels[r]
-
-    return [level(r, frozenset()) for r in range(len(rules))]
+    A depth-first walk with an explicit stack, so a chain of thousands of facts (f1 from
+    f0, f2 from f1, ...) needs no Python recursion, and each rule is visited once."""
+    n = len(rules)
+    deps = [sorted({c for f in _facts_in(exprs[r]) for c in fact_rules[f]}) for r in range(n)]
+    levels: list[int | None] = [None] * n
+    on_path = [False] * n
+    for root in range(n):
+        if levels[root] is not None:
+            continue
+        on_path[root] = True
+        stack = [(root, iter(deps[root]))]
+        while stack:
+            r, pending = stack[-1]
+            child = next(pending, None)
+            if child is None:
+                stack.pop()
+                on_path[r] = False
+                levels[r] = 1 + max((levels[c] for c in deps[r]), default=-1)
+            elif on_path[child]:
+                _fail(f"rules conclude and use facts in a cycle (through rule {rules[child].label})",
+                      rules[child].span, "fact-cycle")
+            elif levels[child] is None:
+                on_path[child] = True
+                stack.append((child, iter(deps[child])))
+    return levels
 
 
 def schedule(levels, fact_rules):
-    """levels as lists of rule ids, and the facts that become ready after each."""
+    """levels as lists of rule ids, and the facts that become ready after each (linear in
+    rules + facts, whatever the depth)."""
     depth = max(levels, default=-1) + 1
-    by_level = [[r for r, lv in enumerate(levels) if lv == d] for d in range(depth)]
-    ready_at = [max((levels[r] for r in rules), default=-1) for rules in fact_rules]
-    facts_after = [[f for f, at in enumerate(ready_at) if at == d and fact_rules[f]]
-                   for d in range(depth)]
+    by_level: list[list[int]] = [[] for _ in range(depth)]
+    for r, lv in enumerate(levels):
+        by_level[lv].append(r)
+    facts_after: list[list[int]] = [[] for _ in range(depth)]
+    for f, rules in enumerate(fact_rules):
+        if rules:
+            facts_after[max(levels[r] for r in rules)].append(f)
     return by_level, facts_after
 
 
-def find_rule(ref, rules, span):
+def rule_index(rules):
+    """Counter references (a rule number or name) -> rule id; the first rule wins."""
+    index: dict = {}
     for i, rule in enumerate(rules):
-        if (isinstance(ref, int) and rule.number == ref) or (isinstance(ref, str) and rule.name == ref):
-            return i
+        if rule.number is not None:
+            index.setdefault(("number", rule.number), i)
+        if rule.name is not None:
+            index.setdefault(("name", rule.name), i)
+    return index
+
+
+def find_rule(ref, rules, span, index=None):
+    index = rule_index(rules) if index is None else index
+    key = ("number", ref) if isinstance(ref, int) else ("name", ref) if isinstance(ref, str) else None
+    if key in index:
+        return index[key]
     _fail(f"counter refers to an unknown rule {ref!r}", span, "unknown-rule")
 
 
@@ -296,7 +384,7 @@ def lower_output(o, out, ops, conclusions, params, n_inputs):
         params.update({f"o{o}_x": xs, f"o{o}_y": ys, f"o{o}_yl": yl, f"o{o}_yr": yr})
         spec["outer"] = bool(np.any(yl > 0) or np.any(yr > 0))
         if spec["combine"] == "max":
-            spec["pairs"] = overlapping_pairs(xs, yl, yr)
+            spec["pairs"] = overlapping_pairs(xs, yl, yr, out.span, out.name)
             attach_cells(spec, xs, ys, yl, yr, out.universe.lo, out.universe.hi)
     else:
         groups, tables = group_terms(out.terms)
@@ -328,13 +416,17 @@ def lower(ruleset: ast.RuleSet) -> IR:
     fact_rules = [[] for _ in rs.facts]
     event_rules = [[] for _ in rs.events]
     out_concl = [[] for _ in rs.outputs]
+    out_term_ids = [{} for _ in rs.outputs]  # name -> first term with it, like list.index
+    for o, out in enumerate(rs.outputs):
+        for t, term in enumerate(out.terms):
+            out_term_ids[o].setdefault(term.name, t)
     for r, rule in enumerate(rules):
         for c in rule.conclusions:
             if c.target in names.outputs and c.term is not None:
-                terms = [t.name for t in rs.outputs[names.outputs[c.target]].terms]
+                terms = out_term_ids[names.outputs[c.target]]
                 if c.term not in terms:
                     _fail(f"unknown term {c.target}.{c.term}", c.span, "unknown-term")
-                out_concl[names.outputs[c.target]].append([r, terms.index(c.term)])
+                out_concl[names.outputs[c.target]].append([r, terms[c.term]])
             elif c.target in names.facts:
                 fact_rules[names.facts[c.target]].append(r)
             elif c.target in names.events:
@@ -345,12 +437,13 @@ def lower(ruleset: ast.RuleSet) -> IR:
     levels = rule_levels(exprs, fact_rules, rules)
     by_level, facts_after = schedule(levels, fact_rules)
     counters = []
+    index = rule_index(rules)
     for c in rs.counters:
         reset = -1
         if c.reset is not None:
             reset = len(exprs)
             exprs.append(lower_expr(c.reset, names))
-        counters.append([find_rule(c.rule, rules, c.span), reset])
+        counters.append([find_rule(c.rule, rules, c.span, index), reset])
 
     outputs = [lower_output(o, out, ops, out_concl[o], params, len(rs.inputs))
                for o, out in enumerate(rs.outputs)]
