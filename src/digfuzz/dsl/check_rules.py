@@ -61,7 +61,6 @@ def hedge_hint(node: ast.Is) -> str | None:
 
 
 def check_expr(expr, scope: Scope, sink: DiagnosticSink, used: set[tuple[str, str | None]]) -> None:
-    names = {**scope.variables, **scope.facts, **scope.counters}
     for node in walk(expr):
         if isinstance(node, ast.Is):
             if node.var not in scope.inputs:
@@ -83,6 +82,7 @@ def check_expr(expr, scope: Scope, sink: DiagnosticSink, used: set[tuple[str, st
         elif isinstance(node, ast.FactRef):
             used.add((node.name, None))
             if node.name not in scope.facts:
+                names = {**scope.variables, **scope.facts, **scope.counters}  # only on error
                 hint = (other_kind(node.name, scope) or did_you_mean(node.name, names)
                         or swallowed_declaration(node.name, scope))
                 sink.error("unknown-fact", f"unknown fact '{node.name}'", node.span, hint)

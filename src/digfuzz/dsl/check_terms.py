@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass, field
 
 from ..errors import DiagnosticSink
 from . import ast
+from .check_numbers import MAX_RESOLUTION, MIN_RESOLUTION, check_range_width, usable_universe
+from .check_numbers import zero_term_problem
 from .expand import termset_terms
 from .names import check_names, did_you_mean
 from .vocabulary import (
@@ -103,9 +106,11 @@ def check_operators(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
         seen.add(s.key)
         allowed, _ = OPERATOR_KEYS[s.key]
         if allowed is None:  # resolution
-            if not isinstance(s.value, int) or s.value < 2:
-                sink.error("bad-resolution", f"resolution must be a whole number >= 2, not {s.value}",
-                           s.span)
+            if not isinstance(s.value, int) or not MIN_RESOLUTION <= s.value <= MAX_RESOLUTION:
+                sink.error("bad-resolution", f"resolution must be a whole number in "
+                           f"[{MIN_RESOLUTION}, {MAX_RESOLUTION}], not {s.value}", s.span,
+                           "grid points per output that is not piecewise linear; 1001 is the "
+                           "default")
         elif s.value not in allowed:
             code = "unknown-defuzzifier" if s.key == "defuzzifier" else "unknown-operator"
             sink.error(code, f"'{s.value}' is not a valid '{s.key}'", s.span,
@@ -120,7 +125,8 @@ def check_universe(var, sink: DiagnosticSink) -> bool:
     if var.scale is not None and not var.scale.lo != var.scale.hi:
         sink.error("empty-scale", f"sensor scale of '{var.name}' maps one value onto the universe",
                    var.scale.span, "write from [s0, s1] with s0 != s1")
-    return ok
+    check_range_width(var, sink)
+    return ok and usable_universe(var.universe)
 
 
 def shape_problem(term: ast.Term, n_inputs: int) -> tuple[str, str] | None:
@@ -196,6 +202,14 @@ def check_term(term: ast.Term, var, n_inputs: int, sink: DiagnosticSink) -> bool
         sink.error("term-outside-universe", f"term '{term.name}' of '{var.name}' lies outside its "
                    f"universe [{u.lo}, {u.hi}]", term.span)
         return False
+    zero = zero_term_problem(term, var) if SHAPES[term.shape].kind != "sugeno" else None
+    if zero and zero[0] == "zero-term":
+        sink.error("zero-term", zero[1], term.span, "a term that is never above 0 makes every "
+                   "rule that uses it dead: move it into the universe or remove it")
+        return False
+    if zero:
+        sink.warning("tiny-term", zero[1], term.span, "rules using it fire at degrees that a "
+                     "product or a hedge turns into 0")
     return True
 
 
@@ -213,7 +227,7 @@ def variable_terms(var, scope: Scope, n_inputs: int, sink: DiagnosticSink) -> di
             continue
         if ts.partition is not None and len(ts.partition.labels) < 2:
             continue  # reported once, at the term set
-        if var.universe.lo < var.universe.hi and all(map(math.isfinite, (var.universe.lo, var.universe.hi))):
+        if usable_universe(var.universe):
             expanded += termset_terms(ts, var.universe)
         else:
             expanded += ts.terms
@@ -241,7 +255,7 @@ def check_termsets(ruleset: ast.RuleSet, n_inputs: int, sink: DiagnosticSink) ->
             if len(labels) < 2:
                 sink.error("uniform-too-few", f"'uniform' needs at least two labels (term set "
                            f"'{ts.name}')", ts.partition.span)
-            for dup in sorted({x for x in labels if labels.count(x) > 1}):
+            for dup in sorted(x for x, k in Counter(labels).items() if k > 1):
                 sink.error("duplicate-term", f"term set '{ts.name}' has two terms named '{dup}'",
                            ts.partition.span)
         for term in ts.terms:

@@ -7,16 +7,26 @@ ruleset (unknown term-set names are the checker's business, not ours).
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import replace
 
 from .ast import InputVar, OutputVar, Range, RuleSet, Term, TermSet, UniformPartition
 
 
 def uniform_terms(partition: UniformPartition, universe: Range) -> tuple[Term, ...]:
-    """N triangles with evenly spaced peaks; the outer two are shoulders (docs/semantics.md §2)."""
+    """N triangles with evenly spaced peaks; the outer two are shoulders (docs/semantics.md §2).
+    Variables sharing a partition and a universe share the (immutable) terms: 1000 inputs
+    using one 1000-label set build 1000 terms, not 10^6."""
+    lo, hi = universe.lo, universe.hi
+    return _uniform_terms(partition, lo, hi, math.copysign(1, lo), math.copysign(1, hi))
+
+
+@functools.lru_cache(maxsize=256)
+def _uniform_terms(partition: UniformPartition, lo: float, hi: float, *signs) -> tuple[Term, ...]:
+    # signs: 0.0 == -0.0 as keys, yet the terms keep the bound as written
     labels = partition.labels
     n = len(labels)
-    lo, hi = universe.lo, universe.hi
     step = (hi - lo) / (n - 1)
     peaks = [lo + k * step for k in range(n)]
     peaks[-1] = hi  # exact end point, whatever the rounding of lo + (n-1)*step

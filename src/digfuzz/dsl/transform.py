@@ -3,9 +3,9 @@
 No lookups and no I/O happen here: unknown names, bad numbers and includes are the
 checker's and the loader's business. The only errors raised are about literals that
 the grammar cannot express precisely (a rule number that is not a whole number, an
-invalid escape), names the lexer takes but the language refuses (invisible or
-compatibility characters: names.py) and the name-length limit; they are positioned
-DslSyntaxErrors.
+invalid escape, a number that underflows: check_numbers.literal_underflow), names the
+lexer takes but the language refuses (invisible or compatibility characters: names.py)
+and the name-length limit; they are positioned DslSyntaxErrors.
 
 Names are kept as written, in NFC (never NFKC: that would turn a fullwidth `ｉｓ` into
 the keyword `is`).
@@ -20,6 +20,7 @@ from lark import Token, Transformer, v_args
 from ..errors import Diagnostic, DslSyntaxError
 from ..span import Span
 from . import ast
+from .check_numbers import literal_underflow
 from .limits import MAX_NAME_LENGTH
 from .names import closest_keyword, name_problem
 
@@ -97,7 +98,16 @@ class ToAst(Transformer):
         return text
 
     def _number(self, item) -> float:
-        return float(item) if isinstance(item, Token) else item
+        if not isinstance(item, Token):
+            return item
+        self._underflow(item)
+        return float(item)
+
+    def _underflow(self, tok: Token) -> None:
+        """A non-zero literal that reads as 0 or a subnormal (check_numbers)."""
+        problem = literal_underflow(str(tok))
+        if problem:
+            _fail(self._tok(tok), *problem)
 
     def _int(self, tok: Token, what: str) -> int:
         text = str(tok).lstrip("+")
@@ -112,6 +122,7 @@ class ToAst(Transformer):
         text = str(tok).lstrip("+")
         if text.lstrip("-").isdigit() and len(text) <= 18:
             return int(text)
+        self._underflow(tok)
         return float(text)
 
     def _string(self, tok: Token) -> str:
