@@ -41,8 +41,10 @@ def test_grammar_text_parses_and_round_trips(text):
         ruleset = parse(text)
     except DslSyntaxError as err:
         # Grammatical text may still hold a literal the grammar cannot pin down (a rule
-        # number 1.5) or break a limit; anything else means grammar and parser disagree.
-        assert err.first.code in ("not-an-integer", "limit-depth", "limit-name"), err.render()
+        # number 1.5, a number that underflows to a subnormal: 2.2e-309) or break a limit;
+        # anything else means grammar and parser disagree.
+        assert err.first.code in ("not-an-integer", "number-underflow", "limit-depth",
+                                  "limit-name"), err.render()
         return
     assert parse(format_ruleset(ruleset)) == ruleset
     try:
