@@ -15,7 +15,9 @@ named rules.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import sys
 import unicodedata
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -551,11 +553,26 @@ def rulesets(
                    for k in range(len(bounds) - 1))
 
     used_sets = {u for v in (*ctx.inputs, *ctx.outputs) for u in v.uses}  # unused: a warning
-    return RuleSet(
+    return without_subnormals(RuleSet(
         name=rs_name, description=draw(descriptions()), operators=ops,
         termsets=tuple(ts for ts, _ in tsets if ts.name in used_sets), inputs=tuple(ctx.inputs), outputs=tuple(ctx.outputs),
         facts=tuple(fact_decls), events=tuple(event_decls), counters=tuple(counters), blocks=blocks,
-    )
+    ))
+
+
+def without_subnormals(node):
+    """The same value with every subnormal float (a product of draws, e.g. a tiny fraction
+    of a width) flushed to 0: the text language refuses such literals (number-underflow),
+    and a subnormal is no edge case the kernel is meant to see (XLA flushes them)."""
+    if isinstance(node, float):
+        return 0.0 if 0.0 < abs(node) < sys.float_info.min else node
+    if isinstance(node, tuple):
+        return tuple(without_subnormals(n) for n in node)
+    if dataclasses.is_dataclass(node) and not isinstance(node, type):
+        changes = {f.name: without_subnormals(getattr(node, f.name))
+                   for f in dataclasses.fields(node) if f.init}
+        return dataclasses.replace(node, **changes)
+    return node
 
 
 # --- input rows --------------------------------------------------------------------------
