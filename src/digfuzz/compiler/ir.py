@@ -128,7 +128,8 @@ def _expr_problems(expr, counts, where):
             yield f"{where}: unknown op code {kind!r}"
 
 
-def _facts_used(expr):
+def facts_used(expr) -> set[int]:
+    """Fact ids an IR expression reads (an explicit stack: no recursion on deep premises)."""
     found, stack = set(), [expr]
     while stack:
         e = stack.pop()
@@ -152,7 +153,7 @@ def _order_problems(st):
     permutation = sorted(st["order"]) == list(range(n_rules))
     if not permutation:
         yield "order is not a permutation of the rules"
-    used = [_facts_used(st["exprs"][r]) for r in range(n_rules)]
+    used = [facts_used(st["exprs"][r]) for r in range(n_rules)]
     ready = {f for f, rules in enumerate(fact_rules) if not rules}
     done: set[int] = set()
     for level, facts in zip(st["levels"], st["facts_after"]):

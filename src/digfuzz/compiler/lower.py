@@ -13,7 +13,7 @@ from ..dsl import vocabulary as voc
 from ..dsl.expand import expand
 from ..errors import CompileError, Diagnostic
 from ..span import NO_SPAN
-from .ir import EXACT_AGGREGATIONS, IR, PIECEWISE_LINEAR, SUGENO_SHAPES
+from .ir import EXACT_AGGREGATIONS, IR, PIECEWISE_LINEAR, SUGENO_SHAPES, facts_used
 
 
 def _fail(message, span=NO_SPAN, code="compile-error"):
@@ -258,27 +258,13 @@ def lower_expr(expr, names: _Names):
     return [kind, [lower_expr(e, names) for e in expr.operands]]
 
 
-def _facts_in(expr):
-    """Fact ids an IR expression reads (an explicit stack: no recursion)."""
-    found, stack = set(), [expr]
-    while stack:
-        e = stack.pop()
-        if e[0] == "fact":
-            found.add(e[1])
-        elif e[0] == "not":
-            stack.append(e[1])
-        elif e[0] in ("and", "or"):
-            stack.extend(e[1])
-    return found
-
-
 def rule_levels(exprs, fact_rules, rules):
     """Level of each rule: 0 without facts, else 1 + the deepest rule concluding them.
 
     A depth-first walk with an explicit stack, so a chain of thousands of facts (f1 from
     f0, f2 from f1, ...) needs no Python recursion, and each rule is visited once."""
     n = len(rules)
-    deps = [sorted({c for f in _facts_in(exprs[r]) for c in fact_rules[f]}) for r in range(n)]
+    deps = [sorted({c for f in facts_used(exprs[r]) for c in fact_rules[f]}) for r in range(n)]
     levels: list[int | None] = [None] * n
     on_path = [False] * n
     for root in range(n):
