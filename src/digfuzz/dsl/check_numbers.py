@@ -263,30 +263,37 @@ def check_float32(ruleset: ast.RuleSet, sink: DiagnosticSink, kinds=None) -> Non
                  rule.span)
 
 
-def check_subnormal(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
-    """Subnormal numbers in an AST built without the parser (the parser refuses them at
-    the literal): the same `number-underflow` error, at what holds the number."""
-    def number(value, span, what):
-        if subnormal(value):
-            sink.error("number-underflow", f"{what} {value!r} is a subnormal float", span,
-                       f"the smallest normal number is {SMALLEST_NORMAL!r}; write 0 if you "
-                       "mean 0")
-
+def ruleset_numbers(ruleset: ast.RuleSet):
+    """Every number an AST holds outside rules' premises, as (value, span, what), in source
+    order of kind: bounds, defaults, term parameters, thresholds, counter numbers, weights
+    (None where a field is unset: the checks skip what is not a float)."""
     for var in ruleset.inputs + ruleset.outputs:
         for rng, what in ((var.universe, "universe bound"), (var.scale, "scale bound")):
             if rng is not None:
-                number(rng.lo, rng.span, what)
-                number(rng.hi, rng.span, what)
+                yield rng.lo, rng.span, what
+                yield rng.hi, rng.span, what
         if isinstance(var, ast.OutputVar):
-            number(var.default, var.span, "default")
+            yield var.default, var.span, "default"
     terms = [t for ts in ruleset.termsets for t in ts.terms]
     terms += [t for var in ruleset.inputs + ruleset.outputs for t in var.terms]
     for term in terms:
         for v in term.params:
-            number(v, term.span, f"a parameter of term '{term.name}'")
+            yield v, term.span, f"a parameter of term '{term.name}'"
     for decl in ruleset.events + ruleset.counters:
-        number(decl.threshold, decl.span, "threshold")
+        yield decl.threshold, decl.span, "threshold"
     for counter in ruleset.counters:
-        number(counter.rearm, counter.span, "re-arm level")
+        yield counter.rearm, counter.span, "re-arm level"
+        yield counter.gap, counter.gap_span, "gap"
+        yield counter.repeat, counter.repeat_span, "repeat"
     for rule in ruleset.rules:
-        number(rule.weight, rule.span, "weight")
+        yield rule.weight, rule.span, "weight"
+
+
+def check_subnormal(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
+    """Subnormal numbers in an AST built without the parser (the parser refuses them at
+    the literal): the same `number-underflow` error, at what holds the number."""
+    for value, span, what in ruleset_numbers(ruleset):
+        if subnormal(value):
+            sink.error("number-underflow", f"{what} {value!r} is a subnormal float", span,
+                       f"the smallest normal number is {SMALLEST_NORMAL!r}; write 0 if you "
+                       "mean 0")

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from ..errors import DiagnosticSink
 from . import ast
 from .check_numbers import MAX_RESOLUTION, MIN_RESOLUTION, check_range_width, usable_universe
-from .check_numbers import zero_term_problem
+from .check_numbers import ruleset_numbers, zero_term_problem
 from .expand import termset_terms
 from .names import check_names, did_you_mean
 from .vocabulary import (
@@ -37,36 +37,10 @@ class Scope:
 
 
 def check_finite(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
-    def number(value, span, what):
+    for value, span, what in ruleset_numbers(ruleset):
         if isinstance(value, float) and not math.isfinite(value):
             sink.error("non-finite", f"{what} is not a finite number", span,
                        "numbers must be finite (1e308 is the largest)")
-
-    for var in ruleset.inputs + ruleset.outputs:
-        for rng, what in ((var.universe, "universe bound"), (var.scale, "scale bound")):
-            if rng is not None:
-                number(rng.lo, rng.span, what)
-                number(rng.hi, rng.span, what)
-        if isinstance(var, ast.OutputVar):
-            number(var.default, var.span, "default")
-    for term in all_terms(ruleset):
-        for p in term.params:
-            number(p, term.span, f"a parameter of term '{term.name}'")
-    for decl in ruleset.events + ruleset.counters:
-        number(decl.threshold, decl.span, "threshold")
-    for counter in ruleset.counters:
-        number(counter.rearm, counter.span, "re-arm level")
-        number(counter.gap, counter.gap_span, "gap")
-        number(counter.repeat, counter.repeat_span, "repeat")
-    for rule in ruleset.rules:
-        number(rule.weight, rule.span, "weight")
-
-
-def all_terms(ruleset: ast.RuleSet):
-    for ts in ruleset.termsets:
-        yield from ts.terms
-    for var in ruleset.inputs + ruleset.outputs:
-        yield from var.terms
 
 
 def declare_names(ruleset: ast.RuleSet, sink: DiagnosticSink) -> Scope:
