@@ -560,19 +560,25 @@ def rulesets(
     ))
 
 
+def map_floats(node, f):
+    """The same AST value with every float x replaced by f(x) (tuples and dataclasses
+    rebuilt, everything else kept)."""
+    if isinstance(node, float):
+        return f(node)
+    if isinstance(node, tuple):
+        return tuple(map_floats(n, f) for n in node)
+    if dataclasses.is_dataclass(node) and not isinstance(node, type):
+        changes = {fl.name: map_floats(getattr(node, fl.name), f)
+                   for fl in dataclasses.fields(node) if fl.init}
+        return dataclasses.replace(node, **changes)
+    return node
+
+
 def without_subnormals(node):
     """The same value with every subnormal float (a product of draws, e.g. a tiny fraction
     of a width) flushed to 0: the text language refuses such literals (number-underflow),
     and a subnormal is no edge case the kernel is meant to see (XLA flushes them)."""
-    if isinstance(node, float):
-        return 0.0 if 0.0 < abs(node) < sys.float_info.min else node
-    if isinstance(node, tuple):
-        return tuple(without_subnormals(n) for n in node)
-    if dataclasses.is_dataclass(node) and not isinstance(node, type):
-        changes = {f.name: without_subnormals(getattr(node, f.name))
-                   for f in dataclasses.fields(node) if f.init}
-        return dataclasses.replace(node, **changes)
-    return node
+    return map_floats(node, lambda x: 0.0 if 0.0 < abs(x) < sys.float_info.min else x)
 
 
 # --- input rows --------------------------------------------------------------------------

@@ -23,7 +23,7 @@ from digfuzz.compiler import reference as ref
 from digfuzz.compiler import reference_defuzz as rd
 from digfuzz.compiler.kernel_core import SINCE_NONE
 from tests.profile import examples
-from tests.strategies import drawn, drawn_rulesets, input_rows, rows_to_array
+from tests.strategies import drawn, drawn_rulesets, input_rows, map_floats, rows_to_array
 
 compiler = pytest.importorskip("digfuzz.compiler")
 EXAMPLES = examples(200)
@@ -101,15 +101,7 @@ GAP_POOL = draw_gap_pool(2)
 
 def rounded_to_float32(node):
     """The same AST with every float rounded to float32, as the float32 kernel stores it."""
-    if isinstance(node, float):
-        return float(np.float32(node))
-    if isinstance(node, tuple):
-        return tuple(rounded_to_float32(n) for n in node)
-    if dataclasses.is_dataclass(node) and not isinstance(node, type):
-        changes = {f.name: rounded_to_float32(getattr(node, f.name))
-                   for f in dataclasses.fields(node) if f.compare}
-        return dataclasses.replace(node, **changes)
-    return node
+    return map_floats(node, lambda x: float(np.float32(x)))
 
 
 @functools.lru_cache(maxsize=None)
