@@ -14,6 +14,11 @@ from digfuzz.sim.sonar import SonarConfig, corrupt, default_offset, transducer_o
 from .helpers import QUIET, exact_sonar, hold
 
 
+def facing(**kw) -> SonarConfig:
+    """An exact sonar whose boresight is the plain tangent: these tests place boards square to it."""
+    return exact_sonar(aim="tangent", **kw)
+
+
 def board_env(sonar: SonarConfig, gap: float = 1.2, yaw: float = 0.0) -> ExcavatorEnv:
     """A board facing the sensor squarely, `gap` m ahead of it along +y (theta1 = 0)."""
     probe = ExcavatorEnv(EnvConfig(noise=QUIET, soil=None, sonar=sonar))
@@ -48,7 +53,7 @@ def _zero():
 
 
 def test_exact_sonar_reads_the_board_distance():
-    with board_env(exact_sonar()) as env:
+    with board_env(facing()) as env:
         env.reset(0)
         hold(env, 20)
         d = board_distance(env)
@@ -58,7 +63,7 @@ def test_exact_sonar_reads_the_board_distance():
 
 
 def test_noisy_sonar_reads_the_board_within_three_sigma():
-    cfg = SonarConfig()
+    cfg = SonarConfig(aim="tangent")
     with board_env(cfg) as env:
         env.reset(0)
         hold(env, 20)
@@ -72,14 +77,14 @@ def test_noisy_sonar_reads_the_board_within_three_sigma():
 
 
 def test_nothing_in_range_is_no_echo():
-    with ExcavatorEnv(EnvConfig(noise=QUIET, soil=None, sonar=exact_sonar())) as env:
+    with ExcavatorEnv(EnvConfig(noise=QUIET, soil=None, sonar=facing())) as env:
         env.reset(0)
         obs = hold(env, 10)
         assert not obs.sonar_valid and obs.sonar_range == env.config.sonar.max_range
 
 
 def test_oblique_board_is_rejected_by_the_incidence_limit():
-    cfg = exact_sonar(half_angle=math.radians(3.0), incidence_limit=math.radians(10.0))
+    cfg = facing(half_angle=math.radians(3.0), incidence_limit=math.radians(10.0))
     with board_env(cfg, yaw=math.radians(30.0)) as env:
         env.reset(0)
         assert not hold(env, 10).sonar_valid
@@ -89,7 +94,7 @@ def test_oblique_board_is_rejected_by_the_incidence_limit():
 
 
 def test_reading_lags_one_sonar_cycle():
-    cfg = exact_sonar(rate_hz=20.0)
+    cfg = facing(rate_hz=20.0)
     with board_env(cfg) as env:
         env.reset(0)
         obs = hold(env, 30)  # first readings settled
@@ -111,7 +116,7 @@ def test_reading_lags_one_sonar_cycle():
 
 
 def test_dropout_fault_reads_max_range_and_invalid():
-    cfg = exact_sonar(dropout=0.10, rate_hz=100.0)
+    cfg = facing(dropout=0.10, rate_hz=100.0)
     with board_env(cfg) as env:
         env.reset(0)
         out = readings(env, 600)[2:]
@@ -121,7 +126,7 @@ def test_dropout_fault_reads_max_range_and_invalid():
 
 
 def test_phantom_echo_fault_reports_valid_wrong_ranges():
-    cfg = exact_sonar(phantom=1.0, rate_hz=100.0)
+    cfg = facing(phantom=1.0, rate_hz=100.0)
     with ExcavatorEnv(EnvConfig(noise=QUIET, soil=None, sonar=cfg)) as env:  # nothing there
         env.reset(0)
         out = readings(env, 50)[2:]
@@ -130,7 +135,7 @@ def test_phantom_echo_fault_reports_valid_wrong_ranges():
 
 
 def test_bias_fault_shifts_the_reading():
-    with board_env(exact_sonar(bias=0.10)) as env:
+    with board_env(facing(bias=0.10)) as env:
         env.reset(0)
         obs = hold(env, 20)
         assert obs.sonar_range == pytest.approx(env.info()["sonar_true_range"] + 0.10, abs=1e-9)
@@ -146,7 +151,7 @@ def test_corrupt_always_draws_the_same_randoms():
 def post_env(sonar: SonarConfig, gap: float = 0.8) -> tuple[ExcavatorEnv, float]:
     """A small block `gap` m ahead (+y) of the transducer farthest from the reference one, so
     the reference transducer's cone passes beside it; returns the env and the true range."""
-    probe = ExcavatorEnv(EnvConfig(noise=QUIET, soil=None, sonar=SonarConfig()))
+    probe = ExcavatorEnv(EnvConfig(noise=QUIET, soil=None, sonar=SonarConfig(aim="tangent")))
     probe.reset(0)
     origins = probe.sonar_origins()
     probe.close()
@@ -170,11 +175,11 @@ def test_transducer_array_spans_the_bucket_and_shares_one_facing():
 
 
 def test_array_sees_a_narrow_block_that_one_transducer_misses():
-    single, gap = post_env(exact_sonar(n_transducers=1))
+    single, gap = post_env(facing(n_transducers=1))
     with single as env:
         env.reset(0)
         assert not hold(env, 10).sonar_valid  # outside the single 7.5 deg cone
-    array, gap = post_env(exact_sonar())
+    array, gap = post_env(facing())
     with array as env:
         env.reset(0)
         obs = hold(env, 10)

@@ -5,7 +5,10 @@ Per ray: a hit on something other than the machine, range within [min, max], and
 hit. One narrow transducer covers only a ~0.25 m spot at 1 m, less than the bucket's own swept
 profile, so the default bucket mount is a small array of transducers spread along the scoop's
 chord, all facing the swing, fired together and combined as the minimum valid echo (a narrow
-obstacle anywhere in front of the bucket answers) [assumption: a common retrofit layout]. Then Gaussian noise sigma = 0.01 m + 0.5 % d, bias, dropouts ("no echo": max range, invalid),
+obstacle anywhere in front of the bucket answers) [assumption: a common retrofit layout]. Each
+transducer is aimed along the chord of its own swing circle (``SonarConfig.aim``), so its beam
+covers the path the bucket sweeps. Then Gaussian noise sigma = 0.01 m + 0.5 % d, bias,
+dropouts ("no echo": max range, invalid),
 phantom echoes, and one sonar cycle of latency (ref section 4 of the physics note).
 """
 
@@ -29,7 +32,12 @@ class SonarConfig:
     # length (1 = a single sensor at the default offset)
     n_transducers: int = 3
     array_span: tuple[float, float] = (0.15, 0.9)
-    direction: str = "swing+"  # "swing+" / "swing-": tangential to the swing
+    direction: str = "swing+"  # "swing+" / "swing-": the way the transducers face
+    # "chord": each boresight points at where its transducer will be after swinging look_ahead m,
+    # so the beam stays over the annulus the bucket sweeps (a tangent ray drifts outward and never
+    # meets a part of an obstacle inside the transducer's own radius); "tangent": the plain tangent
+    aim: str = "chord"
+    look_ahead: float = 1.0  # m of arc; at least the deepest resistance region a controller uses (0.5-1 m)
     half_angle: float = math.radians(7.5)  # ref 8.1: 7.5-15 deg
     n_rings: int = 2
     rays_per_ring: int = 8
@@ -92,18 +100,49 @@ def cone_directions(cfg: SonarConfig) -> np.ndarray:
 
 def sensor_frame(origin: np.ndarray, swing_angle: float, cfg: SonarConfig) -> np.ndarray:
     """3x3 rotation whose first column is the boresight: tangential to the swing circle."""
+    return _frame(_tangent(swing_angle, cfg))
+
+
+def sensor_frames(origins: np.ndarray, swing_angle: float, cfg: SonarConfig) -> np.ndarray:
+    """(k, 3, 3) frames, one per transducer at ``origins`` (k, 3); see ``SonarConfig.aim``."""
+    origins = np.atleast_2d(np.asarray(origins, dtype=float))
+    if cfg.aim == "tangent":
+        return np.repeat(sensor_frame(origins[0], swing_angle, cfg)[None], len(origins), axis=0)
+    if cfg.aim != "chord":
+        raise ValueError(f"sonar aim must be 'chord' or 'tangent', not {cfg.aim!r}")
+    return np.stack([_frame(_chord(o, cfg)) for o in origins])
+
+
+def _tangent(swing_angle: float, cfg: SonarConfig) -> tuple[float, float]:
     sign = 1.0 if cfg.direction == "swing+" else -1.0
-    fx, fy = -sign * math.sin(swing_angle), sign * math.cos(swing_angle)
-    # columns: boresight (tangential), side = up x boresight, up
+    return -sign * math.sin(swing_angle), sign * math.cos(swing_angle)
+
+
+def _chord(origin: np.ndarray, cfg: SonarConfig) -> tuple[float, float]:
+    """Unit horizontal direction from the transducer to its own position look_ahead m of arc on."""
+    sign = 1.0 if cfg.direction == "swing+" else -1.0
+    x, y = float(origin[0]), float(origin[1])
+    radius = math.hypot(x, y)
+    turn = sign * cfg.look_ahead / max(radius, 1e-9)
+    c, s = math.cos(turn), math.sin(turn)
+    dx, dy = c * x - s * y - x, s * x + c * y - y
+    n = math.hypot(dx, dy)
+    return dx / n, dy / n
+
+
+def _frame(boresight: tuple[float, float]) -> np.ndarray:
+    fx, fy = boresight
+    # columns: boresight, side = up x boresight, up
     return np.array([[fx, -fy, 0.0], [fy, fx, 0.0], [0.0, 0.0, 1.0]])
 
 
 def true_range(client, origin: np.ndarray, rot: np.ndarray, dirs: np.ndarray, cfg: SonarConfig,
                ignore_body: int) -> float | None:
     """Nearest valid echo (m) over all transducers (``origin`` (3,) or (k, 3)), or None when no
-    ray returns one. All transducers share the frame: they face the same way."""
+    ray returns one. ``rot``: one frame (3, 3) shared by every transducer, or one each (k, 3, 3)."""
     origin = np.atleast_2d(origin)
-    world = np.tile(dirs @ rot.T, (len(origin), 1))
+    rot = np.broadcast_to(rot, (len(origin), 3, 3))
+    world = np.einsum("nj,kij->kni", dirs, rot).reshape(-1, 3)
     base = np.repeat(origin, len(dirs), axis=0)
     starts = base + world * cfg.min_range
     ends = base + world * cfg.max_range
@@ -155,7 +194,7 @@ class Sonar:
         if t + 1e-9 >= self.next_t:
             self.next_t += 1.0 / self.cfg.rate_hz
             origin = origin_fn()
-            rot = sensor_frame(np.asarray(origin), swing_angle, self.cfg)  # frame ignores origin
+            rot = sensor_frames(np.asarray(origin), swing_angle, self.cfg)
             self.truth = true_range(client, np.asarray(origin), rot, self.dirs, self.cfg, ignore_body)
             self.output = self.pending  # one-cycle latency
             self.pending = corrupt(self.truth, self.cfg, rng)
