@@ -15,6 +15,8 @@ class NoiseConfig:
     pressure_sigma: float | None = None  # Pa; None = the machine's sensor_sigma_p
     angle_sigma: float = 1.0e-3  # rad, encoder noise [assumption]
     rate_sigma: float = 5.0e-3  # rad/s [assumption]
+    # gain error of every pressure transducer: 1.05 reads 5 % high (a calibration fault)
+    pressure_scale: float = 1.0
     enabled: bool = True
 
     @staticmethod
@@ -36,4 +38,6 @@ def read_sensors(force: np.ndarray, q, qd, machine: Machine, noise: NoiseConfig,
     noisy = exact + sigma * rng.standard_normal(14) if noise.enabled else exact
     # a transducer cannot read below zero; relief is the physical ceiling
     p = np.clip(noisy[:6], 0.0, machine.relief)
+    if noise.pressure_scale != 1.0:
+        p = p * noise.pressure_scale
     return p[:3], p[3:], noisy[6:10], noisy[10:]
