@@ -144,6 +144,83 @@ CAT320 = Machine(
 MACHINES: dict[str, Machine] = {"lab": LAB, "20t": CAT320}
 
 
+# The machine the scenario files and the runtime's tuned defaults are written for.
+REFERENCE = LAB
+
+# quantity -> exponents of (length, pressure, swing torque, swing inertia) in its scale factor.
+# Time is not scaled, so angles, angular rates and durations keep their values and a speed
+# scales like a length. The swing has two kinds of torque numbers: what a swing law demands
+# (its limit and the free-space stiffness and damping, whose torque at the planned lead is a
+# share of the motor's) keeps its share of the machine's swing torque; a gain that has to stop
+# the swing (the virtual resistance region and surface, forces at the tip lever) keeps its
+# value per unit of swing inertia, so it brakes as hard. The 20 t machine is torque-starved
+# beside the rig (9.7 x the torque for 230 x the inertia): its braking gains saturate.
+QUANTITIES: dict[str, tuple[int, int, int, int]] = {
+    "angle": (0, 0, 0, 0),  # rad, rad/s, s and plain numbers
+    "length": (1, 0, 0, 0),  # m, and m/s
+    "pressure": (0, 1, 0, 0),  # Pa
+    "swing torque": (0, 0, 1, 0),  # N m, N m/rad, N m s/rad
+    "swing braking": (-2, 0, 0, 1),  # N/m, N s/m at the tip lever: torque = gain x lever^2 x rate
+    "apf gain": (2, 0, 1, 0),  # N m^2: balances a swing torque at a distance squared
+}
+
+
+def swing_inertia(machine: Machine, theta=None) -> float:
+    """kg m^2 about the swing axis at `theta` (default the home pose): the upper structure's box
+    (centred 0.25 of its length behind the axis, as urdf.py builds it) and the boom, arm and
+    bucket as rods through their pivots. The machine's own inertia, without a payload."""
+    from .kinematics import joint_points, link_angles  # kinematics imports this module
+
+    theta = machine.home if theta is None else theta
+    ux, uy, _ = machine.upper_size
+    inertia = machine.upper_mass * ((ux * ux + uy * uy) / 12.0 + (0.25 * ux) ** 2)
+    points, angles = joint_points(theta, machine), link_angles(theta)
+    for k, (mass, length) in enumerate(zip(machine.masses, machine.lengths)):
+        centre_r = 0.5 * (points[k][0] + points[k + 1][0])
+        inertia += mass * (centre_r**2 + (length * math.cos(angles[k])) ** 2 / 12.0)
+    return inertia
+
+
+@dataclass(frozen=True)
+class Scale:
+    """A machine measured against another one (by default the reference): the factors a
+    number tuned on the reference is multiplied by to mean the same on this machine.
+
+    One geometric factor for every length (the reach: sum of the link lengths), the relief
+    pressure ratio for pressures, the swing torque ratio and the swing inertia ratio (home
+    pose) for the swing's two kinds of torque numbers (QUANTITIES). Time is not scaled: the
+    rulesets count in control ticks (a try at most every 150 ticks, a pressure change over 5),
+    and a 20 t machine digs and swings in about the seconds the rig does (ref section 2: CAT
+    320 cycle 15-20 s), so angles and angular rates are the same numbers and a tip speed grows
+    like a length."""
+
+    length: float
+    pressure: float
+    torque: float
+    inertia: float
+
+    @classmethod
+    def between(cls, machine: str | Machine, reference: str | Machine = REFERENCE) -> Scale:
+        m, ref = get_machine(machine), get_machine(reference)
+        if m is ref:
+            return cls(1.0, 1.0, 1.0, 1.0)
+        return cls(length=sum(m.lengths) / sum(ref.lengths), pressure=m.relief / ref.relief,
+                   torque=m.swing.torque_max / ref.swing.torque_max,
+                   inertia=float(swing_inertia(m) / swing_inertia(ref)))
+
+    @property
+    def identity(self) -> bool:
+        return self == Scale(1.0, 1.0, 1.0, 1.0)
+
+    def factor(self, quantity: str) -> float:
+        """What a number of this kind of quantity is multiplied by (a key of QUANTITIES)."""
+        try:
+            a, b, c, d = QUANTITIES[quantity]
+        except KeyError:
+            raise ValueError(f"no scaling for {quantity!r}; known: {sorted(QUANTITIES)}") from None
+        return self.length**a * self.pressure**b * self.torque**c * self.inertia**d
+
+
 def get_machine(name_or_machine: str | Machine) -> Machine:
     if isinstance(name_or_machine, Machine):
         return name_or_machine

@@ -5,6 +5,11 @@ transport cases, each with its plan and jitter ranges for Monte-Carlo runs.
 is ready for `ExcavatorEnv`; `scenario.make_env()` (or `make_env(name, jitter_seed)`) builds one
 (this module imports `env`, never the other way round). Rock breakout factors are resolved
 against the machine's maximum tip force at the dig pose (hydraulics.max_tip_force).
+
+A file is written for the machine its `[scenario] machine` names. `S-a@20t` (or
+`load_scenario("S-a", machine="20t")`) is the same file on another machine: every length in it
+(LENGTH_KEYS) is multiplied by the machine's geometric scale against the file's machine
+(`config.Scale`), angles, fractions and factors are kept.
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import hydraulics, kinematics
-from .config import get_machine
+from .config import Scale, get_machine
 from .env import EnvConfig, ExcavatorEnv
 from .rocks import RockSpec
 from .scene import ObstacleSpec
@@ -29,6 +34,22 @@ JITTER_KEYS = frozenset({
     "rock.along", "rock.size_scale", "rock.breakout_factor", "soil.cohesion_scale", "soil.gamma_scale",
     "dig.start_r", "obstacle.angle", "obstacle.radius", "obstacle.height_scale", "transport.dump_angle",
 })
+# m on the file's machine: the dig starts with the tip this high above its start point
+# (runtime.setup.APPROACH_Z, the same height on the runtime's side)
+APPROACH_HEIGHT = 0.25
+MACHINE_SEPARATOR = "@"  # "S-a@20t": scenario S-a on machine 20t
+
+# the keys of each table that hold lengths (m, or m/s: time is not scaled), multiplied by the
+# machine scale when a file is loaded for another machine; every other key is an angle, a
+# fraction, a factor, a density or a name and keeps its value
+LENGTH_KEYS: dict[str, frozenset[str]] = {
+    "dig": frozenset({"start_r", "depth", "length", "speed"}),
+    "transport": frozenset({"radius", "carry_z", "dump_z"}),
+    "rocks": frozenset({"size", "top_depth"}),
+    "obstacles": frozenset({"radius", "size", "base_z"}),
+    "sonar": frozenset({"mount_offset", "look_ahead", "min_range", "max_range", "sigma0", "bias"}),
+    "jitter": frozenset({"dig.start_r", "obstacle.radius"}),
+}
 
 
 @dataclass(frozen=True)
@@ -78,8 +99,24 @@ def make_env(scenario: str | Scenario, jitter_seed: int | None = None, **overrid
     return scenario.make_env(**overrides)
 
 
-def list_scenarios() -> list[str]:
-    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+def list_scenarios(machine: str | None = None) -> list[str]:
+    """The shipped scenario names; with `machine`, those names on that machine ("S-a@20t")."""
+    names = sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+    return names if machine is None else [on_machine(n, machine) for n in names]
+
+
+def on_machine(name: str, machine: str) -> str:
+    """The name of scenario `name` on `machine` ("S-a", "20t" -> "S-a@20t")."""
+    get_machine(machine)  # a ValueError naming the known machines
+    return f"{split_name(name)[0]}{MACHINE_SEPARATOR}{machine}"
+
+
+def split_name(name: str) -> tuple[str, str | None]:
+    """"S-a@20t" -> ("S-a", "20t"); "S-a" -> ("S-a", None)."""
+    base, sep, machine = name.partition(MACHINE_SEPARATOR)
+    if sep and not machine:
+        raise ValueError(f"scenario name {name!r} ends in {MACHINE_SEPARATOR!r} without a machine")
+    return base, machine or None
 
 
 def _sample_jitter(jitter: dict, seed) -> dict[str, float]:
@@ -184,23 +221,54 @@ def check_schema(path: Path, raw: dict) -> None:
                                 f"(kinds: {', '.join(KINDS)})")
 
 
-def load_scenario(name: str, jitter_seed: int | None = None, *,
+def _scaled(value, factor: float):
+    return [float(v) * factor for v in value] if isinstance(value, list) else float(value) * factor
+
+
+def scale_lengths(raw: dict, factor: float) -> dict:
+    """A parsed file with every length (LENGTH_KEYS) multiplied by `factor`; the rest as it is."""
+    def table(name: str, entry: dict) -> dict:
+        keys = LENGTH_KEYS.get(name, frozenset())
+        return {k: _scaled(v, factor) if k in keys else v for k, v in entry.items()}
+
+    return {name: [table(name, e) for e in value] if isinstance(value, list) else table(name, value)
+            for name, value in raw.items()}
+
+
+def _resolve_machine(name: str, machine: str | None) -> tuple[str, str | None]:
+    base, named = split_name(name)
+    if named is not None and machine is not None and get_machine(named) is not get_machine(machine):
+        raise ValueError(f"scenario {name!r} names machine {named!r}, but machine={machine!r} was asked for")
+    return base, named or machine
+
+
+def load_scenario(name: str, jitter_seed: int | None = None, *, machine: str | None = None,
                   directory: Path | None = None) -> Scenario:
     """The scenario `name` (a file `name.toml` in `directory`), its jitter drawn with
-    `jitter_seed` (None: the nominal values); `directory` defaults to the shipped files. Raises ScenarioFileError for a key the loader
-    would not read (so an edit never silently does nothing) and ValueError for a name with
-    no file."""
+    `jitter_seed` (None: the nominal values); `directory` defaults to the shipped files.
+    `machine` (or a name "S-a@20t") runs the file on another machine than its own, its lengths
+    scaled (module docstring). Raises ScenarioFileError for a key the loader would not read
+    (so an edit never silently does nothing) and ValueError for a name with no file or an
+    unknown machine."""
+    base, wanted = _resolve_machine(name, machine)
     folder = Path(SCENARIO_DIR if directory is None else directory)
-    path = folder / f"{name}.toml"
+    path = folder / f"{base}.toml"
     if not path.is_file():
         known = sorted(p.stem for p in folder.glob("*.toml"))
-        raise ValueError(f"unknown scenario {name!r}; known: {known}")
+        raise ValueError(f"unknown scenario {base!r}; known: {known}")
     raw = tomllib.loads(path.read_text(encoding="utf-8"))
     check_schema(path, raw)
     head = raw["scenario"]
+    own = get_machine(head.get("machine", "lab"))
+    machine = own if wanted is None else get_machine(wanted)
+    scale = Scale.between(machine, own)
+    if machine is not own:
+        raw = scale_lengths(raw, scale.length)
+        name = on_machine(base, machine.name)
+    else:
+        name = base
     jitter = {k: tuple(v) for k, v in raw.get("jitter", {}).items()}
     j = _sample_jitter(jitter, jitter_seed)
-    machine = get_machine(head.get("machine", "lab"))
     soil = head.get("soil", "sandy_loam")
     dig = transport = None
     tip_force = math.nan
@@ -213,7 +281,7 @@ def load_scenario(name: str, jitter_seed: int | None = None, *,
         theta = (0.0, *kinematics.ik(dig.start_r, -dig.depth, dig.pitch, machine))
         tip_force = hydraulics.max_tip_force(theta, machine, (-1.0, 0.0))
         rocks = [_rock(r, dig, j, tip_force) for r in raw.get("rocks", [])]
-        initial = (0.0, *kinematics.ik(dig.start_r, 0.25, dig.pitch, machine))
+        initial = (0.0, *kinematics.ik(dig.start_r, APPROACH_HEIGHT * scale.length, dig.pitch, machine))
     else:
         t = raw["transport"]
         transport = TransportPlan(**{k: float(v) for k, v in t.items()})
