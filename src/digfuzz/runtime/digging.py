@@ -26,7 +26,7 @@ import numpy as np
 
 from . import arm
 from .controller import Commands, Obs
-from .kernel_io import IoSpec, KernelIo
+from .kernel_io import IoSpec, KernelIo, signal_gains
 
 # digging modes, per row
 DIGGING, RETURNING, FINISHED, RETURNED = 0, 1, 2, 3
@@ -147,6 +147,10 @@ class DiggingConfig:
     # a compiled Kernel is called through its single-call path (Kernel.tick: one packed call
     # per tick); False, or a kernel without one, goes through kernel.step with a dict
     fast_kernel: bool = True
+    # the head pressures (and their changes) times this before the ruleset's scales: a
+    # machine's pressures in the units of the one the ruleset is written for
+    # (runtime.scaling.pressure_gain: the relief ratio)
+    pressure_gain: float = 1.0
 
     @functools.cached_property
     def path(self) -> PathGeometry:
@@ -157,7 +161,8 @@ class DiggingConfig:
     def kio(self) -> KernelIo:
         """The scalings and effects as arrays, and how the kernel is called."""
         return KernelIo.build(self.kernel, self.io, self.gains, fast=self.fast_kernel,
-                              rules=self.trace_rules, event=RETURN_EVENT)
+                              rules=self.trace_rules, event=RETURN_EVENT,
+                              signal_gain=signal_gains(self.pressure_gain))
 
 
 @dataclass(frozen=True)

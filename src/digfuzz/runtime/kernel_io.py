@@ -3,7 +3,10 @@ scaled into the universe, and how outputs come back in physical units.
 
 The ruleset declares the scalings (``input p3 in [0, 1] from [0, 24.5e6] Pa``); the runtime
 receives them as plain numbers (``IoSpec``), never as AST objects, so this module imports
-nothing of the language. ``signal_value`` knows the paper's signal names (and ASCII
+nothing of the language. A ruleset's scales are written for one machine (the reference, the
+lab rig); on another, the signals are brought into its units before the scales apply
+(``KernelIo.build(signal_gain=...)``: the head pressures and their changes times the relief
+ratio, docs/sim-api.md "Machines"), so one ruleset text serves every machine. ``signal_value`` knows the paper's signal names (and ASCII
 spellings of them).
 """
 
@@ -152,6 +155,18 @@ def effect_of(name: str) -> str | None:
 # columns of the effects matrix a kernel call yields; "dv" is the speed increment the tick
 # uses: the output driving "dvx" if there is one, else the one driving "dv" (else 0)
 EFFECTS = ("dx", "dz", "dvx", "dvz", "dv")
+SIGNAL_COLUMNS = 11
+PRESSURE_COLUMNS = slice(0, 6)  # p_head (3) and dp (3) in the sensor block
+
+
+def signal_gains(pressure: float = 1.0) -> np.ndarray:
+    """(11,) factor per sensor-block column that brings a machine's signals into the units
+    the ruleset's scales are written for: the pressures and their changes times ``pressure``;
+    angles and the fill are the same numbers on every machine."""
+    gains = np.ones(SIGNAL_COLUMNS)
+    gains[PRESSURE_COLUMNS] = pressure
+    return gains
+
 
 def signal_column(name: str) -> int:
     """Where ``signal_value(name, ...)`` reads, as a column of the (N, 11) block
@@ -201,6 +216,8 @@ class KernelIo:
     rules: bool
     src: np.ndarray  # (n_in,) sensor-block column of each input
     unit: np.ndarray  # (n_in,) SI value of each input's unit
+    # (n_in,) factor into the ruleset's machine units per input; None where every one is 1
+    gain: np.ndarray | None
     to_universe: _Affine
     names: tuple[str, ...]  # input names, kernel order
     # fast path only: the effect outputs' columns, their EFFECTS slots, gains and scales
@@ -220,15 +237,19 @@ class KernelIo:
 
     @classmethod
     def build(cls, kernel, io: IoSpec, gains: dict, *, fast: bool = True, rules: bool = True,
-              counter: str = "tries", event: str = "return_to_start") -> KernelIo:
+              counter: str = "tries", event: str = "return_to_start",
+              signal_gain: np.ndarray | None = None) -> KernelIo:
+        """``signal_gain``: (11,) per sensor-block column (``signal_gains``), None = all 1."""
         names = tuple(getattr(kernel, "input_names", None) or (v.name for v in io.inputs))
         specs = {v.name: v for v in io.inputs}
         inputs = [specs[n] for n in names] if set(names) <= set(specs) else list(io.inputs)
         names = tuple(v.name for v in inputs)
         scaled = [v.s0 is not None and v.s1 is not None for v in inputs]
+        src = np.array([signal_column(v.name) for v in inputs], dtype=np.intp)
+        gain = None if signal_gain is None else np.asarray(signal_gain, float)[src]
         common = {
-            "kernel": kernel, "rules": rules, "names": names,
-            "src": np.array([signal_column(v.name) for v in inputs], dtype=np.intp),
+            "kernel": kernel, "rules": rules, "names": names, "src": src,
+            "gain": None if gain is None or np.all(gain == 1.0) else gain,
             "unit": np.array([unit_factor(v.unit) for v in inputs], float),
             "to_universe": _Affine(scaled, [v.lo for v in inputs],
                                    [v.s0 if s else 0.0 for v, s in zip(inputs, scaled)],
@@ -285,7 +306,10 @@ class KernelIo:
     def inputs(self, obs: Obs, dp: np.ndarray) -> np.ndarray:
         """(N, n_inputs) universe values in kernel order (``kernel_inputs`` as a matrix)."""
         block = np.concatenate((obs.p_head, dp, obs.theta, obs.fill[:, None]), axis=1)
-        return self.to_universe(block[:, self.src] / self.unit)
+        x = block[:, self.src]
+        if self.gain is not None:
+            x = x * self.gain
+        return self.to_universe(x / self.unit)
 
     def run(self, kstate, obs: Obs, dp: np.ndarray):
         """One kernel call: (state, effects (N, 5), tries or None, give_up or None, trace)

@@ -9,15 +9,16 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from . import scaling
 from . import transport as tr
 from .arm import ArmConfig
 from .digging import DigPlan, DiggingConfig
 from .kernel_io import IoSpec
 from .loop import LoopConfig
 from .workcycle import CycleConfig, LiftConfig, SonarMount, TransportPlan, WorkCycleController
-from ..sim.config import get_machine
+from ..sim.config import Scale, get_machine
 
-APPROACH_Z = 0.25  # m, the dig starts with the tip this high above the start point
+APPROACH_Z = 0.25  # m on the reference machine, the dig starts with the tip this high above the start point
 
 
 LEAD_MARGIN = 0.04  # m, extra lead for the oblique face; calibrated on T-2/T-5 with the transducer array (docs/runtime.md)
@@ -27,15 +28,18 @@ def sonar_lead(machine, mount: SonarMount) -> float:
     """How far the bucket's leading side plate is ahead of the sonar along the swing: half
     the bucket width plus the plate, less the sonar's sideways offset."""
     plate = max(0.01, 0.03 * machine.lengths[2])
-    return machine.bucket.width / 2 + plate - abs(mount.offset[1]) + LEAD_MARGIN
+    return machine.bucket.width / 2 + plate - abs(mount.offset[1]) + LEAD_MARGIN * Scale.between(machine).length
 
 
 def build(scenario, kernel=None, io: IoSpec | None = None, *, sonar_offset, law: str = "impedance",
           swing: tr.TransportConfig | None = None, dig_overrides: dict | None = None):
     """(controller, loop config) for one scenario. ``sonar_offset``: the sensor's offset in
-    its link frame (the simulator resolves a default one; the caller passes it in)."""
+    its link frame (the simulator resolves a default one; the caller passes it in).
+    ``swing`` and ``dig_overrides`` are in the reference machine's units, like every default:
+    they are scaled to the scenario's machine (runtime.scaling)."""
     env_cfg = scenario.env_config
     machine = get_machine(env_cfg.machine)
+    scale = Scale.between(machine)
     arm = ArmConfig(machine=machine)
     dt = 1.0 / env_cfg.control_hz
     offsets = tuple(tuple(float(v) for v in o) for o in (getattr(env_cfg.sonar, "mount_offsets", None) or ()))
@@ -46,24 +50,26 @@ def build(scenario, kernel=None, io: IoSpec | None = None, *, sonar_offset, law:
         if kernel is None or io is None:
             raise ValueError(f"scenario {scenario.name} digs: it needs a compiled ruleset")
         d = scenario.dig
-        plan = DigPlan(start=(d.start_r, APPROACH_Z), depth=d.depth, length=d.length,
+        plan = DigPlan(start=(d.start_r, APPROACH_Z * scale.length), depth=d.depth, length=d.length,
                        speed=d.speed, pitch=d.pitch, entry=0.0)
-        dig = DiggingConfig(kernel=kernel, io=io, plan=plan, arm=arm, dt=dt,
-                            **(dig_overrides or {}))
+        dig = scaling.scaled(DiggingConfig(kernel=kernel, io=io, plan=plan, arm=arm, dt=dt,
+                                           pressure_gain=scaling.pressure_gain(scale),
+                                           **(dig_overrides or {})), scale)
     if scenario.transport is not None:
         t = scenario.transport
         transport = TransportPlan(theta_goal=t.dump_angle, z_goal=t.dump_z, r=t.radius,
                                   theta_home=t.start_angle, pitch=t.carry_pitch)
-        base = swing or tr.TransportConfig()
+        base = scaling.scaled(swing or tr.TransportConfig(), scale)
         swing = replace(base, law=law, omega_plan=t.swing_speed,
                         sonar_lead=base.sonar_lead or sonar_lead(machine, mount),
                         sonar_max=env_cfg.sonar.max_range,
                         latency=base.latency or 1.0 / env_cfg.sonar.rate_hz)
-    cfg = CycleConfig(arm=arm, dig=dig, lift=LiftConfig(), transport=transport,
-                      swing=swing or tr.TransportConfig(), sonar=mount, dt=dt)
+    cfg = CycleConfig(arm=arm, dig=dig, lift=scaling.scaled(LiftConfig(), scale), transport=transport,
+                      swing=swing or scaling.scaled(tr.TransportConfig(), scale), sonar=mount, dt=dt)
     lead = cfg.swing.sonar_lead
     # a dig cycle takes 10-15 s and a transport cycle about 12 s here; a stuck run ends there
     max_time = 30.0 if transport is None else 40.0
-    loop = LoopConfig(dt=dt, max_time=max_time, swing_torque=machine.swing.torque_max,
-                      swing_speed=machine.swing.speed_max, sonar_min=lead + 0.4 * cfg.swing.dd)
+    loop = scaling.scaled(LoopConfig(dt=dt, max_time=max_time, swing_torque=machine.swing.torque_max,
+                                     swing_speed=machine.swing.speed_max,
+                                     sonar_min=lead + 0.4 * cfg.swing.dd), scale)
     return WorkCycleController(cfg), loop

@@ -1,0 +1,64 @@
+"""The runtime's tuned numbers on another machine than the one they were tuned on.
+
+Every default of the digging, lift, transport and loop configurations that has a physical
+unit was tuned on the reference machine (``sim.config.REFERENCE``, the lab rig). On another
+machine each is multiplied by ``config.Scale.factor(quantity)``: lengths and speeds by the
+geometric scale (the reach ratio), pressures by the relief ratio, what a swing law demands
+by the swing-torque ratio and what has to stop the swing by the swing-inertia ratio (time is
+not scaled, so angles, angular rates and durations keep their values; docs/sim-api.md,
+"Machines"). The table below names each scaled field with its
+quantity; a field not named is dimensionless, an angle or a time, or is set from the
+machine itself where the configuration is built (``setup.build``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from ..sim.config import Scale
+
+# field -> quantity (config.QUANTITIES), per configuration class name (the classes live in
+# their own modules); the comment gives each one's unit
+QUANTITY: dict[str, dict[str, str]] = {
+    "DiggingConfig": {
+        "gains": "length",  # m per tick (dx, dz) and m/s per tick (dv*) at universe 1
+        "dz_range": "length", "dx_range": "length", "lead_max": "length",  # m
+        "run_ahead_max": "length", "return_tol": "length", "return_lead": "length",  # m
+        "speed_range": "length", "return_speed": "length",  # m/s
+    },
+    # LiftConfig.rate is a tip speed and a pitch rate at once: kept as the pitch rate
+    "LiftConfig": {"height": "length"},
+    "TransportConfig": {
+        "kp": "swing torque", "cv": "swing torque", "tau_max": "swing torque",  # N m/rad, N m s/rad, N m
+        "gamma": "swing braking", "wall_k": "swing braking", "wall_c": "swing braking",  # N s/m, N/m, N s/m
+        "apf_eta": "apf gain",  # N m^2
+        "d0": "length", "dd": "length", "dh": "length", "clear_margin": "length",  # m
+        "outlier_gate": "length", "apf_rho0": "length",  # m
+        "climb_speed": "length",  # m/s
+    },
+    "LoopConfig": {"torque_step": "swing torque"},  # N m per tick
+}
+
+
+def _times(value, factor: float):
+    if isinstance(value, dict):
+        return {k: v * factor for k, v in value.items()}
+    if isinstance(value, tuple):
+        return tuple(v * factor for v in value)
+    return value * factor
+
+
+def scaled(config, scale: Scale):
+    """``config`` with every field its class has in QUANTITY multiplied by ``scale``'s
+    factor for that quantity; the config itself on the reference machine."""
+    if scale.identity:
+        return config
+    fields = QUANTITY.get(type(config).__name__, {})
+    return replace(config, **{name: _times(getattr(config, name), scale.factor(kind))
+                              for name, kind in fields.items()})
+
+
+def pressure_gain(scale: Scale) -> float:
+    """What a pressure on this machine is multiplied by to read in the reference machine's
+    units (the rulesets' pressure scales are written for it)."""
+    return 1.0 / scale.factor("pressure")
