@@ -13,9 +13,10 @@ machine itself where the configuration is built (``setup.build``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
-from ..sim.config import Scale
+from ..sim.config import Scale, swing_inertia
 
 # field -> quantity (config.QUANTITIES), per configuration class name (the classes live in
 # their own modules); the comment gives each one's unit
@@ -62,3 +63,12 @@ def pressure_gain(scale: Scale) -> float:
     """What a pressure on this machine is multiplied by to read in the reference machine's
     units (the rulesets' pressure scales are written for it)."""
     return 1.0 / scale.factor("pressure")
+
+
+def stoppable_swing_speed(machine, radius: float, distance: float) -> float:
+    """rad/s from which the swing stops within ``distance`` m of arc at ``radius`` at full
+    swing torque: sqrt(2 alpha distance / radius), alpha = torque limit / swing inertia (its
+    own, home pose). 1.6 rad/s for the lab rig at Δd, far above its planned 0.4; 0.33 rad/s
+    for the 20 t machine, which a 0.4 rad/s plan carried into the board."""
+    alpha = machine.swing.torque_max / swing_inertia(machine)
+    return math.sqrt(2.0 * alpha * distance / radius)

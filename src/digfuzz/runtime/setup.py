@@ -28,7 +28,7 @@ def sonar_lead(machine, mount: SonarMount) -> float:
     """How far the bucket's leading side plate is ahead of the sonar along the swing: half
     the bucket width plus the plate, less the sonar's sideways offset."""
     plate = max(0.01, 0.03 * machine.lengths[2])
-    return machine.bucket.width / 2 + plate - abs(mount.offset[1]) + LEAD_MARGIN * Scale.between(machine).length
+    return machine.bucket.width / 2 + plate - abs(mount.offset[1]) + LEAD_MARGIN
 
 
 def build(scenario, kernel=None, io: IoSpec | None = None, *, sonar_offset, law: str = "impedance",
@@ -60,7 +60,9 @@ def build(scenario, kernel=None, io: IoSpec | None = None, *, sonar_offset, law:
         transport = TransportPlan(theta_goal=t.dump_angle, z_goal=t.dump_z, r=t.radius,
                                   theta_home=t.start_angle, pitch=t.carry_pitch)
         base = scaling.scaled(swing or tr.TransportConfig(), scale)
-        swing = replace(base, law=law, omega_plan=t.swing_speed,
+        # never planned faster than the machine stops from within dd at full swing torque
+        omega = min(t.swing_speed, scaling.stoppable_swing_speed(machine, t.radius, base.dd))
+        swing = replace(base, law=law, omega_plan=omega,
                         sonar_lead=base.sonar_lead or sonar_lead(machine, mount),
                         sonar_max=env_cfg.sonar.max_range,
                         latency=base.latency or 1.0 / env_cfg.sonar.rate_hz)
