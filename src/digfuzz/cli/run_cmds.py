@@ -181,13 +181,26 @@ def save(run: Run, out_dir, stem: str | None = None) -> dict[str, Path]:
     return paths
 
 
+def on_machine(names, machine: str | None) -> list[str]:
+    """The scenario names on ``machine`` ("S-a" -> "S-a@20t"); as given without one. A name
+    that names another machine is a usage error (exit 2)."""
+    from ..sim.scenarios import on_machine as join
+
+    try:
+        return list(names) if machine is None else [join(name, machine) for name in names]
+    except ValueError as err:
+        print(f"digfuzz: error: --machine {machine}: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
 def cmd_run(args) -> int:
     from ..experiments.cache import enable_compile_cache
 
     enable_compile_cache()
     import_pybullet_quietly()
-    run = run_one(args.scenario, args.seed, args.ruleset, args.law, args.gui)
-    paths = save(run, args.out, f"{args.scenario}_seed{args.seed}")
+    (name,) = on_machine([args.scenario], args.machine)
+    run = run_one(name, args.seed, args.ruleset, args.law, args.gui)
+    paths = save(run, args.out, f"{name}_seed{args.seed}")
     print(run.verdict.line())
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
     return 0 if run.verdict.ok else 1
@@ -264,7 +277,7 @@ def cmd_campaign(args) -> int:
     from ..experiments import Plan, run_campaign
     from ..sim.scenarios import list_scenarios
 
-    names = args.scenarios or list_scenarios()
+    names = on_machine(args.scenarios or list_scenarios(), args.machine)
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     workers = args.workers or default_workers()
 
@@ -286,9 +299,18 @@ def cmd_campaign(args) -> int:
     return 0
 
 
+def machine_names() -> list[str]:
+    from ..sim.config import MACHINES
+
+    return sorted(MACHINES)
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser("run", help="run one scenario in closed loop; write trajectory, plot, verdict")
-    p.add_argument("scenario", type=scenario_name, help="scenario name (digfuzz sim list): S-a ... T-5")
+    p.add_argument("scenario", type=scenario_name,
+                   help="scenario name (digfuzz sim list): S-a ... T-5, or on a machine: S-a@20t")
+    p.add_argument("--machine", choices=machine_names(),
+                   help="run the scenario on this machine (its lengths scaled; docs/sim-api.md)")
     p.add_argument("--ruleset", help=f"rule file or shipped name (default {DEFAULT_RULESET})")
     p.add_argument("--seed", type=int, default=0, help="jitter seed (default 0)")
     p.add_argument("--law", choices=("impedance", "apf"), default="impedance",
@@ -301,6 +323,8 @@ def register(subparsers) -> None:
     c.add_argument("--seeds", type=positive_int, default=10, help="seeds per scenario (default 10)")
     c.add_argument("--first-seed", type=int, default=0)
     c.add_argument("--scenarios", nargs="*", type=scenario_name, help="default: all")
+    c.add_argument("--machine", choices=machine_names(),
+                   help="run every scenario on this machine (S-a -> S-a@20t; docs/sim-api.md)")
     c.add_argument("--ruleset")
     c.add_argument("--law", choices=("impedance", "apf"), default="impedance")
     c.add_argument("--workers", type=positive_int, default=None, metavar="N",

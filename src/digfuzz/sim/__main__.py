@@ -67,12 +67,21 @@ def _flush_c_stdio() -> None:
 
 
 def scenario_name(text: str) -> str:
-    """argparse type: a known scenario name; otherwise a usage error that lists them."""
+    """argparse type: a known scenario name, or one on a known machine ("S-a@20t");
+    otherwise a usage error that lists them."""
     import_pybullet_quietly()  # the scenario module needs the simulator
-    from .scenarios import list_scenarios
+    from .config import MACHINES
+    from .scenarios import list_scenarios, split_name
 
     known = list_scenarios()
-    if text in known:
+    try:
+        base, machine = split_name(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+    if machine is not None and machine not in MACHINES:
+        raise argparse.ArgumentTypeError(
+            f"unknown machine {machine!r} in scenario {text!r}; known machines: {', '.join(MACHINES)}")
+    if base in known:
         return text
     by_lower = {k.lower(): k for k in known}
     close = difflib.get_close_matches(text.lower(), list(by_lower), n=1)

@@ -106,9 +106,13 @@ def list_scenarios(machine: str | None = None) -> list[str]:
 
 
 def on_machine(name: str, machine: str) -> str:
-    """The name of scenario `name` on `machine` ("S-a", "20t" -> "S-a@20t")."""
+    """The name of scenario `name` on `machine` ("S-a", "20t" -> "S-a@20t"); ValueError for
+    an unknown machine or a name that already names another one."""
     get_machine(machine)  # a ValueError naming the known machines
-    return f"{split_name(name)[0]}{MACHINE_SEPARATOR}{machine}"
+    base, named = split_name(name)
+    if named is not None and named != machine:
+        raise ValueError(f"scenario {name!r} names machine {named!r}, not {machine!r}")
+    return f"{base}{MACHINE_SEPARATOR}{machine}"
 
 
 def split_name(name: str) -> tuple[str, str | None]:
