@@ -1,0 +1,108 @@
+"""Campaigns over the wider ranges: every (variation, scenario, seed) episode, judged by the
+decision it took (`decisions`), in worker processes like `campaign.run_campaign`.
+
+An episode loads the scenario with its jitter drawn by ``seed``, applies the variation, and
+seeds the sensor noise with ``seed``; its result depends on (variation, scenario, seed,
+ruleset, law) only. This module imports neither jax nor pybullet at import time.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+from . import campaign as cp
+
+
+@dataclass(frozen=True)
+class VariedPlan:
+    """Every variation on every scenario and seed (a stone move only where there is a stone)."""
+
+    scenarios: tuple[str, ...]
+    seeds: tuple[int, ...]
+    variations: tuple[str, ...]
+    ruleset: str | None = None
+    law: str = "impedance"
+    workers: int = 1
+
+    def __post_init__(self):
+        from .variations import get_variation
+
+        for name in self.variations:
+            get_variation(name)  # unknown names fail here, with the list
+        cp.Plan(self.scenarios, self.seeds, self.ruleset, self.law, self.workers)  # same checks
+
+    def episodes(self) -> tuple[tuple[str, str, int], ...]:
+        from ..sim.scenarios import load_scenario
+        from .variations import get_variation
+
+        out = []
+        for v in self.variations:
+            for name in self.scenarios:
+                if get_variation(v).applies_to(load_scenario(name)):
+                    out.extend((v, name, seed) for seed in self.seeds)
+        return tuple(out)
+
+
+@dataclass(frozen=True)
+class VariedResult:
+    plan: VariedPlan
+    decisions: tuple  # Decision per episode, in plan order
+    wall_seconds: float
+    workers: int
+
+    def markdown(self) -> str:
+        from .decisions import markdown
+
+        return markdown(self.decisions, self.wall_seconds, self.workers, self.plan.seeds)
+
+
+def run_varied(plan: VariedPlan, progress=None) -> VariedResult:
+    from ..cli.run_cmds import ruleset_path
+
+    start = time.perf_counter()
+    jobs = plan.episodes()
+    path = str(ruleset_path(plan.ruleset))
+    workers = min(plan.workers, len(jobs)) or 1
+    init = (path, True)
+    if workers == 1:
+        cp.init_worker(*init)
+        decisions = []
+        for job in jobs:
+            decisions.append(varied_episode(*job, path, plan.law))
+            if progress:
+                progress(decisions[-1])
+    else:
+        ctx = multiprocessing.get_context(cp.START_METHOD)
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=cp._pool_init,
+                                 initargs=init) as pool:
+            futures = [pool.submit(varied_episode, *job, path, plan.law) for job in jobs]
+            decisions = []
+            for fut in futures:
+                decisions.append(fut.result())
+                if progress:
+                    progress(decisions[-1])
+    return VariedResult(plan, tuple(decisions), time.perf_counter() - start, workers)
+
+
+def varied_episode(variation: str, name: str, seed: int, ruleset: str | None = None,
+                   law: str = "impedance"):
+    """One episode of ``name`` at ``seed`` with ``variation`` applied (what a worker runs)."""
+    if "error" in cp._WORKER:
+        raise cp._WORKER["error"]
+    from ..cli.run_cmds import prepare_scenario
+    from ..runtime.loop import run_episode as loop
+    from ..sim.env import Command
+    from ..sim.scenarios import load_scenario
+    from .decisions import judge_decision
+    from .variations import get_variation
+
+    scenario = get_variation(variation).apply(load_scenario(name, jitter_seed=seed))
+    env, ctl, loop_cfg, ctx = prepare_scenario(scenario, ruleset, law)
+    try:
+        episode = loop([env], ctl, Command, cfg=loop_cfg, seeds=[seed])
+    finally:
+        env.close()
+    return judge_decision(episode, ctx, seed, variation)
