@@ -7,6 +7,7 @@ import pytest
 
 from digfuzz.experiments.decisions import Decision, allowed_decisions, stone_on_cut
 from digfuzz.experiments.robustness import VariedPlan, run_varied
+from digfuzz.experiments.variations import get_variation
 from digfuzz.runtime.verdicts import Context
 
 PATH = np.array([[2.1, 0.0], [2.0, -0.10], [1.3, -0.10]])  # (r, z): down to 10 cm, then drag
@@ -26,10 +27,14 @@ def test_a_stone_off_the_path_radially_is_not_on_the_cut():
     assert not stone_on_cut(ctx("lift_over", r=(0.9, 1.1)))
 
 
-def test_a_stone_on_the_cut_allows_its_decision_or_lifting_over():
-    assert allowed_decisions(ctx("dig_out")) == ("dig_out", "lift_over")
-    assert allowed_decisions(ctx("return")) == ("return", "lift_over")
-    assert allowed_decisions(ctx("lift_over")) == ("lift_over",)
+def test_a_stone_on_the_cut_allows_its_decision_and_what_the_variation_names():
+    later, earlier = get_variation("stone-along+10cm"), get_variation("stone-along-10cm")
+    assert allowed_decisions(ctx("dig_out")) == ("dig_out",)
+    assert allowed_decisions(ctx("dig_out"), get_variation("noise-x2")) == ("dig_out",)
+    assert allowed_decisions(ctx("dig_out"), later) == ("dig_out", "lift_over")
+    assert allowed_decisions(ctx("return"), later) == ("return", "lift_over")
+    assert allowed_decisions(ctx("lift_over"), later) == ("lift_over",)
+    assert allowed_decisions(ctx("lift_over"), earlier) == ("lift_over", "return")
     assert allowed_decisions(Context(name="S-a", label="follow", planned=PATH)) == ("follow",)
 
 

@@ -5,7 +5,10 @@ A varied case need not call for the scenario's own decision: a stone moved below
 never met (the right outcome is to follow the path), and one moved later along the path is
 met "after a long dug path", where the paper's rules lift over it rather than dig it out. So
 an episode is judged twice: which decision it took (the first of ``DECISIONS`` whose
-criterion holds, `runtime.verdicts`), and whether that is a decision the case allows.
+criterion holds, `runtime.verdicts`), and whether that is a decision the case allows: the
+scenario's own, "follow" alone for a stone off the cut, and the alternatives a variation
+names (`Variation.also_allowed`: a stone moved along the path may be met where the rules
+choose the neighbouring decision).
 Nothing here steers the run; it only names what happened.
 """
 
@@ -18,9 +21,6 @@ from ..runtime.verdicts import JUDGES, Context, with_faults
 # checked in this order: a return or a dug-out stone is what happened even if the path was
 # also followed for a while; "follow" last, it only holds when nothing was avoided
 DECISIONS = ("return", "dig_out", "lift_over", "follow")
-# outcomes the paper's rules may reach for a stone on the cut, besides the scenario's own:
-# met later than planned, a stone to be dug out or tried may be lifted over (rules 3 vs 4)
-ALSO_ALLOWED = {"dig_out": ("lift_over",), "return": ("lift_over",), "lift_over": (), "follow": ()}
 
 
 @dataclass(frozen=True)
@@ -60,10 +60,12 @@ def stone_on_cut(ctx: Context) -> bool:
     return bool(top > path_z.min() and r1 >= path_r.min() and r0 <= path_r.max())
 
 
-def allowed_decisions(ctx: Context) -> tuple[str, ...]:
+def allowed_decisions(ctx: Context, variation=None) -> tuple[str, ...]:
+    """Follow for a stone off the cut; otherwise the scenario's decision and the alternatives
+    ``variation`` (a `Variation`, or None) admits."""
     if not stone_on_cut(ctx):
         return ("follow",)
-    return (ctx.label, *ALSO_ALLOWED.get(ctx.label, ()))
+    return variation.allowed(ctx.label) if variation is not None else (ctx.label,)
 
 
 def taken_decision(episode, ctx: Context, row: int = 0) -> str | None:
@@ -74,12 +76,13 @@ def taken_decision(episode, ctx: Context, row: int = 0) -> str | None:
     return None
 
 
-def judge_decision(episode, ctx: Context, seed: int, variation: str, row: int = 0) -> Decision:
+def judge_decision(episode, ctx: Context, seed: int, variation, row: int = 0) -> Decision:
+    """``variation``: the `Variation` the episode ran under."""
     own = with_faults(JUDGES[ctx.label](episode, ctx, row), episode, row)
     faults = tuple(part for part in own.reason.split("; ")
                    if part.startswith(("watchdog", "ended at the time limit")))
-    return Decision(ctx.name, seed, variation, taken_decision(episode, ctx, row),
-                    allowed_decisions(ctx), stone_on_cut(ctx), own.reason, faults)
+    return Decision(ctx.name, seed, variation.name, taken_decision(episode, ctx, row),
+                    allowed_decisions(ctx, variation), stone_on_cut(ctx), own.reason, faults)
 
 
 def decision_counts(decisions) -> dict[str, int]:

@@ -99,10 +99,11 @@ def varied_episode(variation: str, name: str, seed: int, ruleset: str | None = N
     from .decisions import judge_decision
     from .variations import get_variation
 
-    scenario = get_variation(variation).apply(load_scenario(name, jitter_seed=seed))
+    varied = get_variation(variation)
+    scenario = varied.apply(load_scenario(name, jitter_seed=seed))
     env, ctl, loop_cfg, ctx = prepare_scenario(scenario, ruleset, law)
     try:
         episode = loop([env], ctl, Command, cfg=loop_cfg, seeds=[seed])
     finally:
         env.close()
-    return judge_decision(episode, ctx, seed, variation)
+    return judge_decision(episode, ctx, seed, varied)

@@ -28,6 +28,9 @@ class Variation:
 
     name: str
     stone_along: float = 0.0  # m
+    # (scenario label, decisions the rules may also take) when the stone is met elsewhere on
+    # the path than the scenario intends (the paper's rules 3 and 4 choose by the dug length)
+    also_allowed: tuple[tuple[str, tuple[str, ...]], ...] = ()
     stone_depth: float = 0.0  # m
     soil: str | None = None
     noise_scale: float = 1.0
@@ -38,6 +41,10 @@ class Variation:
             raise ValueError(f"unknown soil {self.soil!r}; known: {sorted(PRESETS)}")
         if self.noise_scale < 0 or self.pressure_scale <= 0:
             raise ValueError(f"{self.name}: noise_scale must be >= 0 and pressure_scale > 0")
+
+    def allowed(self, label: str) -> tuple[str, ...]:
+        """The scenario's own decision and the alternatives this variation admits for it."""
+        return (label, *dict(self.also_allowed).get(label, ()))
 
     @property
     def moves_stone(self) -> bool:
@@ -79,8 +86,10 @@ def _noise(noise: NoiseConfig, machine, v: Variation) -> NoiseConfig:
 def _wider() -> tuple[Variation, ...]:
     """The issue's wider ranges: stone +-10 cm along, +-5 cm in depth, the soil presets,
     noise x2, +-5 % pressure gain."""
-    out = [Variation("stone-along+10cm", stone_along=0.10),
-           Variation("stone-along-10cm", stone_along=-0.10),
+    later = (("dig_out", ("lift_over",)), ("return", ("lift_over",)))  # met after a longer dug path
+    earlier = (("lift_over", ("return",)),)  # met after a shorter one: tried, then given up
+    out = [Variation("stone-along+10cm", stone_along=0.10, also_allowed=later),
+           Variation("stone-along-10cm", stone_along=-0.10, also_allowed=earlier),
            Variation("stone-deeper-5cm", stone_depth=0.05),
            Variation("stone-higher-5cm", stone_depth=-0.05)]
     out += [Variation(f"soil-{name}", soil=name) for name in sorted(PRESETS)]
