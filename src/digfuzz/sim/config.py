@@ -166,18 +166,25 @@ QUANTITIES: dict[str, tuple[int, int, int, int]] = {
 
 
 def swing_inertia(machine: Machine, theta=None) -> float:
-    """kg m^2 about the swing axis at `theta` (default the home pose): the upper structure's box
-    (centred 0.25 of its length behind the axis, as urdf.py builds it) and the boom, arm and
-    bucket as rods through their pivots. The machine's own inertia, without a payload."""
+    """kg m^2 about the swing axis at `theta` (default the home pose), without a payload: the
+    boxes urdf.py builds (upper structure centred 0.25 of its length behind the axis; boom and
+    arm on their pivot lines; the bucket's envelope, centred depth/3 off its chord toward the
+    mouth), each turned by its link angle about the horizontal axis of the dig plane."""
     from .kinematics import joint_points, link_angles  # kinematics imports this module
 
     theta = machine.home if theta is None else theta
     ux, uy, _ = machine.upper_size
     inertia = machine.upper_mass * ((ux * ux + uy * uy) / 12.0 + (0.25 * ux) ** 2)
     points, angles = joint_points(theta, machine), link_angles(theta)
+    boxes = ((machine.link_section[0],) * 2, (machine.link_section[1],) * 2,
+             (machine.bucket.width, machine.bucket.depth))
+    offsets = (0.0, 0.0, -machine.bucket.depth / 3.0)  # COM off the link line, link-frame z
     for k, (mass, length) in enumerate(zip(machine.masses, machine.lengths)):
-        centre_r = 0.5 * (points[k][0] + points[k + 1][0])
-        inertia += mass * (centre_r**2 + (length * math.cos(angles[k])) ** 2 / 12.0)
+        a, (sy, sz) = angles[k], boxes[k]
+        # link frame x along the link, z its normal in the dig plane: (-sin a, cos a) in (r, z)
+        r = points[k][0] + 0.5 * length * math.cos(a) - offsets[k] * math.sin(a)
+        i_xx, i_zz = mass * (sy * sy + sz * sz) / 12.0, mass * (length**2 + sy * sy) / 12.0
+        inertia += mass * r * r + i_xx * math.sin(a) ** 2 + i_zz * math.cos(a) ** 2
     return inertia
 
 

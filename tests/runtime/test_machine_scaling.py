@@ -1,0 +1,121 @@
+"""The runtime's lab-tuned numbers on another machine (runtime.scaling): each named field is
+multiplied by its quantity's factor, the lab rig is its own reference (the very objects come
+back), the ruleset's inputs read a machine's pressures in the lab's units, and setup.build
+hands the 20 t machine its scaled dig, lift, transport and loop configurations."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+import numpy as np
+import pytest
+
+from digfuzz.runtime import scaling
+from digfuzz.runtime import transport as tr
+from digfuzz.runtime.controller import Obs
+from digfuzz.runtime.digging import DigPlan, DiggingConfig
+from digfuzz.runtime.kernel_io import IoSpec, KernelIo, VarSpec, signal_gains
+from digfuzz.runtime.loop import LoopConfig
+from digfuzz.runtime.workcycle import LiftConfig
+from digfuzz.sim.config import CAT320, LAB, QUANTITIES, Scale, swing_inertia
+
+BIG = Scale.between(CAT320)
+PLAN = DigPlan(start=(2.1, 0.25), depth=0.1, length=0.8)
+IO = IoSpec(inputs=(VarSpec("p3", 0.0, 1.0, 0.0, 15.0, "MPa"), VarSpec("Δp3", 0.0, 1.0, -5.0, 5.0, "MPa"),
+                    VarSpec("θ3", 0.0, 1.0, -0.79, 2.33, "rad")), outputs=(VarSpec("Δz", -1.0, 1.0),))
+
+
+def configs():
+    return [DiggingConfig(kernel=None, io=IO, plan=PLAN), LiftConfig(), tr.TransportConfig(),
+            LoopConfig()]
+
+
+def test_the_lab_rig_is_its_own_reference():
+    scale = Scale.between(LAB)
+    assert scale.identity and Scale.between(CAT320, CAT320).identity and not BIG.identity
+    for cfg in configs():
+        assert scaling.scaled(cfg, scale) is cfg
+
+
+def test_every_named_field_exists_and_names_a_known_quantity():
+    for cfg in configs():
+        table = scaling.QUANTITY[type(cfg).__name__]
+        assert set(table) <= {f.name for f in fields(cfg)}
+        assert set(table.values()) <= set(QUANTITIES)
+
+
+@pytest.mark.parametrize("cfg", configs(), ids=lambda c: type(c).__name__)
+def test_named_fields_are_multiplied_by_their_factor_and_the_rest_kept(cfg):
+    table = scaling.QUANTITY[type(cfg).__name__]
+    out = scaling.scaled(cfg, BIG)
+    for f in fields(cfg):
+        before, after = getattr(cfg, f.name), getattr(out, f.name)
+        if f.name not in table:
+            assert after is before, f.name
+            continue
+        k = BIG.factor(table[f.name])
+        if isinstance(before, dict):
+            assert after == pytest.approx({key: k * v for key, v in before.items()})
+        else:
+            assert np.asarray(after) == pytest.approx(k * np.asarray(before)), f.name
+
+
+def test_factors_follow_the_quantity():
+    assert BIG.factor("length") == pytest.approx(sum(CAT320.lengths) / sum(LAB.lengths))
+    assert BIG.factor("pressure") == pytest.approx(CAT320.relief / LAB.relief)
+    assert BIG.factor("swing torque") == pytest.approx(CAT320.swing.torque_max / LAB.swing.torque_max)
+    assert BIG.factor("angle") == 1.0
+    assert BIG.factor("swing braking") == pytest.approx(BIG.inertia / BIG.length**2)
+    with pytest.raises(ValueError, match="no scaling"):
+        BIG.factor("furlongs")
+
+
+def obs(p_head, dp_source=None) -> Obs:
+    n = len(p_head)
+    return Obs(t=np.zeros(n), p_head=np.asarray(p_head, float), p_rod=np.zeros((n, 3)),
+               theta=np.tile([0.0, 0.2, 1.5, 1.0], (n, 1)), theta_dot=np.zeros((n, 4)),
+               tip_rz=np.zeros((n, 2)), sonar_range=np.full(n, 4.0), sonar_valid=np.zeros(n, bool),
+               fill=np.zeros(n))
+
+
+def test_the_ruleset_reads_a_machines_pressures_in_the_lab_units():
+    """A 20 t arm at relief reads as the lab arm at relief; angles read as they are."""
+    lab = KernelIo.build(None, IO, {}, fast=False)
+    big = KernelIo.build(None, IO, {}, fast=False,
+                         signal_gain=signal_gains(scaling.pressure_gain(BIG)))
+    dp = np.array([[0.0, 2e6 * BIG.pressure, 0.0]])
+    big_x = big.inputs(obs([[1e6, CAT320.relief, 1e6]]), dp)
+    lab_x = lab.inputs(obs([[1e6, LAB.relief, 1e6]]), dp / BIG.pressure)
+    assert big_x == pytest.approx(lab_x)
+    assert lab.gain is None and KernelIo.build(None, IO, {}, signal_gain=signal_gains()).gain is None
+
+
+def test_setup_builds_the_20t_controller_in_its_own_units():
+    from digfuzz.cli.run_cmds import prepare
+
+    env, ctl, loop, _, scenario = prepare("S-b@20t", 0)
+    env.close()
+    _, lab_ctl, lab_loop, _, _ = prepare("S-b", 0)
+    dig, lab_dig = ctl.cfg.dig, lab_ctl.cfg.dig
+    assert dig.dz_range == pytest.approx(tuple(BIG.length * v for v in lab_dig.dz_range))
+    assert dig.plan.start[1] == pytest.approx(BIG.length * lab_dig.plan.start[1])
+    assert dig.pressure_gain == pytest.approx(1.0 / BIG.pressure) and lab_dig.pressure_gain == 1.0
+    assert ctl.cfg.lift.height == pytest.approx(BIG.length * lab_ctl.cfg.lift.height)
+    assert loop.torque_step == pytest.approx(BIG.torque * lab_loop.torque_step)
+
+
+def test_the_20t_swing_is_planned_no_faster_than_it_stops_within_dd():
+    from digfuzz.cli.run_cmds import prepare
+
+    env, ctl, loop, _, scenario = prepare("T-2@20t", 0)
+    env.close()
+    swing = ctl.cfg.swing
+    cap = scaling.stoppable_swing_speed(CAT320, scenario.transport.radius, swing.dd)
+    assert swing.omega_plan == pytest.approx(min(scenario.transport.swing_speed, cap))
+    assert cap < scenario.transport.swing_speed  # the 20 t plan is capped
+    # stopping from the plan at full torque takes no more than dd of arc
+    alpha = CAT320.swing.torque_max / swing_inertia(CAT320)
+    arc = scenario.transport.radius * swing.omega_plan**2 / (2 * alpha)
+    assert arc <= swing.dd * (1 + 1e-9)
+    _, lab_ctl, _, _, lab_s = prepare("T-2", 0)
+    assert lab_ctl.cfg.swing.omega_plan == lab_s.transport.swing_speed  # the lab rig is not capped

@@ -1,0 +1,176 @@
+"""The scenarios on the 20 t machine ("S-a@20t"): every one loads, is the lab file with its
+lengths scaled by the machine's reach, lies inside the 20 t workspace (inverse kinematics
+within the joint limits along the dig path, at the carry and dump poses, obstacles on the
+swing arc), and runs in closed loop to its verdict."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from digfuzz.sim import kinematics
+from digfuzz.sim.config import CAT320, LAB, Scale
+from digfuzz.sim.scenarios import (LENGTH_KEYS, SCHEMA, list_scenarios, load_scenario,
+                                   on_machine, split_name)
+
+MACHINE = "20t"
+NAMES = list_scenarios(MACHINE)
+DIG = [n for n in NAMES if n.startswith("S-")]
+TRANSPORT = [n for n in NAMES if n.startswith("T-")]
+SCALE = Scale.between(CAT320, LAB).length
+JITTER_SEEDS = (None, 0, 1, 2, 3)
+# m, the runtime keeps its joint targets this far inside the limits (runtime.arm.ArmConfig.margin)
+ARM_MARGIN = 0.02
+
+
+def within(theta, margin=0.0) -> bool:
+    t = np.asarray(theta, float)[-3:]
+    lo = np.asarray(CAT320.joint_lower[1:]) + margin
+    hi = np.asarray(CAT320.joint_upper[1:]) - margin
+    return bool(np.all((lo <= t) & (t <= hi)))
+
+
+def test_every_lab_scenario_has_a_20t_name():
+    assert NAMES == [f"{n}@{MACHINE}" for n in list_scenarios()]
+    assert split_name("S-c@20t") == ("S-c", "20t") and split_name("S-c") == ("S-c", None)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_loads_on_the_20t_machine(name):
+    s = load_scenario(name, jitter_seed=3)
+    assert s.name == name and s.env_config.machine == MACHINE
+    assert s == load_scenario(split_name(name)[0], jitter_seed=3, machine=MACHINE)
+    assert kinematics.within_limits(s.env_config.initial_theta, CAT320)
+
+
+def test_the_machine_may_be_named_once_or_twice_but_not_two_ways():
+    assert load_scenario("S-b@20t", machine="20t") == load_scenario("S-b@20t")
+    with pytest.raises(ValueError, match="names machine"):
+        load_scenario("S-b@20t", machine="lab")
+    with pytest.raises(ValueError, match="unknown machine"):
+        load_scenario("S-b@30t")
+    with pytest.raises(ValueError, match="names machine"):
+        on_machine("S-b@20t", "lab")
+    assert load_scenario("S-b", machine="lab") == load_scenario("S-b")
+
+
+def test_length_keys_are_keys_of_the_schema():
+    for table, keys in LENGTH_KEYS.items():
+        assert keys <= SCHEMA[table], table
+
+
+@pytest.mark.parametrize("name", list_scenarios())
+def test_lengths_scale_by_the_reach_and_angles_do_not(name):
+    lab, big = load_scenario(name, jitter_seed=1), load_scenario(f"{name}@{MACHINE}", jitter_seed=1)
+    if lab.dig is not None:
+        for key in ("start_r", "depth", "length", "speed"):
+            assert getattr(big.dig, key) == pytest.approx(SCALE * getattr(lab.dig, key)), key
+        assert big.dig.pitch == lab.dig.pitch
+        for a, b in zip(lab.env_config.rocks, big.env_config.rocks):
+            assert b.size == pytest.approx(tuple(SCALE * v for v in a.size))
+            assert b.position == pytest.approx(tuple(SCALE * v for v in a.position))
+            # breakout is a factor of each machine's own maximum tip force
+            assert b.breakout / big.max_tip_force == pytest.approx(a.breakout / lab.max_tip_force) \
+                or math.isinf(a.breakout)
+    else:
+        for key in ("radius", "carry_z", "dump_z"):
+            assert getattr(big.transport, key) == pytest.approx(SCALE * getattr(lab.transport, key))
+        for key in ("carry_pitch", "start_angle", "dump_angle", "swing_speed"):
+            assert getattr(big.transport, key) == getattr(lab.transport, key)
+        assert big.env_config.sonar.bias == pytest.approx(SCALE * lab.env_config.sonar.bias)
+    for a, b in zip(lab.env_config.obstacles, big.env_config.obstacles):
+        assert (b.kind, b.angle) == (a.kind, a.angle)
+        assert b.radius == pytest.approx(SCALE * a.radius)
+        assert b.base_z == pytest.approx(SCALE * a.base_z)
+        if a.kind != "target":  # the dump marker's size is the loader's default, not the file's
+            assert b.size == pytest.approx(tuple(SCALE * v for v in a.size))
+
+
+@pytest.mark.parametrize("machine", [LAB, CAT320])
+def test_swing_inertia_is_the_simulated_one(machine):
+    """A constant swing torque from rest, exact sensors: I = torque / angular acceleration."""
+    from digfuzz.sim.config import swing_inertia
+    from digfuzz.sim.env import Command, EnvConfig, ExcavatorEnv
+    from digfuzz.sim.sensors import NoiseConfig
+
+    torque, steps = 0.5 * machine.swing.torque_max, 20
+    with ExcavatorEnv(EnvConfig(machine=machine.name, soil=None, noise=NoiseConfig.off())) as env:
+        start = env.reset(seed=0).theta_dot[0]
+        for _ in range(steps):
+            end = env.step(Command(swing_torque=torque)).theta_dot[0]
+        measured = torque * steps / env.config.control_hz / (end - start)
+    assert swing_inertia(machine) == pytest.approx(measured, rel=0.01)
+
+
+def dig_path(s, dz_low: float, samples: int = 25) -> list[tuple[float, float]]:
+    """(r, z) along the planned drag and down to the lowest the rules may take the bucket."""
+    rs = np.linspace(s.dig.start_r, s.dig.start_r - s.dig.length, samples)
+    return [(r, z) for r in rs for z in (-s.dig.depth, -s.dig.depth + dz_low)]
+
+
+@pytest.mark.parametrize("seed", JITTER_SEEDS)
+@pytest.mark.parametrize("name", DIG)
+def test_dig_pose_and_path_are_inside_the_20t_workspace(name, seed):
+    s = load_scenario(name, jitter_seed=seed)
+    # the deepest correction the runtime allows: 20 cm on the lab rig, scaled (runtime.scaling)
+    dz_low = -0.20 * SCALE
+    for r, z in [(s.dig.start_r, 0.0)] + dig_path(s, dz_low):
+        theta = kinematics.ik(r, z, s.dig.pitch, CAT320)
+        assert within(theta, ARM_MARGIN), (r, z, theta)
+    for rock in s.env_config.rocks:
+        near_face = rock.position[0] + rock.size[0] / 2
+        assert s.dig.start_r - s.dig.length < near_face < s.dig.start_r
+
+
+@pytest.mark.parametrize("seed", JITTER_SEEDS)
+@pytest.mark.parametrize("name", TRANSPORT)
+def test_carry_dump_and_obstacles_are_inside_the_20t_workspace(name, seed):
+    s = load_scenario(name, jitter_seed=seed)
+    t = s.transport
+    for z in (t.carry_z, t.dump_z):
+        assert within(kinematics.ik(t.radius, z, t.carry_pitch, CAT320), ARM_MARGIN), z
+    assert CAT320.joint_lower[0] <= t.start_angle < t.dump_angle <= CAT320.joint_upper[0]
+    for o in s.env_config.obstacles:
+        if o.kind == "target":
+            assert o.angle == pytest.approx(t.dump_angle) and o.radius == pytest.approx(t.radius)
+            continue
+        # on the swing arc, between the start and the dump, and spanning the carry radius
+        assert t.start_angle < o.angle < t.dump_angle
+        assert o.radius - o.size[0] / 2 < t.radius < o.radius + o.size[0] / 2
+
+
+# Closed loop at one seed. Strict: a fix shows as XPASS and its mark must go.
+KNOWN_FAILURES = {
+    "S-a@20t": "the path is followed within 4 cm RMS, which is 1.1 cm on the lab's scale, but "
+               "the verdict's 2 cm limit is in metres on every machine (verdicts.RMS_LIMIT)",
+    "S-c@20t": "the tip meets the stone 5-9 cm above the plan (the boom lags under the soil's "
+               "uplift) and the lip lands on the stone's top: the boom presses down at relief, "
+               "no back-off clears it, and the stone is never got under",
+    "S-d@20t": "the bucket returns within the runtime's 10.6 cm (3 cm on the lab's scale) of "
+               "the start, but the verdict's 5 cm is in metres on every machine "
+               "(verdicts.RETURN_TOL)",
+}
+SEED = 0
+QUICK = ("S-b@20t", "T-2@20t")  # one of each kind in the default run; the rest under -m slow
+
+
+def closed_loop_params():
+    out = []
+    for name in NAMES:
+        marks = [] if name in QUICK else [pytest.mark.slow]
+        if name in KNOWN_FAILURES:
+            marks.append(pytest.mark.xfail(reason=KNOWN_FAILURES[name], strict=True))
+        out.append(pytest.param(name, marks=marks))
+    return out
+
+
+@pytest.mark.parametrize("name", closed_loop_params())
+def test_closed_loop_verdict_on_the_20t_machine(name):
+    from digfuzz.cli.run_cmds import run_one
+
+    run = run_one(name, SEED)
+    a = run.episode.arrays()
+    assert np.all(np.isfinite(a["cmd_joint_velocity"]))
+    assert run.verdict.ok, run.verdict.line()
