@@ -174,3 +174,11 @@ def test_closed_loop_verdict_on_the_20t_machine(name):
     a = run.episode.arrays()
     assert np.all(np.isfinite(a["cmd_joint_velocity"]))
     assert run.verdict.ok, run.verdict.line()
+
+
+def test_a_campaign_plan_carries_the_machine_in_the_name():
+    from digfuzz.experiments import Plan, run_campaign
+
+    done = run_campaign(Plan(("T-1@20t",), (SEED,), workers=1))
+    (result,) = done.episodes
+    assert result.scenario == "T-1@20t" and result.ok, result.line()

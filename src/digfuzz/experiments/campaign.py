@@ -1,6 +1,10 @@
 """Closed-loop campaigns: a typed plan of (scenario, seed) episodes run in worker processes,
 typed results in plan order.
 
+Scenarios are names as ``load_scenario`` takes them; one may name a machine ("S-c@20t": the
+lab file on the 20 t machine, docs/sim-api.md "Machines"), and the name is carried unchanged
+into the workers and the results.
+
 Seeds. Episode ``(scenario, seed)`` draws its scenario jitter with ``seed``
 (``load_scenario(name, jitter_seed=seed)``) and seeds its sensor noise with ``seed``
 (``run_episode(..., seeds=[seed])``), the convention of ``digfuzz run --seed`` and of the
