@@ -6,7 +6,10 @@ Per tick and per row (batched over a leading axis):
 - command saturation and rate limits on every channel;
 - all-stop (latched) during transport when the sonar reads below a hard minimum, or is
   invalid (no finite reading) for ``sonar_invalid_ticks`` ticks in a row;
-- every fault is returned as a record (row, time, kind, detail) for the log.
+- every fault is returned as a record (row, time, kind, detail) for the log;
+- rows the watchdogs (watchdogs.py) have backed off and halted are latched like an all-stop;
+  their trips, and a row that ran out the episode's time limit, are kinds of this one
+  taxonomy (``FAULT_NAMES``), recorded with ``fault_record``.
 
 "Hold" depends on the channel: a position target holds its last safe value, a torque or
 velocity channel goes to zero (``zero_hold``). An all-stop is a hold that never releases.
@@ -16,6 +19,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -27,15 +31,23 @@ SONAR_INVALID = 8
 COMMAND_NONFINITE = 16
 RATE_LIMITED = 32
 SATURATED = 64
+# watchdog trips (watchdogs.py): latched, the row backs off, then halts
+RELIEF_HELD = 128
+TRANSPORT_LOAD = 256
+NO_PROGRESS = 512
+TIME_LIMIT = 1024  # the episode's time limit reached with the row still working (loop.py)
 FAULT_NAMES = {
     SENSOR_NONFINITE: "sensor_nonfinite", SENSOR_STALE: "sensor_stale",
     SONAR_TOO_CLOSE: "sonar_too_close", SONAR_INVALID: "sonar_invalid",
     COMMAND_NONFINITE: "command_nonfinite", RATE_LIMITED: "rate_limited",
-    SATURATED: "saturated",
+    SATURATED: "saturated", RELIEF_HELD: "relief_too_long",
+    TRANSPORT_LOAD: "transport_overload", NO_PROGRESS: "no_progress", TIME_LIMIT: "time_limit",
 }
+ALL_STOP = "all_stop"  # the record of a row's latched stop, whatever latched it
 HOLD_BITS = SENSOR_NONFINITE | SENSOR_STALE  # released when the sensors are good again
 STOP_BITS = SONAR_TOO_CLOSE | SONAR_INVALID  # latched
 LOGGED_BITS = HOLD_BITS | STOP_BITS | COMMAND_NONFINITE  # limits are routine, not faults
+WATCHDOG_BITS = RELIEF_HELD | TRANSPORT_LOAD | NO_PROGRESS  # recorded by the watchdogs, with a cause
 
 
 @dataclass(frozen=True)
@@ -70,13 +82,14 @@ class SafetyState:
     stopped: np.ndarray  # (N,) latched all-stop
     sonar_bad: np.ndarray  # (N,) consecutive ticks without a finite sonar reading
     active: np.ndarray  # (N,) fault bits raised last tick (to log onsets only)
+    watch: Any = None  # the watchdogs' state (watchdogs.WatchdogState), None without them
 
 
-def init_safety(initial_command) -> SafetyState:
+def init_safety(initial_command, watch=None) -> SafetyState:
     last = np.atleast_2d(np.asarray(initial_command, dtype=float))
     n = last.shape[0]
     return SafetyState(last=last.copy(), stopped=np.zeros(n, bool),
-                       sonar_bad=np.zeros(n, int), active=np.zeros(n, int))
+                       sonar_bad=np.zeros(n, int), active=np.zeros(n, int), watch=watch)
 
 
 def sensor_faults(sensors, stamp, now, cfg: SafetyConfig):
@@ -118,17 +131,20 @@ def limit_command(command, last, cfg: SafetyConfig):
 
 
 def safety_step(state: SafetyState, command, *, sensors, stamp, sonar, in_transport, now,
-                cfg: SafetyConfig):
+                cfg: SafetyConfig, halt=None):
     """Returns (state, safe command (N, C), bits (N,), fault records).
 
     A held row keeps its last safe command on position channels and 0 on zero_hold
-    channels; the hold takes effect in the tick the fault is seen."""
+    channels; the hold takes effect in the tick the fault is seen. ``halt`` (N,): rows to
+    stop for good (the watchdogs', once backed off), latched with the all-stops."""
     command = np.atleast_2d(np.asarray(command, dtype=float))
     in_transport = np.asarray(in_transport, dtype=bool)
     bits = sensor_faults(sensors, stamp, now, cfg)
     s_bits, sonar_bad = sonar_faults(sonar, in_transport, state.sonar_bad, cfg)
     bits |= s_bits
     stopped = state.stopped | ((bits & STOP_BITS) != 0)
+    if halt is not None:
+        stopped = stopped | halt
     cmd, c_bits = limit_command(command, state.last, cfg)
     bits |= c_bits
     zero = cfg.arrays()[3]
@@ -139,7 +155,8 @@ def safety_step(state: SafetyState, command, *, sensors, stamp, sonar, in_transp
         safe = cmd
     safe = np.where(np.isfinite(safe), safe, 0.0)  # belt and braces: never a NaN out
     records = fault_records(bits, state.active, now, stopped & ~state.stopped)
-    new = SafetyState(last=safe, stopped=stopped, sonar_bad=sonar_bad, active=bits & LOGGED_BITS)
+    new = SafetyState(last=safe, stopped=stopped, sonar_bad=sonar_bad, active=bits & LOGGED_BITS,
+                      watch=state.watch)
     return new, safe, bits, records
 
 
@@ -150,11 +167,19 @@ def fault_records(bits, previous, now, newly_stopped):
     if not (np.count_nonzero(onset) or np.count_nonzero(newly_stopped)):
         return out
     for row in np.flatnonzero(onset):
-        for bit, name in FAULT_NAMES.items():
+        for bit in FAULT_NAMES:
             if onset[row] & bit:
-                out.append({"row": int(row), "t": float(now), "kind": name})
+                out.append(fault_record(row, now, bit))
     for row in np.flatnonzero(newly_stopped):
-        out.append({"row": int(row), "t": float(now), "kind": "all_stop"})
+        out.append({"row": int(row), "t": float(now), "kind": ALL_STOP})
+    return out
+
+
+def fault_record(row, now, bit: int, detail: str | None = None) -> dict:
+    """The log's record of one fault: row, time, kind (FAULT_NAMES), and its cause if given."""
+    out = {"row": int(row), "t": float(now), "kind": FAULT_NAMES[bit]}
+    if detail is not None:
+        out["detail"] = detail
     return out
 
 
