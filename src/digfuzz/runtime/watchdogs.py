@@ -1,0 +1,311 @@
+"""Rule-independent watchdogs: what the safety layer checks over time, beyond one tick.
+
+Batched over a leading row axis, pure numpy: a frozen config whose every threshold comes
+from the machine profile (``WatchdogConfig.for_machine``, sim.config.Machine), an explicit
+state and one pure step function. Per row:
+
+- ``relief_too_long``: a cylinder side (head or rod pressure) at ``relief_band`` x relief or
+  above for ``stall_time`` s;
+- ``transport_overload``: in a transport phase, a cylinder side above ``load_margin`` x what
+  holding the loaded bucket still needs (``hold_pressures``) for ``load_time`` s, or a swing
+  torque command of ``swing_torque`` or more, one way, for longer than a free swing could
+  keep it up (``swing_time``);
+- ``no_progress``: the tip off its current target by more than ``progress_tol`` and not
+  ``progress_tol`` nearer it for ``stall_time`` s (the target comes from the controller).
+
+A trip is latched. From then on the row's command is a back-off: each cylinder whose
+pressure is above its free-motion bound moves the way that relieves it, at
+``backoff_fraction`` of its flow-limited speed, until it is below the bound (a zero velocity
+command alone would keep the servo's deflection, and with it the push); the swing, if a
+torque tripped, turns back at ``backoff_fraction`` of its speed limit; everything else is 0.
+After ``backoff_time`` (or once nothing is left to relieve) the row halts: the safety layer
+latches it like an all-stop. Every trip is a fault record with its cause.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import cycle
+from . import safety as sf
+from ..sim.config import G, Machine, swing_inertia
+
+# kg/m^3: a granite stone filling the bucket, the heaviest payload it can carry (soils are lighter)
+PAYLOAD_DENSITY = 2650.0
+STRETCHED = (0.0, 0.0, 0.0, 0.0)  # rad: boom level, arm and bucket in line with it
+SIDES = ("head", "rod")
+CYLINDERS = ("boom", "arm", "bucket")
+
+
+@dataclass(frozen=True)
+class WatchdogConfig:
+    relief: float  # Pa, the implement relief pressure
+    # per cylinder (boom, arm, bucket): the triangle law of sim.config.Cylinder
+    pin_a: tuple[float, float, float]  # m
+    pin_b: tuple[float, float, float]  # m
+    gamma_lo: tuple[float, float, float]  # rad, pin angle at the joint's lower limit
+    ratio: tuple[float, float, float]
+    theta_lo: tuple[float, float, float]  # rad, joint lower limits (theta2..theta4)
+    area_head: tuple[float, float, float]  # m^2
+    area_rod: tuple[float, float, float]  # m^2
+    v_max: tuple[float, float, float]  # m/s, flow-limited piston speed
+    p_back: float  # Pa, return-line back pressure on the passive side
+    hold_torque: tuple[float, float, float]  # N m, bound on the gravity torque about each joint
+    swing_torque: float  # N m, a swing torque command this large is not free-motion torque...
+    swing_time: float  # s, ...when it lasts longer than this, one way
+    swing_speed_max: float  # rad/s
+    # a cylinder stalled at relief reads relief +- the sensor noise (0.05-0.1 MPa); 5 % below is
+    # 12-25 sigma of it, while loads that move the stone or cut (5-20 MPa) read well under
+    relief_band: float = 0.95
+    # s: the longest the rules may legitimately push or hold still: the shipped ruleset counts a
+    # push that never lets go once per 2 s (repeat 200 ticks) and gives up at 4 counts, 8 s
+    stall_time: float = 8.0
+    # dynamic allowance over the static holding bound; sustained (load_time) loads carry no
+    # acceleration, so this covers the bound's model error (COMs at mid-link) only
+    load_margin: float = 2.0
+    # s: 5x the longest acceleration the safety layer's rate limits pass (0.8 rad/s at 0.08
+    # rad/s per tick: 0.1 s), so an inertial transient never lasts it out
+    load_time: float = 0.5
+    progress_tol: float = 0.02  # m, the digging plan's own lead tolerance (DiggingConfig.lead_max)
+    backoff_fraction: float = 0.25  # of the flow-limited piston speed / the swing speed limit
+    backoff_time: float = 1.0  # s, the longest back-off before the row halts
+
+    @classmethod
+    def for_machine(cls, machine: Machine, **overrides) -> WatchdogConfig:
+        """Every threshold from the machine profile (docs/runtime.md, "Watchdogs")."""
+        cyl = machine.cylinders
+        swing_torque = 0.5 * machine.swing.torque_max
+        return cls(**{
+            "relief": machine.relief, "pin_a": _each(cyl, "a"), "pin_b": _each(cyl, "b"),
+            "gamma_lo": _each(cyl, "gamma_lo"), "ratio": _each(cyl, "ratio"),
+            "theta_lo": tuple(float(v) for v in machine.joint_lower[1:]),
+            "area_head": _each(cyl, "area_head"), "area_rod": _each(cyl, "area_rod"),
+            "v_max": _each(cyl, "v_max"), "p_back": machine.p_back,
+            "hold_torque": hold_torques(machine), "swing_torque": swing_torque,
+            "swing_time": free_swing_time(machine, swing_torque),
+            "swing_speed_max": machine.swing.speed_max, **overrides})
+
+
+def _each(cylinders, name: str) -> tuple[float, float, float]:
+    return tuple(float(getattr(c, name)) for c in cylinders)
+
+
+def payload_mass(machine: Machine) -> float:
+    """kg: the bucket's heaped capacity filled with stone."""
+    return machine.bucket.capacity * PAYLOAD_DENSITY
+
+
+def hold_torques(machine: Machine) -> tuple[float, float, float]:
+    """N m: an upper bound on the gravity torque about the boom, arm and bucket joints in
+    any pose: every link beyond the joint horizontal, its mass at mid-link, the payload at
+    the tip (the farthest it can be)."""
+    lengths, masses = machine.lengths, machine.masses
+    pay = payload_mass(machine)
+    out = []
+    for j in range(3):
+        torque, reach = 0.0, 0.0
+        for k in range(j, 3):
+            torque += masses[k] * (reach + lengths[k] / 2)
+            reach += lengths[k]
+        out.append(G * (torque + pay * reach))
+    return tuple(out)
+
+
+def loaded_swing_inertia(machine: Machine) -> float:
+    """kg m^2: an upper bound on the swing inertia: the machine's own (config.swing_inertia)
+    with every link stretched out level, where each is farthest from the axis, plus the
+    payload at the tip."""
+    reach = machine.boom_pivot[0] + sum(machine.lengths)
+    return swing_inertia(machine, STRETCHED) + payload_mass(machine) * reach**2
+
+
+def free_swing_time(machine: Machine, torque: float) -> float:
+    """s: how long a swing torque of ``torque`` can act one way on a free swing: it takes
+    the most loaded swing from full speed one way to full speed the other; held longer,
+    something else holds the swing."""
+    return 2.0 * loaded_swing_inertia(machine) * machine.swing.speed_max / torque
+
+
+@dataclass(frozen=True)
+class WatchdogState:
+    relief_since: np.ndarray  # (N, 6) s, onset of the present stretch at relief (NaN: none)
+    load_since: np.ndarray  # (N, 6) s, onset above the free-motion bound in transport
+    torque_since: np.ndarray  # (N,) s, onset of the present swing torque stretch
+    torque_sign: np.ndarray  # (N,) its direction
+    anchor: np.ndarray  # (N, 3) m, the tip at the last progress
+    progress_at: np.ndarray  # (N,) s, time of the last progress (NaN: not yet seen)
+    tripped: np.ndarray  # (N,) fault bits, latched
+    backoff_until: np.ndarray  # (N,) s, end of the back-off (NaN: none)
+    swing_back: np.ndarray  # (N,) rad/s, the swing's back-off velocity
+    halted: np.ndarray  # (N,) bool: backed off, now held for good
+
+
+def init_watchdogs(batch: int) -> WatchdogState:
+    nan = np.full(batch, np.nan)
+    return WatchdogState(
+        relief_since=np.full((batch, 6), np.nan), load_since=np.full((batch, 6), np.nan),
+        torque_since=nan.copy(), torque_sign=np.zeros(batch), anchor=np.zeros((batch, 3)),
+        progress_at=nan.copy(), tripped=np.zeros(batch, int), backoff_until=nan.copy(),
+        swing_back=np.zeros(batch), halted=np.zeros(batch, bool))
+
+
+def moment_arms(theta, cfg: WatchdogConfig) -> np.ndarray:
+    """(N, 3) m: dL/dtheta of boom, arm and bucket cylinders at joint angles theta (N, 4)
+    (the triangle law of sim.config.Cylinder: joint torque = cylinder force x arm)."""
+    a, b = np.array(cfg.pin_a), np.array(cfg.pin_b)
+    gamma = np.array(cfg.gamma_lo) + np.array(cfg.ratio) * (np.asarray(theta)[:, 1:] - cfg.theta_lo)
+    length = np.sqrt(a**2 + b**2 - 2.0 * a * b * np.cos(gamma))
+    return np.array(cfg.ratio) * a * b * np.sin(gamma) / length
+
+
+def hold_pressures(theta, cfg: WatchdogConfig) -> np.ndarray:
+    """(N, 6) Pa, head then rod side of boom, arm, bucket: the pressure that holds the bound
+    gravity torque at this pose, with the back pressure on the other side."""
+    force = np.array(cfg.hold_torque) / np.maximum(moment_arms(theta, cfg), 1e-6)
+    ah, ar = np.array(cfg.area_head), np.array(cfg.area_rod)
+    head = force / ah + cfg.p_back * ar / ah
+    rod = force / ar + cfg.p_back * ah / ar
+    return np.concatenate([head, rod], axis=1)
+
+
+def free_motion_bounds(theta, cfg: WatchdogConfig) -> np.ndarray:
+    """(N, 6) Pa: above this a cylinder side carries more than moving the loaded bucket
+    freely needs (never above the relief band)."""
+    return np.minimum(cfg.load_margin * hold_pressures(theta, cfg), cfg.relief_band * cfg.relief)
+
+
+def _held_since(since, condition, now):
+    """Onset times of a condition per element: kept while it holds, now at its onset, NaN when clear."""
+    return np.where(condition, np.where(np.isnan(since), now, since), np.nan)
+
+
+def _lasted(since, now, duration):
+    with np.errstate(invalid="ignore"):
+        return now - since >= duration - 1e-9  # NaN (not held) compares False
+
+
+def relief_check(state, pressures, now, cfg: WatchdogConfig):
+    """(onsets, tripped (N,)) for any side at relief for stall_time."""
+    since = _held_since(state.relief_since, pressures >= cfg.relief_band * cfg.relief, now)
+    return since, np.logical_or.reduce(_lasted(since, now, cfg.stall_time), axis=1)
+
+
+def load_check(state, pressures, bounds, torque, transport, now, cfg: WatchdogConfig):
+    """(load onsets, torque onsets, torque sign, pressure trip (N,), torque trip (N,))."""
+    over = transport[:, None] & (pressures > bounds)
+    load_since = _held_since(state.load_since, over, now)
+    pressure_trip = np.logical_or.reduce(_lasted(load_since, now, cfg.load_time), axis=1)
+    torque = np.where(np.isfinite(torque), torque, 0.0)
+    sign = np.sign(torque)
+    strong = transport & (np.abs(torque) >= cfg.swing_torque)
+    # the stretch starts over when the torque turns round
+    since = np.where(sign == state.torque_sign, state.torque_since, np.nan)
+    torque_since = _held_since(since, strong, now)
+    return (load_since, torque_since, np.where(strong, sign, 0.0), pressure_trip,
+            _lasted(torque_since, now, cfg.swing_time))
+
+
+def progress_check(state, point, target, active, now, cfg: WatchdogConfig):
+    """(anchor, last progress time, tripped (N,)). Progress: the tip is within progress_tol
+    of its target, or progress_tol nearer it than it was at the anchor."""
+    gap = np.linalg.norm(target - point, axis=1)
+    approach = np.linalg.norm(target - state.anchor, axis=1) - gap
+    fresh = np.isnan(state.progress_at)
+    moved = fresh | ~active | (gap <= cfg.progress_tol) | (approach >= cfg.progress_tol)
+    anchor = np.where(moved[:, None], point, state.anchor)
+    at = np.where(moved, now, state.progress_at)
+    return anchor, at, active & _lasted(at, now, cfg.stall_time)
+
+
+def backoff_command(pressures, bounds, theta, swing_back, cfg: WatchdogConfig) -> np.ndarray:
+    """(N, 5) channels: each cylinder above its free-motion bound moves the way that relieves
+    it (head side high: the joint goes back, rod side high: forward) at backoff_fraction of
+    its flow-limited speed; swing torque 0; swing velocity ``swing_back``."""
+    head, rod = pressures[:, :3] > bounds[:, :3], pressures[:, 3:] > bounds[:, 3:]
+    direction = np.where(head, -1.0, 0.0) + np.where(rod, 1.0, 0.0)
+    rate = cfg.backoff_fraction * np.array(cfg.v_max) / np.maximum(moment_arms(theta, cfg), 1e-6)
+    out = np.zeros((len(pressures), 5))
+    out[:, :3] = np.nan_to_num(direction * rate)
+    out[:, 4] = swing_back
+    return out, np.logical_or.reduce(head | rod, axis=1)
+
+
+def watchdog_step(state: WatchdogState, *, p_head, p_rod, theta, phase, swing_torque, now,
+                  cfg: WatchdogConfig, point=None, target=None):
+    """One tick. ``swing_torque`` (N,): the commanded torque (NaN in velocity mode);
+    ``point``/``target`` (N, 3) m: the tip and its current target (None: no progress check).
+
+    Returns (state, override (N,) rows whose command is the back-off, command (N, 5) for
+    them, halt (N,) rows to hold for good, bits (N,) latched trips, fault records)."""
+    phase = np.asarray(phase, int)
+    working = ~cycle.among(phase, cycle.TERMINAL)
+    transport = cycle.in_transport(phase)
+    pressures = np.concatenate([np.asarray(p_head, float), np.asarray(p_rod, float)], axis=1)
+    theta = np.asarray(theta, float)
+    bounds = free_motion_bounds(theta, cfg)
+
+    relief_since, relief_trip = relief_check(state, pressures, now, cfg)
+    load_since, torque_since, sign, load_trip, torque_trip = load_check(
+        state, pressures, bounds, np.asarray(swing_torque, float), transport, now, cfg)
+    if point is None:
+        anchor, at, stuck = state.anchor, state.progress_at, np.zeros(len(phase), bool)
+    else:
+        anchor, at, stuck = progress_check(state, np.asarray(point, float),
+                                           np.asarray(target, float), working, now, cfg)
+
+    bits = (np.where(relief_trip, sf.RELIEF_HELD, 0)
+            | np.where(load_trip | torque_trip, sf.TRANSPORT_LOAD, 0)
+            | np.where(stuck, sf.NO_PROGRESS, 0))
+    bits = np.where(working, bits, 0)
+    new_trip = (bits != 0) & (state.tripped == 0)
+    tripped = np.where(state.tripped == 0, bits, state.tripped)
+    records = trip_records(new_trip, bits, now, state, pressures, bounds, phase, point, target,
+                           torque_since, swing_torque, relief_since, load_since, cfg)
+
+    swing_back = np.where(new_trip & torque_trip,
+                          -sign * cfg.backoff_fraction * cfg.swing_speed_max, state.swing_back)
+    until = np.where(new_trip, now + cfg.backoff_time, state.backoff_until)
+    command, relieving = backoff_command(pressures, bounds, theta, swing_back, cfg)
+    backing = (tripped != 0) & ~state.halted & ~_lasted(until, now, 0.0)
+    halt = state.halted | ((tripped != 0) & ~(backing & (relieving | (swing_back != 0))))
+    command = np.where(halt[:, None], 0.0, command)
+    new = WatchdogState(relief_since=relief_since, load_since=load_since,
+                        torque_since=torque_since, torque_sign=sign, anchor=anchor,
+                        progress_at=at, tripped=tripped, backoff_until=until,
+                        swing_back=np.where(halt, 0.0, swing_back), halted=halt)
+    return new, tripped != 0, command, halt, tripped, records
+
+
+def trip_records(new_trip, bits, now, state, pressures, bounds, phase, point, target,
+                 torque_since, swing_torque, relief_since, load_since, cfg):
+    """One fault record per watchdog that tripped a row in this tick, with its cause."""
+    out = []
+    for row in np.flatnonzero(new_trip):
+        where = f"in {cycle.PHASES[int(phase[row])]}"
+        if bits[row] & sf.RELIEF_HELD:
+            side = int(np.nanargmin(relief_since[row]))
+            out.append(sf.fault_record(row, now, sf.RELIEF_HELD, (
+                f"{_side(side)} at {pressures[row, side] / 1e6:.1f} MPa (relief "
+                f"{cfg.relief / 1e6:.1f}) for {now - relief_since[row, side]:.2f} s {where}")))
+        if bits[row] & sf.TRANSPORT_LOAD:
+            if np.isfinite(torque_since[row]) and now - torque_since[row] >= cfg.swing_time - 1e-9:
+                detail = (f"swing torque {swing_torque[row] / 1e3:.2f} kN m (free swing "
+                          f"< {cfg.swing_torque / 1e3:.2f}) for {now - torque_since[row]:.2f} s")
+            else:
+                side = int(np.nanargmin(load_since[row]))
+                detail = (f"{_side(side)} at {pressures[row, side] / 1e6:.1f} MPa, free motion "
+                          f"needs < {bounds[row, side] / 1e6:.1f}, for "
+                          f"{now - load_since[row, side]:.2f} s")
+            out.append(sf.fault_record(row, now, sf.TRANSPORT_LOAD, f"{detail} {where}"))
+        if bits[row] & sf.NO_PROGRESS:
+            gap = float(np.linalg.norm(target[row] - point[row]))
+            out.append(sf.fault_record(row, now, sf.NO_PROGRESS, (
+                f"tip {gap:.3f} m from its target, not {cfg.progress_tol:.2f} m nearer in "
+                f"{now - state.progress_at[row]:.2f} s {where}")))
+    return out
+
+
+def _side(k: int) -> str:
+    return f"{CYLINDERS[k % 3]} {SIDES[k // 3]}"
