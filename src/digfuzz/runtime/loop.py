@@ -3,18 +3,21 @@
 ``run_episode`` owns the clock: it expects each observation to be one control period newer
 than the last (``now``), so a frozen sensor stream is seen as stale by the safety layer.
 Ground truth (``env.info()``) is recorded for the verdicts only; nothing from it reaches a
-controller.
+controller. With ``LoopConfig.watchdog`` set (setup.build sets it from the machine), the
+watchdogs (watchdogs.py) run between the controller and the safety layer; a row still
+working when ``max_time`` runs out gets a ``time_limit`` fault record.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable
 
 import numpy as np
 
 from . import cycle
 from . import safety as sf
+from . import watchdogs as wd
 from .controller import Commands, Controller, Obs, stack
 
 # command channels the safety layer limits: boom, arm, bucket joint velocity (rad/s),
@@ -34,6 +37,7 @@ class LoopConfig:
     sonar_min: float = 0.06  # m, all-stop below this during transport
     sonar_invalid_ticks: int = 10
     max_age: float = 0.015  # s: one control period and a half
+    watchdog: wd.WatchdogConfig | None = None  # None: no watchdogs (setup.build arms them)
 
     def safety(self) -> sf.SafetyConfig:
         js, ts, vs = self.joint_speed, self.swing_torque, self.swing_speed
@@ -80,22 +84,45 @@ def _sensors(obs: Obs) -> np.ndarray:
 
 
 def control_tick(controller: Controller, state, sstate: sf.SafetyState, obs: Obs, now: float,
-                 scfg: sf.SafetyConfig):
-    """The controller and the safety layer for one tick: (controller state, safety state,
-    the safe Commands, the controller's trace, safety bits, fault records)."""
+                 scfg: sf.SafetyConfig, wcfg: wd.WatchdogConfig | None = None):
+    """The controller, the watchdogs (with ``wcfg`` and ``sstate.watch``) and the safety
+    layer for one tick: (controller state, safety state, the safe Commands, the controller's
+    trace, safety bits, fault records)."""
     state, cmds, trace = controller.step(state, obs)
     phase = trace.get("phase")
     in_transport = (cycle.in_transport(phase) if phase is not None
                     else np.zeros(obs.batch, bool))
     ch, use_torque = _channels(cmds)
+    halt, wbits, wfaults = None, 0, []
+    if wcfg is not None and sstate.watch is not None:
+        watch, ch, use_torque, halt, wbits, wfaults = _watch(
+            controller, state, sstate.watch, obs, phase, ch, use_torque, now, wcfg)
+        sstate = replace(sstate, watch=watch)
     sstate, safe, bits, faults = sf.safety_step(
         sstate, ch, sensors=_sensors(obs), stamp=obs.t, sonar=_sonar_reading(obs),
-        in_transport=in_transport, now=now, cfg=scfg)
+        in_transport=in_transport, now=now, cfg=scfg, halt=halt)
     held = sstate.stopped | ((bits & sf.HOLD_BITS) != 0)
     torque = use_torque & ~held
     out = Commands(safe[:, :3], np.where(torque, safe[:, 3], np.nan),
                    np.where(torque, np.nan, safe[:, 4]))
-    return state, sstate, out, trace, bits, faults
+    return state, sstate, out, trace, bits | wbits, wfaults + faults
+
+
+def _watch(controller, state, watch, obs: Obs, phase, ch, use_torque, now, wcfg):
+    """The watchdogs' tick: a tripped row's channels become its back-off (swing in velocity
+    mode). Returns (watchdog state, channels, use_torque, halt, bits, fault records)."""
+    if phase is None:
+        phase = np.zeros(obs.batch, int)
+    progress = getattr(controller, "progress", None)
+    point, target = progress(state, obs) if progress is not None else (None, None)
+    torque = np.where(use_torque, ch[:, 3], np.nan)
+    watch, override, backoff, halt, bits, faults = wd.watchdog_step(
+        watch, p_head=obs.p_head, p_rod=obs.p_rod, theta=obs.theta, phase=phase,
+        swing_torque=torque, now=now, cfg=wcfg, point=point, target=target)
+    if np.count_nonzero(override):
+        ch = np.where(override[:, None], backoff, ch)
+        use_torque = use_torque & ~override
+    return watch, ch, use_torque, halt, bits, faults
 
 
 def _sonar_reading(obs: Obs) -> np.ndarray:
@@ -118,15 +145,15 @@ def run_episode(envs, controller: Controller, command_cls: Callable[..., Any], *
     hook = observe or (lambda i, o: o)
     obs = stack(hook(i, o) for i, o in enumerate(raw))
     state = controller.init(obs)
-    scfg = cfg.safety()
+    scfg, wcfg = cfg.safety(), cfg.watchdog
     first, _ = _channels(Commands.hold(len(envs)))
-    sstate = sf.init_safety(first)
+    sstate = sf.init_safety(first, watch=wd.init_watchdogs(len(envs)) if wcfg else None)
     episode = Episode()
     t0 = obs.t.copy()
     for k in range(int(round(cfg.max_time / cfg.dt))):
         now = t0 + k * cfg.dt
         state, sstate, out, trace, bits, faults = control_tick(
-            controller, state, sstate, obs, float(np.max(now)), scfg)
+            controller, state, sstate, obs, float(np.max(now)), scfg, wcfg)
         phase = trace.get("phase", np.zeros(len(envs), int))
         episode.faults.extend(faults)
         episode.ticks.append(_record(now, obs, out, trace, bits, sstate.stopped))
@@ -136,7 +163,19 @@ def run_episode(envs, controller: Controller, command_cls: Callable[..., Any], *
             episode.truth.append([env.info() for env in envs])
         if np.all(cycle.among(phase, cycle.TERMINAL) | sstate.stopped):
             break
+    else:
+        if episode.ticks:
+            episode.faults.extend(time_limit_records(
+                phase, sstate.stopped, float(np.max(now)) + cfg.dt, cfg.max_time))
     return episode
+
+
+def time_limit_records(phase, stopped, now: float, max_time: float) -> list[dict]:
+    """A ``time_limit`` fault record for each row neither done nor stopped when the time ran out."""
+    working = ~(cycle.among(np.asarray(phase), cycle.TERMINAL) | stopped)
+    return [sf.fault_record(row, now, sf.TIME_LIMIT,
+                            f"{max_time:g} s ran out in {cycle.PHASES[int(phase[row])]}")
+            for row in np.flatnonzero(working)]
 
 
 def _record(now, obs: Obs, out: Commands, trace: dict, bits, stopped) -> dict[str, Any]:

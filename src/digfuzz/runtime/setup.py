@@ -11,6 +11,7 @@ from dataclasses import replace
 
 from . import scaling
 from . import transport as tr
+from . import watchdogs as wd
 from .arm import ArmConfig
 from .digging import DigPlan, DiggingConfig
 from .kernel_io import IoSpec
@@ -73,5 +74,6 @@ def build(scenario, kernel=None, io: IoSpec | None = None, *, sonar_offset, law:
     max_time = 30.0 if transport is None else 40.0
     loop = scaling.scaled(LoopConfig(dt=dt, max_time=max_time, swing_torque=machine.swing.torque_max,
                                      swing_speed=machine.swing.speed_max,
-                                     sonar_min=lead + 0.4 * cfg.swing.dd), scale)
+                                     sonar_min=lead + 0.4 * cfg.swing.dd,
+                                     watchdog=wd.WatchdogConfig.for_machine(machine)), scale)
     return WorkCycleController(cfg), loop

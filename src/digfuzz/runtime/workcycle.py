@@ -273,4 +273,23 @@ class WorkCycleController:
     def step(self, state: CycleState, obs: Obs):
         return cycle_step(self.cfg, state, obs)
 
+    def progress(self, state: CycleState, obs: Obs):
+        """(tip, target) for the no-progress watchdog: where the tip is and where the present
+        phase drives it, (N, 3) each."""
+        return progress_points(self.cfg, state, obs)
+
+
+def progress_points(cfg: CycleConfig, state: CycleState, obs: Obs):
+    """(tip, target) in metres as (r, z, swing arc at the tip's radius): the dig (or way-back)
+    target while digging, the commanded tip otherwise, the planned swing angle in transport."""
+    lever = np.maximum(obs.tip_rz[:, 0], 0.1)
+    target_rz = state.tip[:, :2]
+    if state.dig is not None:
+        target_rz = np.where((state.phase == cycle.DIG)[:, None], state.dig.target, target_rz)
+    theta = obs.theta[:, 0]
+    if state.swing is not None:
+        theta = np.where(cycle.in_transport(state.phase), state.swing.theta_d, theta)
+    tip = np.column_stack([obs.tip_rz, lever * obs.theta[:, 0]])
+    return tip, np.column_stack([target_rz, lever * theta])
+
 
