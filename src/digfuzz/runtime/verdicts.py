@@ -15,6 +15,12 @@ Criteria (docs/runtime.md):
 - transport (T-1..T-4): no contact between machine and obstacle; where the bucket stops at
   the surface, its true clearance is within dd +- 20 %; the dump point is reached.
 - sensor_faults (T-5): never a contact; the episode ends in a completed cycle or a safe stop.
+
+Every verdict also reads the row's fault records (``with_faults``): a watchdog trip
+(safety.WATCHDOG_BITS) fails the scenario, with its cause in the reason (except T-5, whose
+pass includes a safe stop, where it is named but the verdict stands); an episode that ran
+out its time limit (a ``time_limit`` record) is a FAIL with that reason whatever the
+scenario's criterion said. The metrics name the trips (``watchdog``) and the time limit.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import cycle
+from . import safety as sf
 from . import transport as tr
 from .digging import FINISHED, RETURNED, distance_to_path
 
@@ -89,7 +96,39 @@ def _truth(episode, key, row=0):
 
 def judge(episode, ctx: Context, row: int = 0) -> Verdict:
     fn = JUDGES[ctx.label]
-    return fn(episode, ctx, row)
+    return with_faults(fn(episode, ctx, row), episode, row, trips_fail=ctx.label != "sensor_faults")
+
+
+WATCHDOG_KINDS = tuple(sf.FAULT_NAMES[bit] for bit in sf.FAULT_NAMES if bit & sf.WATCHDOG_BITS)
+TIME_LIMIT_KIND = sf.FAULT_NAMES[sf.TIME_LIMIT]
+
+
+def with_faults(verdict: Verdict, episode, row: int, trips_fail: bool = True) -> Verdict:
+    """The verdict with the row's watchdog trips and time limit: named in the metrics and
+    the reason; a time limit fails it, and so does a trip where ``trips_fail``."""
+    mine = [f for f in episode.faults if f.get("row") == row]
+    trips = [f for f in mine if f["kind"] in WATCHDOG_KINDS]
+    limit = [f for f in mine if f["kind"] == TIME_LIMIT_KIND]
+    metrics = dict(verdict.metrics)
+    metrics["watchdog"] = ", ".join(f"{f['kind']}@{f['t']:.2f}s" for f in trips) or "none"
+    metrics["time_limit"] = bool(limit)
+    ok, reasons = verdict.ok, []
+    for f in trips:
+        reasons.append(f"watchdog {f['kind']} at {f['t']:.2f} s: {f.get('detail', '')}")
+        ok = ok and not trips_fail
+    if limit:
+        others = sorted({f["kind"] for f in mine if f["kind"] != TIME_LIMIT_KIND})
+        reasons.append(f"ended at the time limit ({limit[0].get('detail', '')}) " + (
+            f"after faults that did not stop it: {', '.join(others)}" if others
+            else "without any fault"))
+        ok = False
+    if not reasons:
+        return Verdict(verdict.scenario, ok, verdict.reason, metrics)
+    if verdict.ok and not ok:
+        reason = "; ".join(reasons) + f" (the scenario's criterion alone: {verdict.reason})"
+    else:
+        reason = "; ".join([verdict.reason, *reasons])
+    return Verdict(verdict.scenario, ok, reason, metrics)
 
 
 def _dig_common(episode, ctx, row):
