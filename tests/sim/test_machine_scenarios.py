@@ -6,14 +6,17 @@ swing arc), and runs in closed loop to its verdict."""
 from __future__ import annotations
 
 import math
+import shutil
+import tomllib
 
 import numpy as np
 import pytest
 
 from digfuzz.sim import kinematics
 from digfuzz.sim.config import CAT320, LAB, Scale
-from digfuzz.sim.scenarios import (LENGTH_KEYS, SCHEMA, list_scenarios, load_scenario,
-                                   on_machine, split_name)
+from digfuzz.sim.scenarios import (LENGTH_KEYS, SCENARIO_DIR, SCHEMA, ScenarioFileError,
+                                   list_scenarios, load_scenario, on_machine, overlay_path,
+                                   split_name)
 
 MACHINE = "20t"
 NAMES = list_scenarios(MACHINE)
@@ -56,21 +59,56 @@ def test_the_machine_may_be_named_once_or_twice_but_not_two_ways():
     assert load_scenario("S-b", machine="lab") == load_scenario("S-b")
 
 
+def test_overlays_replace_only_what_their_file_has(tmp_path):
+    """The shipped overlays load; one that adds a key, a table, a [scenario] or a rock, or
+    names an unknown key, is an error naming it."""
+    shutil.copytree(SCENARIO_DIR, tmp_path, dirs_exist_ok=True)
+    target = overlay_path(tmp_path, MACHINE, "S-c")
+    shipped = target.read_text(encoding="utf-8")
+    assert load_scenario("S-c@20t", directory=tmp_path) == load_scenario("S-c@20t")
+    for edit, words in [
+        (shipped + "\n[dig]\n", ["20t/S-c.toml"]),  # a table twice: not TOML
+        (shipped.replace("depth = 0.25", "depht = 0.25"), ["20t/S-c.toml", "depht"]),
+        (shipped + "\n[[obstacles]]\nradius = 1.0\n", ["obstacles", "base file lacks"]),
+        (shipped + "\n[scenario]\nsoil = \"loam\"\n", ["cannot set [scenario]"]),
+        (shipped + "\n[[rocks]]\ntop_depth = 0.2\n", ["2 rocks table(s)", "base file 1"]),
+        (shipped + "\n[jitter]\n\"dig.start_r\" = [-0.1, 0.1]\n", ["dig.start_r", "never adds"]),
+    ]:
+        target.write_text(edit, encoding="utf-8")
+        with pytest.raises((ScenarioFileError, tomllib.TOMLDecodeError)) as info:
+            load_scenario("S-c@20t", directory=tmp_path)
+        if isinstance(info.value, ScenarioFileError):
+            for word in words:
+                assert word in str(info.value)
+
+
 def test_length_keys_are_keys_of_the_schema():
     for table, keys in LENGTH_KEYS.items():
         assert keys <= SCHEMA[table], table
 
 
+def overlay(name: str) -> dict:
+    """The 20t overlay of a lab scenario ({} where the scaled file is used as it is)."""
+    path = overlay_path(SCENARIO_DIR, MACHINE, name)
+    return tomllib.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}
+
+
 @pytest.mark.parametrize("name", list_scenarios())
 def test_lengths_scale_by_the_reach_and_angles_do_not(name):
     lab, big = load_scenario(name, jitter_seed=1), load_scenario(f"{name}@{MACHINE}", jitter_seed=1)
+    over = overlay(name)
     if lab.dig is not None:
         for key in ("start_r", "depth", "length", "speed"):
-            assert getattr(big.dig, key) == pytest.approx(SCALE * getattr(lab.dig, key)), key
+            want = over.get("dig", {}).get(key, SCALE * getattr(lab.dig, key))
+            assert getattr(big.dig, key) == pytest.approx(want), key
         assert big.dig.pitch == lab.dig.pitch
-        for a, b in zip(lab.env_config.rocks, big.env_config.rocks):
+        for k, (a, b) in enumerate(zip(lab.env_config.rocks, big.env_config.rocks)):
             assert b.size == pytest.approx(tuple(SCALE * v for v in a.size))
-            assert b.position == pytest.approx(tuple(SCALE * v for v in a.position))
+            top = over["rocks"][k]["top_depth"] if "rocks" in over else -SCALE * (a.position[2] + a.half_height)
+            assert b.position[2] + b.half_height == pytest.approx(-top)
+            # the near face sits at the same fraction of the drag
+            fraction = lambda s, r: (s.dig.start_r - r.position[0] - r.size[0] / 2) / s.dig.length  # noqa: E731
+            assert fraction(big, b) == pytest.approx(fraction(lab, a))
             # breakout is a factor of each machine's own maximum tip force
             assert b.breakout / big.max_tip_force == pytest.approx(a.breakout / lab.max_tip_force) \
                 or math.isinf(a.breakout)
@@ -143,11 +181,12 @@ def test_carry_dump_and_obstacles_are_inside_the_20t_workspace(name, seed):
 
 # Closed loop at one seed. Strict: a fix shows as XPASS and its mark must go.
 KNOWN_FAILURES = {
-    "S-a@20t": "the path is followed within 4 cm RMS, which is 1.1 cm on the lab's scale, but "
-               "the verdict's 2 cm limit is in metres on every machine (verdicts.RMS_LIMIT)",
-    "S-c@20t": "the tip meets the stone 5-9 cm above the plan (the boom lags under the soil's "
-               "uplift) and the lip lands on the stone's top: the boom presses down at relief, "
-               "no back-off clears it, and the stone is never got under",
+    "S-a@20t": "the path is followed within 2.4 cm RMS, 0.7 cm on the lab's scale, but the "
+               "verdict's 2 cm limit is in metres on every machine (verdicts.RMS_LIMIT)",
+    "S-c@20t": "after the entry the tip rides up to 10 cm above the plan (the boom lags under "
+               "the soil's uplift) and the bucket's lip lands on the stone's top: the boom "
+               "presses down at relief on a stone that holds, no back-off clears the lip, the "
+               "stone is never got under and the rules give up",
     "S-d@20t": "the bucket returns within the runtime's 10.6 cm (3 cm on the lab's scale) of "
                "the start, but the verdict's 5 cm is in metres on every machine "
                "(verdicts.RETURN_TOL)",

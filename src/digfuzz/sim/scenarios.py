@@ -9,7 +9,9 @@ against the machine's maximum tip force at the dig pose (hydraulics.max_tip_forc
 A file is written for the machine its `[scenario] machine` names. `S-a@20t` (or
 `load_scenario("S-a", machine="20t")`) is the same file on another machine: every length in it
 (LENGTH_KEYS) is multiplied by the machine's geometric scale against the file's machine
-(`config.Scale`), angles, fractions and factors are kept.
+(`config.Scale`), angles, fractions and factors are kept. Where that machine's physics needs
+another value than the scaled one, `scenarios/<machine>/<name>.toml` (an overlay) replaces those
+keys, in that machine's units; it may only replace keys the file has (`check_overlay`).
 """
 
 from __future__ import annotations
@@ -195,14 +197,14 @@ REQUIRED = {"scenario": frozenset({"label", "description", "kind"})}
 KINDS = ("dig", "transport")
 
 
-def _check_table(path: Path, table: str, raw: dict) -> None:
+def _check_table(where: str, table: str, raw: dict) -> None:
     unknown = sorted(set(raw) - SCHEMA[table])
     if unknown:
-        raise ScenarioFileError(f"{path.name}: [{table}] has unknown key(s) {unknown}; "
+        raise ScenarioFileError(f"{where}: [{table}] has unknown key(s) {unknown}; "
                                 f"known: {sorted(SCHEMA[table])}")
     missing = sorted(REQUIRED.get(table, frozenset()) - set(raw))
     if missing:
-        raise ScenarioFileError(f"{path.name}: [{table}] lacks {missing}")
+        raise ScenarioFileError(f"{where}: [{table}] lacks {missing}")
 
 
 def check_schema(path: Path, raw: dict) -> None:
@@ -218,7 +220,7 @@ def check_schema(path: Path, raw: dict) -> None:
         for entry in value if isinstance(value, list) else [value]:
             if not isinstance(entry, dict):
                 raise ScenarioFileError(f"{path.name}: {table} must be a table")
-            _check_table(path, table, entry)
+            _check_table(path.name, table, entry)
     kind = raw["scenario"]["kind"]
     if kind not in KINDS or kind not in raw:
         raise ScenarioFileError(f"{path.name}: [scenario] kind {kind!r} needs a [{kind}] table "
@@ -239,6 +241,45 @@ def scale_lengths(raw: dict, factor: float) -> dict:
             for name, value in raw.items()}
 
 
+def check_overlay(path: Path, over: dict, raw: dict) -> None:
+    """An overlay only replaces keys its base file has: same tables, the same number of
+    [[rocks]] / [[obstacles]] entries (matched in order), no [scenario] (the folder names the
+    machine), every key one the schema knows and the base entry holds."""
+    where = f"{path.parent.name}/{path.name}"
+    for table, value in over.items():
+        if table not in SCHEMA or table == "scenario":
+            raise ScenarioFileError(f"{where}: an overlay cannot set [{table}]; "
+                                    f"it may set {sorted(set(SCHEMA) - {'scenario'})}")
+        if table not in raw:
+            raise ScenarioFileError(f"{where}: overlay sets [{table}], which the base file lacks")
+        entries, bases = (value, raw[table]) if isinstance(value, list) else ([value], [raw[table]])
+        if len(entries) != len(bases) or not all(isinstance(e, dict) for e in entries):
+            raise ScenarioFileError(f"{where}: overlay has {len(entries)} {table} table(s), "
+                                    f"the base file {len(bases)}")
+        for entry, base in zip(entries, bases):
+            _check_table(where, table, entry)
+            missing = sorted(set(entry) - set(base))
+            if missing:
+                raise ScenarioFileError(f"{where}: [{table}] overlay key(s) {missing} are not "
+                                        "in the base file (an overlay replaces, it never adds)")
+
+
+def apply_overlay(raw: dict, over: dict) -> dict:
+    """The file's tables with the overlay's keys replacing theirs."""
+    def merged(base, entry):
+        return {**base, **entry}
+
+    out = dict(raw)
+    for table, value in over.items():
+        out[table] = ([merged(b, e) for b, e in zip(raw[table], value)] if isinstance(value, list)
+                      else merged(raw[table], value))
+    return out
+
+
+def overlay_path(folder: Path, machine: str, base: str) -> Path:
+    return folder / machine / f"{base}.toml"
+
+
 def _resolve_machine(name: str, machine: str | None) -> tuple[str, str | None]:
     base, named = split_name(name)
     if named is not None and machine is not None and get_machine(named) is not get_machine(machine):
@@ -251,9 +292,9 @@ def load_scenario(name: str, jitter_seed: int | None = None, *, machine: str | N
     """The scenario `name` (a file `name.toml` in `directory`), its jitter drawn with
     `jitter_seed` (None: the nominal values); `directory` defaults to the shipped files.
     `machine` (or a name "S-a@20t") runs the file on another machine than its own, its lengths
-    scaled (module docstring). Raises ScenarioFileError for a key the loader would not read
-    (so an edit never silently does nothing) and ValueError for a name with no file or an
-    unknown machine."""
+    scaled and the machine's overlay applied (module docstring). Raises ScenarioFileError for
+    a key the loader would not read (so an edit never silently does nothing) and ValueError for
+    a name with no file or an unknown machine."""
     base, wanted = _resolve_machine(name, machine)
     folder = Path(SCENARIO_DIR if directory is None else directory)
     path = folder / f"{base}.toml"
@@ -271,6 +312,11 @@ def load_scenario(name: str, jitter_seed: int | None = None, *, machine: str | N
         name = on_machine(base, machine.name)
     else:
         name = base
+    overlay = overlay_path(folder, machine.name, base)
+    if overlay.is_file():
+        over = tomllib.loads(overlay.read_text(encoding="utf-8"))
+        check_overlay(overlay, over, raw)
+        raw = apply_overlay(raw, over)
     jitter = {k: tuple(v) for k, v in raw.get("jitter", {}).items()}
     j = _sample_jitter(jitter, jitter_seed)
     soil = head.get("soil", "sandy_loam")
