@@ -6,9 +6,9 @@ machine each is multiplied by ``config.Scale.factor(quantity)``: lengths and spe
 geometric scale (the reach ratio), pressures by the relief ratio, what a swing law demands
 by the swing-torque ratio and what has to stop the swing by the swing-inertia ratio (time is
 not scaled, so angles, angular rates and durations keep their values; docs/sim-api.md,
-"Machines"). The table below names each scaled field with its
-quantity; a field not named is dimensionless, an angle or a time, or is set from the
-machine itself where the configuration is built (``setup.build``).
+"Machines"). QUANTITY names each scaled field with its quantity; a field it does not name is
+dimensionless, an angle or a time, or is set from the machine itself where the configuration
+is built (``setup.build``).
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ def pressure_gain(scale: Scale) -> float:
 def stoppable_swing_speed(machine, radius: float, distance: float) -> float:
     """rad/s from which the swing stops within ``distance`` m of arc at ``radius`` at full
     swing torque: sqrt(2 alpha distance / radius), alpha = torque limit / swing inertia (its
-    own, home pose). 1.6 rad/s for the lab rig at Δd, far above its planned 0.4; 0.33 rad/s
+    own, home pose). 1.6 rad/s for the lab rig at Δd, far above its planned 0.4; 0.34 rad/s
     for the 20 t machine, which a 0.4 rad/s plan carried into the board."""
     alpha = machine.swing.torque_max / swing_inertia(machine)
     return math.sqrt(2.0 * alpha * distance / radius)

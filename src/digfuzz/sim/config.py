@@ -160,7 +160,7 @@ QUANTITIES: dict[str, tuple[int, int, int, int]] = {
     "length": (1, 0, 0, 0),  # m, and m/s
     "pressure": (0, 1, 0, 0),  # Pa
     "swing torque": (0, 0, 1, 0),  # N m, N m/rad, N m s/rad
-    "swing braking": (-2, 0, 0, 1),  # N/m, N s/m at the tip lever: torque = gain x lever^2 x rate
+    "swing braking": (-2, 0, 0, 1),  # N/m, N s/m: a force per m (or m/s) at the tip lever, so a torque per rad (or rad/s) x lever^2
     "apf gain": (2, 0, 1, 0),  # N m^2: balances a swing torque at a distance squared
 }
 
@@ -197,9 +197,8 @@ class Scale:
     pressure ratio for pressures, the swing torque ratio and the swing inertia ratio (home
     pose) for the swing's two kinds of torque numbers (QUANTITIES). Time is not scaled: the
     rulesets count in control ticks (a try at most every 150 ticks, a pressure change over 5),
-    and a 20 t machine digs and swings in about the seconds the rig does (ref section 2: CAT
-    320 cycle 15-20 s), so angles and angular rates are the same numbers and a tip speed grows
-    like a length."""
+    and a 20 t machine works in cycles of about the rig's seconds [assumption], so angles and
+    angular rates are the same numbers and a tip speed grows like a length."""
 
     length: float
     pressure: float
