@@ -57,7 +57,7 @@ class WatchdogConfig:
     swing_time: float  # s, ...when it lasts longer than this, one way
     swing_speed_max: float  # rad/s
     # a cylinder stalled at relief reads relief +- the sensor noise (0.05-0.1 MPa); 5 % below is
-    # 12-25 sigma of it, while loads that move the stone or cut (5-20 MPa) read well under
+    # 17-25 sigma of it, while loads that move the stone or cut (5-20 MPa) read well under
     relief_band: float = 0.95
     # s: the longest the rules may legitimately push or hold still: the shipped ruleset counts a
     # push that never lets go once per 2 s (repeat 200 ticks) and gives up at 4 counts, 8 s
