@@ -24,6 +24,7 @@ latches it like an all-stop. Every trip is a fault record with its cause.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -86,6 +87,20 @@ class WatchdogConfig:
             "hold_torque": hold_torques(machine), "swing_torque": swing_torque,
             "swing_time": free_swing_time(machine, swing_torque),
             "swing_speed_max": machine.swing.speed_max, **overrides})
+
+    @functools.cached_property
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The per-cylinder numbers as read-only arrays, built once (the config is frozen)."""
+        a, b, ratio = np.array(self.pin_a), np.array(self.pin_b), np.array(self.ratio)
+        ah, ar = np.array(self.area_head), np.array(self.area_rod)
+        out = {"gamma_lo": np.array(self.gamma_lo), "ratio": ratio, "theta_lo": np.array(self.theta_lo),
+               "a2b2": a**2 + b**2, "two_ab": 2.0 * a * b, "r_ab": ratio * a * b,
+               "hold_torque": np.array(self.hold_torque), "area": np.concatenate([ah, ar]),
+               "back": self.p_back * np.concatenate([ar / ah, ah / ar]),
+               "backoff_speed": self.backoff_fraction * np.array(self.v_max)}
+        for v in out.values():
+            v.setflags(write=False)
+        return out
 
 
 def _each(cylinders, name: str) -> tuple[float, float, float]:
@@ -154,36 +169,38 @@ def init_watchdogs(batch: int) -> WatchdogState:
 def moment_arms(theta, cfg: WatchdogConfig) -> np.ndarray:
     """(N, 3) m: dL/dtheta of boom, arm and bucket cylinders at joint angles theta (N, 4)
     (the triangle law of sim.config.Cylinder: joint torque = cylinder force x arm)."""
-    a, b = np.array(cfg.pin_a), np.array(cfg.pin_b)
-    gamma = np.array(cfg.gamma_lo) + np.array(cfg.ratio) * (np.asarray(theta)[:, 1:] - cfg.theta_lo)
-    length = np.sqrt(a**2 + b**2 - 2.0 * a * b * np.cos(gamma))
-    return np.array(cfg.ratio) * a * b * np.sin(gamma) / length
+    k = cfg.arrays
+    gamma = k["gamma_lo"] + k["ratio"] * (np.asarray(theta)[:, 1:] - k["theta_lo"])
+    return k["r_ab"] * np.sin(gamma) / np.sqrt(k["a2b2"] - k["two_ab"] * np.cos(gamma))
 
 
-def hold_pressures(theta, cfg: WatchdogConfig) -> np.ndarray:
+def hold_pressures(theta, cfg: WatchdogConfig, arms=None) -> np.ndarray:
     """(N, 6) Pa, head then rod side of boom, arm, bucket: the pressure that holds the bound
     gravity torque at this pose, with the back pressure on the other side."""
-    force = np.array(cfg.hold_torque) / np.maximum(moment_arms(theta, cfg), 1e-6)
-    ah, ar = np.array(cfg.area_head), np.array(cfg.area_rod)
-    head = force / ah + cfg.p_back * ar / ah
-    rod = force / ar + cfg.p_back * ah / ar
-    return np.concatenate([head, rod], axis=1)
+    k = cfg.arrays
+    arms = moment_arms(theta, cfg) if arms is None else arms
+    force = k["hold_torque"] / np.maximum(arms, 1e-6)
+    return np.concatenate([force, force], axis=1) / k["area"] + k["back"]
 
 
-def free_motion_bounds(theta, cfg: WatchdogConfig) -> np.ndarray:
+def free_motion_bounds(theta, cfg: WatchdogConfig, arms=None) -> np.ndarray:
     """(N, 6) Pa: above this a cylinder side carries more than moving the loaded bucket
     freely needs (never above the relief band)."""
-    return np.minimum(cfg.load_margin * hold_pressures(theta, cfg), cfg.relief_band * cfg.relief)
+    return np.minimum(cfg.load_margin * hold_pressures(theta, cfg, arms),
+                      cfg.relief_band * cfg.relief)
 
 
 def _held_since(since, condition, now):
     """Onset times of a condition per element: kept while it holds, now at its onset, NaN when clear."""
-    return np.where(condition, np.where(np.isnan(since), now, since), np.nan)
+    return np.where(condition, np.where(since != since, now, since), np.nan)
 
 
 def _lasted(since, now, duration):
-    with np.errstate(invalid="ignore"):
-        return now - since >= duration - 1e-9  # NaN (not held) compares False
+    return now - since >= duration - 1e-9  # NaN (not held) compares False
+
+
+def _norm(v):
+    return np.sqrt(np.add.reduce(v * v, axis=1))
 
 
 def relief_check(state, pressures, now, cfg: WatchdogConfig):
@@ -210,8 +227,8 @@ def load_check(state, pressures, bounds, torque, transport, now, cfg: WatchdogCo
 def progress_check(state, point, target, active, now, cfg: WatchdogConfig):
     """(anchor, last progress time, tripped (N,)). Progress: the tip is within progress_tol
     of its target, or progress_tol nearer it than it was at the anchor."""
-    gap = np.linalg.norm(target - point, axis=1)
-    approach = np.linalg.norm(target - state.anchor, axis=1) - gap
+    gap = _norm(target - point)
+    approach = _norm(target - state.anchor) - gap
     fresh = np.isnan(state.progress_at)
     moved = fresh | ~active | (gap <= cfg.progress_tol) | (approach >= cfg.progress_tol)
     anchor = np.where(moved[:, None], point, state.anchor)
@@ -219,15 +236,16 @@ def progress_check(state, point, target, active, now, cfg: WatchdogConfig):
     return anchor, at, active & _lasted(at, now, cfg.stall_time)
 
 
-def backoff_command(pressures, bounds, theta, swing_back, cfg: WatchdogConfig) -> np.ndarray:
-    """(N, 5) channels: each cylinder above its free-motion bound moves the way that relieves
-    it (head side high: the joint goes back, rod side high: forward) at backoff_fraction of
-    its flow-limited speed; swing torque 0; swing velocity ``swing_back``."""
+def backoff_command(pressures, bounds, arms, swing_back, cfg: WatchdogConfig):
+    """(N, 5) channels and (N,) rows still relieving: each cylinder above its free-motion
+    bound moves the way that relieves it (head side high: the joint goes back, rod side
+    high: forward) at backoff_fraction of its flow-limited speed; swing torque 0; swing
+    velocity ``swing_back``."""
     head, rod = pressures[:, :3] > bounds[:, :3], pressures[:, 3:] > bounds[:, 3:]
-    direction = np.where(head, -1.0, 0.0) + np.where(rod, 1.0, 0.0)
-    rate = cfg.backoff_fraction * np.array(cfg.v_max) / np.maximum(moment_arms(theta, cfg), 1e-6)
+    rate = cfg.arrays["backoff_speed"] / np.maximum(arms, 1e-6)
     out = np.zeros((len(pressures), 5))
-    out[:, :3] = np.nan_to_num(direction * rate)
+    joints = np.where(head, -rate, 0.0) + np.where(rod, rate, 0.0)
+    out[:, :3] = np.where(np.isfinite(joints), joints, 0.0)
     out[:, 4] = swing_back
     return out, np.logical_or.reduce(head | rod, axis=1)
 
@@ -244,7 +262,8 @@ def watchdog_step(state: WatchdogState, *, p_head, p_rod, theta, phase, swing_to
     transport = cycle.in_transport(phase)
     pressures = np.concatenate([np.asarray(p_head, float), np.asarray(p_rod, float)], axis=1)
     theta = np.asarray(theta, float)
-    bounds = free_motion_bounds(theta, cfg)
+    arms = moment_arms(theta, cfg)
+    bounds = free_motion_bounds(theta, cfg, arms)
 
     relief_since, relief_trip = relief_check(state, pressures, now, cfg)
     load_since, torque_since, sign, load_trip, torque_trip = load_check(
@@ -259,22 +278,26 @@ def watchdog_step(state: WatchdogState, *, p_head, p_rod, theta, phase, swing_to
             | np.where(load_trip | torque_trip, sf.TRANSPORT_LOAD, 0)
             | np.where(stuck, sf.NO_PROGRESS, 0))
     bits = np.where(working, bits, 0)
-    new_trip = (bits != 0) & (state.tripped == 0)
     tripped = np.where(state.tripped == 0, bits, state.tripped)
-    records = trip_records(new_trip, bits, now, state, pressures, bounds, phase, point, target,
-                           torque_since, swing_torque, relief_since, load_since, cfg)
-
-    swing_back = np.where(new_trip & torque_trip,
-                          -sign * cfg.backoff_fraction * cfg.swing_speed_max, state.swing_back)
-    until = np.where(new_trip, now + cfg.backoff_time, state.backoff_until)
-    command, relieving = backoff_command(pressures, bounds, theta, swing_back, cfg)
-    backing = (tripped != 0) & ~state.halted & ~_lasted(until, now, 0.0)
-    halt = state.halted | ((tripped != 0) & ~(backing & (relieving | (swing_back != 0))))
-    command = np.where(halt[:, None], 0.0, command)
+    if np.count_nonzero(tripped):
+        new_trip = (bits != 0) & (state.tripped == 0)
+        records = trip_records(new_trip, bits, now, state, pressures, bounds, phase, point,
+                               target, torque_since, swing_torque, relief_since, load_since, cfg)
+        swing_back = np.where(new_trip & torque_trip,
+                              -sign * cfg.backoff_fraction * cfg.swing_speed_max, state.swing_back)
+        until = np.where(new_trip, now + cfg.backoff_time, state.backoff_until)
+        command, relieving = backoff_command(pressures, bounds, arms, swing_back, cfg)
+        backing = (tripped != 0) & ~state.halted & ~_lasted(until, now, 0.0)
+        halt = state.halted | ((tripped != 0) & ~(backing & (relieving | (swing_back != 0))))
+        command = np.where(halt[:, None], 0.0, command)
+        swing_back = np.where(halt, 0.0, swing_back)
+    else:  # nothing tripped: no back-off to build (the common case, every tick)
+        records, swing_back, until = [], state.swing_back, state.backoff_until
+        command, halt = np.zeros((len(phase), 5)), state.halted
     new = WatchdogState(relief_since=relief_since, load_since=load_since,
                         torque_since=torque_since, torque_sign=sign, anchor=anchor,
                         progress_at=at, tripped=tripped, backoff_until=until,
-                        swing_back=np.where(halt, 0.0, swing_back), halted=halt)
+                        swing_back=swing_back, halted=halt)
     return new, tripped != 0, command, halt, tripped, records
 
 
