@@ -11,7 +11,8 @@ import pytest
 
 from digfuzz.sim.env import EnvConfig, ExcavatorEnv
 from digfuzz.sim.scene import ObstacleSpec
-from digfuzz.sim.sonar import SonarConfig, sensor_frames
+from digfuzz.sim.config import get_machine
+from digfuzz.sim.sonar import LOOK_AHEAD, SonarConfig, look_ahead, sensor_frames
 
 from .helpers import QUIET, exact_sonar, hold
 
@@ -45,7 +46,7 @@ def test_tangent_boresight_only_moves_outward():
 def test_frames_are_rotations_with_a_horizontal_boresight():
     origins = np.array([[1.9, 0.2, 0.4], [2.3, 0.2, 0.5], [-1.0, 1.5, 0.3]])
     for aim in ("chord", "tangent"):
-        frames = sensor_frames(origins, 0.3, SonarConfig(aim=aim))
+        frames = sensor_frames(origins, 0.3, SonarConfig(aim=aim, look_ahead=1.0))
         assert frames.shape == (3, 3, 3)
         for rot in frames:
             assert rot.T @ rot == pytest.approx(np.eye(3), abs=1e-12)
@@ -55,6 +56,15 @@ def test_frames_are_rotations_with_a_horizontal_boresight():
 def test_unknown_aim_is_an_error():
     with pytest.raises(ValueError, match="aim"):
         sensor_frames(np.zeros((1, 3)) + 1.0, 0.0, SonarConfig(aim="forward"))
+    with pytest.raises(ValueError, match="look_ahead"):
+        sensor_frames(np.zeros((1, 3)) + 1.0, 0.0, SonarConfig(aim="chord"))
+
+
+def test_look_ahead_follows_the_machine_unless_set():
+    assert look_ahead(SonarConfig(), get_machine("lab")) == LOOK_AHEAD
+    big = get_machine("20t")
+    assert look_ahead(SonarConfig(), big) == pytest.approx(LOOK_AHEAD * sum(big.lengths) / 2.85)
+    assert look_ahead(SonarConfig(look_ahead=0.7), big) == 0.7
 
 
 def _inner_post_env(aim: str) -> tuple[ExcavatorEnv, float]:

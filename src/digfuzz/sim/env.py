@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import os
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pybullet
@@ -22,7 +22,7 @@ from . import kinematics
 from .config import Machine, get_machine
 from .excavator import Excavator
 from .sensors import NoiseConfig, read_sensors, sigma_vector
-from .sonar import Sonar, SonarConfig, transducer_offsets
+from .sonar import Sonar, SonarConfig, look_ahead, transducer_offsets
 
 
 PHYSICS_MODES = ("fast", "reference")
@@ -208,7 +208,7 @@ class ExcavatorEnv:
         mode = pybullet.GUI if self.config.gui else pybullet.DIRECT
         self.client = _connect(mode)
         self.robot: Excavator | None = None
-        self.sonar = Sonar(self.config.sonar)
+        self.sonar = Sonar(replace(self.config.sonar, look_ahead=look_ahead(self.config.sonar, self.machine)))
         self._sigma = sigma_vector(self.machine, self.config.noise)
         self._sonar_offsets = transducer_offsets(self.config.sonar, self.machine)
         self.world = None

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .config import Scale
+
 
 @dataclass(frozen=True)
 class SonarConfig:
@@ -37,7 +39,9 @@ class SonarConfig:
     # so the beam stays over the annulus the bucket sweeps (a tangent ray drifts outward and never
     # meets a part of an obstacle inside the transducer's own radius); "tangent": the plain tangent
     aim: str = "chord"
-    look_ahead: float = 1.0  # m of arc; at least the deepest resistance region a controller uses (0.5-1 m)
+    # m of arc; None: LOOK_AHEAD m on the reference (lab) machine, scaled by the machine's reach
+    # (at least the deepest resistance region a controller uses: 0.5-1 m on the rig)
+    look_ahead: float | None = None
     half_angle: float = math.radians(7.5)  # ref 8.1: 7.5-15 deg
     n_rings: int = 2
     rays_per_ring: int = 8
@@ -55,6 +59,16 @@ class SonarConfig:
     dropout: float = 0.0  # probability of "no echo" per reading
     phantom: float = 0.0  # probability of a phantom echo per reading
     enabled: bool = True
+
+
+LOOK_AHEAD = 1.0  # m of arc on the reference machine
+
+
+def look_ahead(cfg: SonarConfig, machine) -> float:
+    """The configured look-ahead, or LOOK_AHEAD scaled by the machine's reach."""
+    if cfg.look_ahead is not None:
+        return float(cfg.look_ahead)
+    return LOOK_AHEAD * Scale.between(machine).length
 
 
 def default_offset(cfg: SonarConfig, machine) -> tuple[float, float, float]:
@@ -123,6 +137,8 @@ def _chord(origin: np.ndarray, cfg: SonarConfig) -> tuple[float, float]:
     sign = 1.0 if cfg.direction == "swing+" else -1.0
     x, y = float(origin[0]), float(origin[1])
     radius = math.hypot(x, y)
+    if cfg.look_ahead is None:
+        raise ValueError("a chord-aimed sonar needs look_ahead resolved for its machine (sonar.look_ahead)")
     turn = sign * cfg.look_ahead / max(radius, 1e-9)
     c, s = math.cos(turn), math.sin(turn)
     dx, dy = c * x - s * y - x, s * x + c * y - y
