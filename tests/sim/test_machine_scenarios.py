@@ -181,15 +181,10 @@ def test_carry_dump_and_obstacles_are_inside_the_20t_workspace(name, seed):
 
 # Closed loop at one seed. Strict: a fix shows as XPASS and its mark must go.
 KNOWN_FAILURES = {
-    "S-a@20t": "the path is followed within 2.4 cm RMS, 0.7 cm on the lab's scale, but the "
-               "verdict's 2 cm limit is in metres on every machine (verdicts.RMS_LIMIT)",
     "S-c@20t": "after the entry the tip rides up to 10 cm above the plan (the boom lags under "
                "the soil's uplift) and the bucket's lip lands on the stone's top: the boom "
                "presses down at relief on a stone that holds, no back-off clears the lip, the "
                "stone is never got under and the rules give up",
-    "S-d@20t": "the bucket returns within the runtime's 10.6 cm (3 cm on the lab's scale) of "
-               "the start, but the verdict's 5 cm is in metres on every machine "
-               "(verdicts.RETURN_TOL)",
 }
 SEED = 0
 QUICK = ("S-b@20t", "T-2@20t")  # one of each kind in the default run; the rest under -m slow

@@ -83,7 +83,11 @@ def context(scenario, ctl, ruleset=None, n_tries: int = 3):
     """The verdict's view of a scenario: plans and the true geometry of rocks/obstacles."""
     from ..runtime.verdicts import Context
 
-    kw = {"name": scenario.name, "label": scenario.label, "n_tries": n_tries}
+    from ..sim.config import Scale
+
+    scale = Scale.between(scenario.env_config.machine)
+    kw = {"name": scenario.name, "label": scenario.label, "n_tries": n_tries,
+          "length_scale": scale.factor("length"), "force_scale": scale.factor("force")}
     cfg = ctl.cfg
     if cfg.dig is not None:
         kw["planned"] = cfg.dig.plan.waypoints()

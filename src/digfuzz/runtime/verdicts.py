@@ -34,8 +34,11 @@ from . import safety as sf
 from . import transport as tr
 from .digging import FINISHED, RETURNED, distance_to_path
 
+# lengths and forces are the lab rig's; a context on another machine scales them
+# (Context.length_scale, force_scale)
 RMS_LIMIT = 0.02  # m
 OVER_TOL = 0.02  # m
+MOVE_MIN = 0.01  # m, the least rise or extra depth that counts as the rules moving the bucket
 STOP_TOL = 0.20  # fraction of dd
 DUMP_ANGLE_TOL = 0.05  # rad
 DUMP_Z_TOL = 0.05  # m
@@ -83,6 +86,8 @@ class Context:
     dump_z: float | None = None
     has_obstacle: bool = False
     obstacle_fact: int = 0  # index of the ruleset's "obstacle" fact in the trace
+    length_scale: float = 1.0  # the machine's lengths against the lab rig's (config.Scale)
+    force_scale: float = 1.0  # its cylinder forces against the lab rig's
 
 
 def _series(episode, key, row=0):
@@ -150,9 +155,11 @@ def judge_follow(episode, ctx, row):
     rms = float(np.sqrt(np.mean(dist**2))) if len(dist) else np.inf
     finished = bool(np.any(mode == FINISHED))
     avoided = bool(obstacle.max() >= 0.5 or np.any(mode == RETURNED))
-    ok = finished and rms <= RMS_LIMIT and not avoided
+    limit = RMS_LIMIT * ctx.length_scale
+    ok = finished and rms <= limit and not avoided
     reason = ("path followed" if ok else "dig not finished" if not finished
-              else f"RMS {rms * 100:.1f} cm > 2 cm" if rms > RMS_LIMIT else "avoidance event")
+              else f"RMS {rms * 100:.1f} cm > {limit * 100:.1f} cm" if rms > limit
+              else "avoidance event")
     return Verdict(ctx.name, ok, reason, {"rms_m": rms, "max_dev_m": float(dist.max(initial=0)),
                                           "obstacle_max": float(obstacle.max()), "finished": finished})
 
@@ -169,8 +176,8 @@ def judge_lift_over(episode, ctx, row):
     detected = bool(obstacle.max() >= 0.5)
     rose = float(dz.max())
     over, gap = _over_rock(tip, digging, ctx.rock_box)
-    passed = bool(np.any(over)) and float(gap.min()) >= -OVER_TOL
-    ok = finished and rose > 0.01 and passed
+    passed = bool(np.any(over)) and float(gap.min()) >= -OVER_TOL * ctx.length_scale
+    ok = finished and rose > MOVE_MIN * ctx.length_scale and passed
     reason = ("lifted over the rock, dig completed" if ok else "did not pass over the rock"
               if not passed else "dig not completed" if not finished else "bucket did not rise")
     return Verdict(ctx.name, ok, reason, {"dz_max_m": rose, "gap_over_rock_m": float(gap.min()),
@@ -185,9 +192,10 @@ def judge_dig_out(episode, ctx, row):
     rock = rocks[0] if rocks else {}
     in_bucket = bool(rock.get("in_bucket", False))
     out = float(np.asarray(rock.get("position", (0, 0, -1)))[2]) > 0.0
-    ok = deeper < -0.01 and (in_bucket or out)
+    moved = -MOVE_MIN * ctx.length_scale
+    ok = deeper < moved and (in_bucket or out)
     reason = ("dug deeper, rock out in the bucket" if ok else "bucket did not go deeper"
-              if deeper >= -0.01 else "rock not in the bucket / still in the ground")
+              if deeper >= moved else "rock not in the bucket / still in the ground")
     return Verdict(ctx.name, ok, reason, {"dz_min_m": deeper, "rock_in_bucket": in_bucket,
                                           "rock_out": out, "rock_freed": bool(rock.get("freed", False)),
                                           "obstacle_max": float(obstacle.max())})
@@ -206,11 +214,11 @@ def _anchor_force(episode, row) -> np.ndarray:
                      for t in episode.truth])
 
 
-def _tries_loaded(t, counter, load, window: float = TRY_WINDOW) -> list[bool]:
+def _tries_loaded(t, counter, anchor, window: float = TRY_WINDOW, load: float = TRY_LOAD) -> list[bool]:
     """For each counter increment: did the bucket load the rock within ``window`` s of it?
     A try that is not a push on the stone (e.g. the pressure of an over-deep cut) is no try."""
     ups = np.flatnonzero(np.diff(counter) > 0) + 1
-    return [bool(np.any(load[(t >= t[i] - window) & (t <= t[i] + window)] >= TRY_LOAD)) for i in ups]
+    return [bool(np.any(anchor[(t >= t[i] - window) & (t <= t[i] + window)] >= load)) for i in ups]
 
 
 def judge_return(episode, ctx, row):
@@ -223,13 +231,14 @@ def judge_return(episode, ctx, row):
     until = began[0] if len(began) else len(t)
     counter = a["dig_tries"][:until, row]
     tries = distinct_tries(t[:until], counter) if counted >= 0 else 0
-    loaded = _tries_loaded(t[:until], counter, _anchor_force(episode, row)[:until])
+    loaded = _tries_loaded(t[:until], counter, _anchor_force(episode, row)[:until],
+                           load=TRY_LOAD * ctx.force_scale)
     rocks = episode.truth[-1][row]["rocks"]
     held = not (rocks and rocks[0].get("freed", False))
     end = tip[np.argmax(mode == RETURNED)] if returned else tip[-1]
     err = float(np.linalg.norm(end - np.asarray(ctx.dig_start)))
     ok = (returned and counted == ctx.n_tries and tries == ctx.n_tries and all(loaded)
-          and held and err <= RETURN_TOL)
+          and held and err <= RETURN_TOL * ctx.length_scale)
     reason = ("returned to start after the configured tries" if ok else "no return" if not returned
               else f"returned after {tries} distinct tries ({counted} counted), not {ctx.n_tries}"
               if tries != ctx.n_tries or counted != ctx.n_tries
@@ -255,7 +264,7 @@ def _transport_metrics(episode, ctx, row):
     theta1 = a["theta"][:, row, 0]
     z = a["tip_rz"][:, row, 1]
     reached = bool(len(dump)) and abs(theta1[dump[0]] - ctx.dump_angle) <= DUMP_ANGLE_TOL and \
-        z[dump[0]] >= ctx.dump_z - DUMP_Z_TOL
+        z[dump[0]] >= ctx.dump_z - DUMP_Z_TOL * ctx.length_scale
     stopped = bool(a["stopped"][-1, row])
     done = bool(phase[-1] == cycle.DONE)
     raises = int(a["swing_raises"][:, row].max()) if "swing_raises" in a else 0

@@ -159,6 +159,7 @@ QUANTITIES: dict[str, tuple[int, int, int, int]] = {
     "angle": (0, 0, 0, 0),  # rad, rad/s, s and plain numbers
     "length": (1, 0, 0, 0),  # m, and m/s
     "pressure": (0, 1, 0, 0),  # Pa
+    "force": (2, 1, 0, 0),  # N at a cylinder or the tip: a pressure on an area
     "swing torque": (0, 0, 1, 0),  # N m, N m/rad, N m s/rad
     "swing braking": (-2, 0, 0, 1),  # N/m, N s/m: a force per m (or m/s) at the tip lever, so a torque per rad (or rad/s) x lever^2
     "apf gain": (2, 0, 1, 0),  # N m^2: balances a swing torque at a distance squared
