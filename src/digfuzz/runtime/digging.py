@@ -234,8 +234,11 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     ahead = np.add.reduce((base_now - obs.tip_rz) * tangent_now, axis=1)
     moving = (lag < cfg.lead_max) & (ahead < cfg.lead_max + cfg.run_ahead_max)
     s = state.s + np.where(digging & moving, speed * dt, 0.0)
-    base, tangent = path.at(s)
-    dig_target = base + tangent * dx[:, None]
+    base, _ = path.at(s)
+    # Δx is the paper's tooth increment in x, the horizontal dig direction (the drag's), not the
+    # local path tangent: on the vertical entry a back-off along the tangent went up, cancelled
+    # rule 4's push down, and left a lip that had landed on a stone's top resting there
+    dig_target = base + path.tangent[-1] * dx[:, None]
     dig_target[:, 1] += dz  # (r + 0.0 before: the same number, r is never -0)
 
     tries = state.tries if tries is None else tries
