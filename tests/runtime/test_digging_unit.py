@@ -273,3 +273,21 @@ def test_the_way_back_starts_from_the_tip_not_from_an_unreached_dig_target():
         state, _, _ = dg.dig_step(cfg, state, obs_at(tip, np.array([2e6]), 0.0))
         tip = state.target.copy()
     assert tip[0, 0] > stuck[0, 0] + 0.05 and abs(tip[0, 1] - stuck[0, 1]) < 1e-9
+
+
+def test_a_back_off_on_the_entry_moves_the_target_back_along_the_drag_not_up():
+    """Δx is the tooth's increment in the dig direction (the drag's): on the vertical entry
+    a back-off puts the target behind the plan point in r, at the plan point's height."""
+    io = IoSpec(inputs=IO.inputs, outputs=(VarSpec("Δx", -1.0, 1.0),))
+    cfg = dg.DiggingConfig(kernel=BackOffKernel(), io=io, plan=PLAN)
+    on_entry = 0.2  # m along the plan: 20 cm down the 0.35 m entry
+    state = dg.init_dig(cfg, obs_at(np.array([PLAN.waypoints()[0]]), np.array([2e6]), 0.0))
+    state = dg.DigState(**{**state.__dict__, "s": np.array([on_entry])})
+    state, _, _ = dg.dig_step(cfg, state, obs_at(np.array(state.target), np.array([2e6]), 0.0))
+    base, tangent = dg.path_point(PLAN.waypoints(), state.s)
+    assert tangent[0] == pytest.approx([0.0, -1.0])  # still on the entry
+    assert state.dx[0] < 0.0
+    drag = cfg.path.tangent[-1]
+    assert state.target[0, 0] - base[0, 0] == pytest.approx(state.dx[0] * drag[0])
+    assert state.target[0, 0] > base[0, 0]  # away from the machine
+    assert state.target[0, 1] == pytest.approx(base[0, 1] + state.dz[0])

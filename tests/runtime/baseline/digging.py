@@ -216,8 +216,11 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     ahead = np.sum((base_now - obs.tip_rz) * tangent_now, axis=1)
     moving = (lag < cfg.lead_max) & (ahead < cfg.lead_max + cfg.run_ahead_max)
     s = state.s + np.where(digging & moving, speed * dt, 0.0)
-    base, tangent = path_point(points, s)
-    dig_target = base + tangent * dx[:, None] + np.stack([zero, dz], axis=1)
+    base, _ = path_point(points, s)
+    # Δx along the drag direction (the last segment's), as the runtime moves it
+    seg = np.diff(points, axis=0)
+    drag = seg[-1] / np.linalg.norm(seg, axis=1)[-1]
+    dig_target = base + drag * dx[:, None] + np.stack([zero, dz], axis=1)
 
     mode = state.mode.copy()
     tries = _counter(ktrace, cfg.kernel)
