@@ -105,17 +105,45 @@ def test_taller_obstacle_raises_the_target_by_dh():
     assert run["z"][-1] >= 0.85
 
 
-def test_a_phantom_far_echo_is_doubted_once_and_a_near_one_never():
-    state = tr.init_transport(0.0, 0.5, 1)
-    state = tr.replace(state, d_echo=np.array([0.3]), theta_echo=np.array([0.0]),
-                       last_sample=np.array([0.3]))
-    args = (np.array([0.0]), np.array([0.0]), np.array([2.0]), 1.0, CFG)
-    d, d_echo, _, echo, new, rejects = tr.estimate_distance(state, np.array([2.5]), *args)
-    assert echo[0] and not new[0] and d[0] == pytest.approx(0.3) and rejects[0] == 1
-    state = tr.replace(state, rejects=rejects, last_sample=np.array([2.5]))
-    d, *_ = tr.estimate_distance(state, np.array([2.4]), *args)
-    assert d[0] > 1.0  # two far readings in a row are believed: the obstacle has gone
-    fresh = tr.replace(tr.init_transport(0.0, 0.5, 1), d_echo=np.array([0.8]),
-                       theta_echo=np.array([0.0]), last_sample=np.array([0.8]))
-    d, *_ = tr.estimate_distance(fresh, np.array([0.2]), *args)
-    assert d[0] < 0.8  # a nearer surprise is taken at once
+def _seen_at(d):
+    return tr.replace(tr.init_transport(0.0, 0.5, 1), d_echo=np.array([d]),
+                      theta_echo=np.array([0.0]), last_sample=np.array([d]))
+
+
+def _after(state, est, sample):
+    return tr.replace(state, rejects=est.rejects, doubt_d=est.doubt_d, doubt_theta=est.doubt_theta,
+                      last_sample=np.array([sample]))
+
+
+ESTIMATE_ARGS = (np.array([0.0]), np.array([0.0]), np.array([2.0]), 1.0, CFG)
+
+
+def test_a_phantom_far_echo_is_doubted_until_a_second_one_agrees():
+    state = _seen_at(0.3)
+    est = tr.estimate_distance(state, np.array([2.5]), *ESTIMATE_ARGS)
+    assert est.echo[0] and not est.new[0] and est.d[0] == pytest.approx(0.3) and est.rejects[0] == 1
+    state = _after(state, est, 2.5)
+    est = tr.estimate_distance(state, np.array([2.4]), *ESTIMATE_ARGS)
+    assert est.d[0] > 1.0  # two far readings that agree are believed: the obstacle has gone
+    assert np.isnan(est.doubt_d[0])
+
+
+def test_two_far_echoes_that_disagree_are_both_doubted():
+    """T-5 seed 1072: a phantom at 1.1 m, a dropout, a phantom at 3.5 m; the second was
+    believed as 'two in a row' and the bucket swung on into the board."""
+    state = _seen_at(0.3)
+    est = tr.estimate_distance(state, np.array([1.1]), *ESTIMATE_ARGS)
+    state = _after(state, est, 1.1)
+    est = tr.estimate_distance(state, np.array([np.inf]), *ESTIMATE_ARGS)  # a dropout
+    assert not est.new[0] and est.doubt_d[0] == state.doubt_d[0]
+    state = tr.replace(state, last_sample=np.array([np.nan]))
+    est = tr.estimate_distance(state, np.array([3.5]), *ESTIMATE_ARGS)
+    assert not est.new[0] and est.d[0] == pytest.approx(0.3) and est.rejects[0] == 2
+    state = _after(state, est, 3.5)
+    est = tr.estimate_distance(state, np.array([0.29]), *ESTIMATE_ARGS)
+    assert est.new[0] and est.d[0] < 0.31 and np.isnan(est.doubt_d[0])
+
+
+def test_a_nearer_surprise_is_taken_at_once():
+    est = tr.estimate_distance(_seen_at(0.8), np.array([0.2]), *ESTIMATE_ARGS)
+    assert est.d[0] < 0.8

@@ -23,6 +23,7 @@ the face; when the echo disappears the tip has passed the top. Nothing reads gro
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -115,6 +116,8 @@ class TransportState:
     theta_echo: np.ndarray  # swing angle then (to dead-reckon between samples)
     last_sample: np.ndarray  # the last raw reading (a new one differs)
     rejects: np.ndarray  # consecutive new samples rejected as outliers
+    doubt_d: np.ndarray  # the last doubted (far) reading as a distance, NaN when none is pending
+    doubt_theta: np.ndarray  # swing angle then (to dead-reckon it)
     phase: np.ndarray  # int, SWING/CLIMB/PASS/ARRIVED
     z_target: np.ndarray  # height floor the climbs have asked for (m); the target is max(plan, floor)
     z_top: np.ndarray  # sensed obstacle top (tip height when the echo vanished), NaN unknown
@@ -131,6 +134,8 @@ def init_transport(theta_start, z_start, batch: int) -> TransportState:
         theta_echo=np.asarray(theta_start, float) * ones,
         last_sample=np.full(batch, np.nan),
         rejects=np.zeros(batch, dtype=int),
+        doubt_d=np.full(batch, np.nan),
+        doubt_theta=np.asarray(theta_start, float) * ones,
         phase=np.zeros(batch, dtype=int),
         z_target=np.asarray(z_start, float) * ones,
         z_top=np.full(batch, np.nan),
@@ -139,32 +144,50 @@ def init_transport(theta_start, z_start, batch: int) -> TransportState:
     )
 
 
+class Estimate(NamedTuple):
+    """What ``estimate_distance`` returns: the distance and the estimator's next state."""
+
+    d: np.ndarray  # estimated distance of the leading face now (inf: nothing seen)
+    d_echo: np.ndarray
+    theta_echo: np.ndarray
+    echo: np.ndarray  # this tick's reading is an echo
+    new: np.ndarray  # ... a new one, and believed
+    rejects: np.ndarray
+    doubt_d: np.ndarray
+    doubt_theta: np.ndarray
+
+
 def estimate_distance(state: TransportState, sample, theta, omega, lever, direction,
-                      cfg: TransportConfig):
+                      cfg: TransportConfig) -> Estimate:
     """Distance of the bucket's leading face to the obstacle, from a slow, late sonar.
 
     Between samples (20 Hz) and through dropouts the estimate is dead-reckoned from the
     swing angle; a new sample is advanced by the sensor latency and blended in with
     weight sonar_alpha. Without an echo for clear_ticks the obstacle is forgotten.
-    Returns (d, d_echo, theta_echo, echo, new_sample, rejects)."""
+    A new sample more than outlier_gate farther than predicted is doubted: it is believed
+    only when the next far one agrees with it (within the gate, dead-reckoned), so two
+    phantoms, or a phantom and a dropout, never make an obstacle recede; a *nearer*
+    surprise is taken at once."""
     echo = np.isfinite(sample) & (sample < cfg.sonar_max)
     new = echo & (sample != state.last_sample)
     ahead = direction * lever
     d_pred = state.d_echo - ahead * (theta - state.theta_echo)  # inf stays inf
     meas = sample - cfg.sonar_lead - ahead * omega * cfg.latency
-    # a phantom echo: a new sample far from the prediction is ignored unless the next one
-    # agrees (two in a row are believed); a *nearer* surprise is never ignored
+    doubt_pred = state.doubt_d - ahead * (theta - state.doubt_theta)  # NaN: none pending
     with np.errstate(invalid="ignore"):
-        outlier = new & np.isfinite(d_pred) & (meas - d_pred > cfg.outlier_gate)
-    outlier &= state.rejects < 1
+        far = new & np.isfinite(d_pred) & (meas - d_pred > cfg.outlier_gate)
+        confirmed = far & (np.abs(meas - doubt_pred) <= cfg.outlier_gate)
+    outlier = far & ~confirmed
     rejects = np.where(new, np.where(outlier, state.rejects + 1, 0), state.rejects)
+    doubt_d = np.where(outlier, meas, np.where(new, np.nan, state.doubt_d))
+    doubt_theta = np.where(outlier, theta, state.doubt_theta)
     new &= ~outlier
     with np.errstate(invalid="ignore"):  # inf - inf where nothing is seen; masked below
         blended = np.where(np.isfinite(d_pred), d_pred + cfg.sonar_alpha * (meas - d_pred), meas)
     d_echo = np.where(new, blended, state.d_echo)
     theta_echo = np.where(new, theta, state.theta_echo)
     d = np.where(new, blended, d_pred)
-    return d, d_echo, theta_echo, echo, new, rejects
+    return Estimate(d, d_echo, theta_echo, echo, new, rejects, doubt_d, doubt_theta)
 
 
 def advance_plan(theta_d, theta, theta_goal, direction, dt, cfg: TransportConfig):
@@ -189,8 +212,8 @@ def transport_step(state: TransportState, *, theta, omega, sonar, tip_z, lever, 
     z_plan = z_goal if z_plan is None else z_plan
     sonar_z = tip_z if sonar_z is None else sonar_z
     sample = np.asarray(sonar, float)
-    d_filt, d_echo, theta_echo, echo, _, rejects = estimate_distance(
-        state, sample, theta, omega, lever, direction, cfg)
+    est = estimate_distance(state, sample, theta, omega, lever, direction, cfg)
+    d_filt, d_echo, theta_echo, echo = est.d, est.d_echo, est.theta_echo, est.echo
     no_echo = np.where(echo, 0, state.no_echo + 1)
     # a dropout is not "no obstacle": the estimate lives on for clear_ticks, then is dropped
     lost = no_echo >= cfg.clear_ticks
@@ -242,8 +265,8 @@ def transport_step(state: TransportState, *, theta, omega, sonar, tip_z, lever, 
         np.abs(omega) < 2 * cfg.stop_speed)
     phase = np.where(arrived, ARRIVED, phase)
     new = replace(state, theta_d=theta_d, d_filt=d_filt, d_echo=d_echo, theta_echo=theta_echo,
-                  last_sample=np.where(echo, sample, np.nan), rejects=rejects, phase=phase,
-                  z_target=floor,
-                  z_top=z_top, no_echo=no_echo, raises=raises)
+                  last_sample=np.where(echo, sample, np.nan), rejects=est.rejects,
+                  doubt_d=est.doubt_d, doubt_theta=est.doubt_theta, phase=phase,
+                  z_target=floor, z_top=z_top, no_echo=no_echo, raises=raises)
     trace = dict(trace, d=d_filt, phase=phase, raises=raises, z_target=z_target)
     return new, tau, z_target, trace
