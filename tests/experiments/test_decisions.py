@@ -63,3 +63,25 @@ def test_a_stone_moved_below_the_cut_is_dug_past():
     (d,) = done.decisions
     assert not d.stone_on_cut and d.taken == "follow" and d.ok, d.line()
     assert "| stone-deeper-5cm | S-c | 1/1 (100 %) | follow 1 | - |" in done.markdown()
+
+
+def test_cli_vary_refuses_an_unknown_variation_with_the_list(capsys):
+    from digfuzz.cli import main as digfuzz_main
+
+    with pytest.raises(SystemExit) as exc:
+        digfuzz_main(["campaign", "--vary", "stone-left"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "unknown variation 'stone-left'" in err and "noise-x2" in err
+
+
+def test_cli_vary_writes_the_decision_table(tmp_path, capsys):
+    from digfuzz.cli import main as digfuzz_main
+
+    out = tmp_path / "wider.md"
+    code = digfuzz_main(["campaign", "--seeds", "1", "--first-seed", "3000", "--scenarios", "S-a",
+                         "--vary", "noise-x2", "--workers", "1", "--write", str(out)])
+    assert code == 0
+    text = out.read_text(encoding="utf-8")
+    assert text.startswith("## Beyond the scenarios' ranges")
+    assert "| noise-x2 | S-a | 1/1 (100 %) | follow 1 | - |" in text
