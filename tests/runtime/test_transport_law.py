@@ -135,13 +135,22 @@ def test_two_far_echoes_that_disagree_are_both_doubted():
     est = tr.estimate_distance(state, np.array([1.1]), *ESTIMATE_ARGS)
     state = _after(state, est, 1.1)
     est = tr.estimate_distance(state, np.array([np.inf]), *ESTIMATE_ARGS)  # a dropout
-    assert not est.new[0] and est.doubt_d[0] == state.doubt_d[0]
-    state = tr.replace(state, last_sample=np.array([np.nan]))
+    assert not est.new[0] and np.isnan(est.doubt_d[0])  # ends the doubt
+    state = _after(state, est, np.nan)
     est = tr.estimate_distance(state, np.array([3.5]), *ESTIMATE_ARGS)
     assert not est.new[0] and est.d[0] == pytest.approx(0.3) and est.rejects[0] == 2
     state = _after(state, est, 3.5)
     est = tr.estimate_distance(state, np.array([0.29]), *ESTIMATE_ARGS)
     assert est.new[0] and est.d[0] < 0.31 and np.isnan(est.doubt_d[0])
+
+
+def test_two_agreeing_phantoms_with_a_dropout_between_are_not_believed():
+    """T-5 seed 2162: dropout, phantom 2.35 m, dropout, phantom 2.40 m."""
+    state = _seen_at(0.3)
+    for sample in (2.35, np.inf, 2.40):
+        est = tr.estimate_distance(state, np.array([sample]), *ESTIMATE_ARGS)
+        assert not est.new[0] and est.d[0] == pytest.approx(0.3)
+        state = _after(state, est, sample if np.isfinite(sample) else np.nan)
 
 
 def test_a_nearer_surprise_is_taken_at_once():

@@ -165,9 +165,9 @@ def estimate_distance(state: TransportState, sample, theta, omega, lever, direct
     swing angle; a new sample is advanced by the sensor latency and blended in with
     weight sonar_alpha. Without an echo for clear_ticks the obstacle is forgotten.
     A new sample more than outlier_gate farther than predicted is doubted: it is believed
-    only when the next far one agrees with it (within the gate, dead-reckoned), so two
-    phantoms, or a phantom and a dropout, never make an obstacle recede; a *nearer*
-    surprise is taken at once."""
+    only when the next sample is far too and agrees with it (within the gate, dead-reckoned;
+    a dropout between them ends the doubt), so phantoms around dropouts never make an
+    obstacle recede; a *nearer* surprise is taken at once."""
     echo = np.isfinite(sample) & (sample < cfg.sonar_max)
     new = echo & (sample != state.last_sample)
     ahead = direction * lever
@@ -179,7 +179,8 @@ def estimate_distance(state: TransportState, sample, theta, omega, lever, direct
         confirmed = far & (np.abs(meas - doubt_pred) <= cfg.outlier_gate)
     outlier = far & ~confirmed
     rejects = np.where(new, np.where(outlier, state.rejects + 1, 0), state.rejects)
-    doubt_d = np.where(outlier, meas, np.where(new, np.nan, state.doubt_d))
+    # a believed sample or a dropout ends the doubt: two far readings must follow each other
+    doubt_d = np.where(outlier, meas, np.where(new | ~echo, np.nan, state.doubt_d))
     doubt_theta = np.where(outlier, theta, state.doubt_theta)
     new &= ~outlier
     with np.errstate(invalid="ignore"):  # inf - inf where nothing is seen; masked below
