@@ -167,31 +167,46 @@ def run_campaign(plan: Plan, progress: Callable[[EpisodeResult], None] | None = 
     workers = min(plan.workers, len(jobs))
     needs_kernel = _check_plan(plan, path, load_ruleset=workers > 1)
     init = (path, needs_kernel, plan.compile_cache)
-    results: list[EpisodeResult | None] = [None] * len(jobs)
+    results = run_jobs(run_episode, [(name, seed, path, plan.law) for name, seed in jobs],
+                       init, workers, progress)
+    return CampaignResult(plan, tuple(results), time.perf_counter() - start, workers)
+
+
+def run_jobs(fn: Callable, jobs, init: tuple, workers: int, progress: Callable | None = None) -> list:
+    """``fn(*job)`` for every job, in ``workers`` processes set up by ``init_worker(*init)``
+    (1: in this process); results in job order, ``progress(result)`` called here as each
+    finishes. Raises what a job raised, the remaining ones cancelled. ``fn`` must be a
+    module-level function (it is pickled to the workers) that calls ``raise_worker_error()``."""
+    results: list = [None] * len(jobs)
     if workers == 1:
         init_worker(*init)
-        for i, (name, seed) in enumerate(jobs):
-            results[i] = run_episode(name, seed, path, plan.law)
+        for i, job in enumerate(jobs):
+            results[i] = fn(*job)
             if progress:
                 progress(results[i])
-    else:
-        ctx = multiprocessing.get_context(START_METHOD)
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_init,
-                                 initargs=init) as pool:
-            pending = {pool.submit(run_episode, name, seed, path, plan.law): i
-                       for i, (name, seed) in enumerate(jobs)}
-            try:
-                while pending:
-                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                    for fut in done:
-                        i = pending.pop(fut)
-                        results[i] = fut.result()
-                        if progress:
-                            progress(results[i])
-            except BaseException:
-                pool.shutdown(wait=True, cancel_futures=True)
-                raise
-    return CampaignResult(plan, tuple(results), time.perf_counter() - start, workers)
+        return results
+    ctx = multiprocessing.get_context(START_METHOD)
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_init,
+                             initargs=init) as pool:
+        pending = {pool.submit(fn, *job): i for i, job in enumerate(jobs)}
+        try:
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    i = pending.pop(fut)
+                    results[i] = fut.result()
+                    if progress:
+                        progress(results[i])
+        except BaseException:
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+    return results
+
+
+def raise_worker_error() -> None:
+    """Raise what this worker's initialisation raised, if anything (the first job reports it)."""
+    if "error" in _WORKER:
+        raise _WORKER["error"]
 
 
 def _check_plan(plan: Plan, ruleset: str, load_ruleset: bool) -> bool:
@@ -253,8 +268,7 @@ def warm_kernel(ruleset: str):
 
 def run_episode(name: str, seed: int, ruleset: str | None = None, law: str = "impedance") -> EpisodeResult:
     """One closed-loop episode in this process (what a worker runs)."""
-    if "error" in _WORKER:
-        raise _WORKER["error"]
+    raise_worker_error()
     from ..cli.run_cmds import prepare
     from ..runtime.loop import run_episode as loop
     from ..runtime.verdicts import judge

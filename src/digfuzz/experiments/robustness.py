@@ -8,9 +8,7 @@ ruleset, law) only. This module imports neither jax nor pybullet at import time.
 
 from __future__ import annotations
 
-import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 from . import campaign as cp
@@ -67,31 +65,15 @@ def run_varied(plan: VariedPlan, progress=None) -> VariedResult:
     path = str(ruleset_path(plan.ruleset))
     workers = min(plan.workers, len(jobs)) or 1
     init = (path, True)
-    if workers == 1:
-        cp.init_worker(*init)
-        decisions = []
-        for job in jobs:
-            decisions.append(varied_episode(*job, path, plan.law))
-            if progress:
-                progress(decisions[-1])
-    else:
-        ctx = multiprocessing.get_context(cp.START_METHOD)
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=cp._pool_init,
-                                 initargs=init) as pool:
-            futures = [pool.submit(varied_episode, *job, path, plan.law) for job in jobs]
-            decisions = []
-            for fut in futures:
-                decisions.append(fut.result())
-                if progress:
-                    progress(decisions[-1])
+    decisions = cp.run_jobs(varied_episode, [(*job, path, plan.law) for job in jobs], init,
+                            workers, progress)
     return VariedResult(plan, tuple(decisions), time.perf_counter() - start, workers)
 
 
 def varied_episode(variation: str, name: str, seed: int, ruleset: str | None = None,
                    law: str = "impedance"):
     """One episode of ``name`` at ``seed`` with ``variation`` applied (what a worker runs)."""
-    if "error" in cp._WORKER:
-        raise cp._WORKER["error"]
+    cp.raise_worker_error()
     from ..cli.run_cmds import prepare_scenario
     from ..runtime.loop import run_episode as loop
     from ..sim.env import Command
