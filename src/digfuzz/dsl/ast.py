@@ -67,9 +67,11 @@ class Range:
 
 @dataclass(frozen=True)
 class InputVar:
-    """``input NAME "description" in [lo, hi] from [s0, s1] UNIT uses SET { terms }``.
+    """``input NAME "description" in [lo, hi] from [s0, s1] UNIT sensor SIGNAL uses SET
+    { terms }``.
 
-    ``scale`` maps sensor units linearly onto the universe (s0 -> lo, s1 -> hi).
+    ``scale`` maps sensor units linearly onto the universe (s0 -> lo, s1 -> hi);
+    ``sensor`` names the machine profile's signal it reads (``arm.p_head``).
     """
 
     name: str
@@ -80,6 +82,9 @@ class InputVar:
     uses: tuple[str, ...] = ()
     terms: tuple[Term, ...] = ()
     span: Span = _span()
+    sensor: str | None = None
+    sensor_span: Span = _span()  # the signal name after `sensor`
+    unit_span: Span = _span()  # the unit after `from [s0, s1]`
 
 
 HOLD = "hold"
@@ -88,7 +93,9 @@ HOLD = "hold"
 @dataclass(frozen=True)
 class OutputVar:
     """Like InputVar, plus ``default NUMBER | default hold`` and an optional per-output
-    ``defuzzifier NAME``. ``default`` is None only when the text omitted it (an error)."""
+    ``defuzzifier NAME``. ``default`` is None only when the text omitted it (an error).
+    ``drives`` names the machine profile's actuation channel (``tip.dz``) in place of
+    ``sensor``."""
 
     name: str
     universe: Range
@@ -100,6 +107,9 @@ class OutputVar:
     uses: tuple[str, ...] = ()
     terms: tuple[Term, ...] = ()
     span: Span = _span()
+    drives: str | None = None
+    drives_span: Span = _span()  # the channel name after `drives`
+    unit_span: Span = _span()
 
 
 @dataclass(frozen=True)
@@ -147,6 +157,25 @@ class CounterDecl:
     gap_span: Span = _span()  # the number after `gap`, for its diagnostics
     repeat: int | float | None = None
     repeat_span: Span = _span()  # the number after `repeat`
+
+
+@dataclass(frozen=True)
+class MachineDecl:
+    """``machine NAME``: the machine profile this ruleset is written for (contract/profiles)."""
+
+    name: str
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
+class RoleDecl:
+    """``role ROLE = NAME``: binds one of the profile's roles (give_up, tries, obstacle) to
+    an event, counter or fact of this ruleset."""
+
+    role: str
+    target: str
+    span: Span = _span()
+    target_span: Span = _span()
 
 
 # --- expressions -------------------------------------------------------------------------
@@ -281,6 +310,10 @@ class RuleSet:
     counters: tuple[CounterDecl, ...] = ()
     blocks: tuple[Block, ...] = ()
     span: Span = _span()
+    machine: MachineDecl | None = None
+    roles: tuple[RoleDecl, ...] = ()
+    # SHA-256 of the top-level file's text, set by the loader (provenance, not meaning)
+    source_sha256: str | None = field(default=None, compare=False, repr=False)
 
     @property
     def rules(self) -> tuple[Rule, ...]:
@@ -289,6 +322,6 @@ class RuleSet:
 
 Node = Union[
     Term, UniformPartition, TermSet, Range, InputVar, OutputVar, FactDecl, EventDecl,
-    CounterDecl, Is, FactRef, CounterCmp, Not, And, Or, Conclusion, Rule, Block,
+    CounterDecl, MachineDecl, RoleDecl, Is, FactRef, CounterCmp, Not, And, Or, Conclusion, Rule, Block,
     OperatorSetting, Include, RuleSet,
 ]
