@@ -1,4 +1,4 @@
-"""`digfuzz explain FILE --stage tree|ast|ir|jaxpr`: show one stage of the pipeline."""
+"""`digfuzz explain FILE --stage tree|ast|ir|jaxpr|signature`: show one stage of the pipeline."""
 
 from __future__ import annotations
 
@@ -47,6 +47,7 @@ STAGES = {
     "ast": stage_ast,
     "ir": compiler_stage("ir_text"),
     "jaxpr": compiler_stage("jaxpr_text"),
+    "signature": compiler_stage("signature_text"),
 }
 
 

@@ -1,7 +1,8 @@
 """jax.export artifacts: a serialized step with a JSON header that guards its use.
 
 File layout: one line `DIGFUZZ-EXPORT 1`, one line of JSON header (source SHA-256,
-digfuzz and jax versions, dtype, names, the state's keys and initial row), then the bytes of
+digfuzz and jax versions, dtype, names, the kernel's Signature, the state's keys and initial
+row), then the bytes of
 `jax.export.Exported.serialize()`.
 The exported function is `step(state, x) -> (state, outputs (N, n_outputs), trace)` with a
 symbolic batch size and the ruleset's numbers baked in.
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import jax
@@ -19,6 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import export as jax_export
 
+from ..contract.signature import Signature
 from ..errors import CompileError, Diagnostic
 from . import kernel_core
 from .kernel import DTYPES, Kernel
@@ -66,9 +68,11 @@ def export_kernel(kernel: Kernel, source_text: str | None = None):
 
     exported = jax_export.export(jax.jit(step))(state_spec, x_spec)
     ir = kernel.ir
+    sha = sha256_text(source_text) if source_text is not None else None
+    signature = kernel.signature if sha is None else replace(kernel.signature, source_sha256=sha)
     header = {
-        **_versions(), "dtype": kernel.dtype,
-        "source_sha256": sha256_text(source_text) if source_text is not None else None,
+        **_versions(), "dtype": kernel.dtype, "signature": json.loads(signature.to_json()),
+        "source_sha256": sha,
         "ruleset": ir.name, "inputs": list(ir.input_names), "outputs": list(ir.output_names),
         "n_counters": n_c, "state": STATE_KEYS, "init_state": initial_rows(kernel),
     }
@@ -99,6 +103,10 @@ class LoadedExport:
     @property
     def output_names(self) -> tuple[str, ...]:
         return tuple(self.header["outputs"])
+
+    @property
+    def signature(self) -> Signature:
+        return Signature.from_json(self.header["signature"])
 
     def init_state(self, batch: int) -> dict:
         """The compiled kernel's initial state, every row the one stored in the header."""
@@ -137,6 +145,8 @@ def load_exported(path, source: str | Path | None = None, check_versions: bool =
     if state != STATE_KEYS:
         _refuse(f"{path}: artifact takes the kernel state {state}, this digfuzz keeps "
                 f"{STATE_KEYS}; recompile it")
+    if "signature" not in header:
+        _refuse(f"{path}: artifact does not carry the kernel's signature; recompile it")
     if set(header.get("init_state", {})) != set(STATE_KEYS):
         _refuse(f"{path}: artifact does not record the kernel's initial state; recompile it")
     if header.get("dtype") == "float64" and not jax.config.read("jax_enable_x64"):

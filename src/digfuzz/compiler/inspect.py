@@ -92,3 +92,10 @@ def jaxpr_text(ruleset_or_ir, batch: int = 2, dtype: str = "float32") -> str:
     step = jax.make_jaxpr(kernel._step.__wrapped__ if hasattr(kernel._step, "__wrapped__")
                           else kernel._step)
     return str(step(kernel.params, kernel.init_state(batch), x))
+
+
+def signature_text(ruleset_or_ir) -> str:
+    """The kernel's public Signature (contract.Signature.describe)."""
+    from .signature import signature_of_ir
+
+    return signature_of_ir(_ir(ruleset_or_ir)).describe()

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..contract.signature import Signature
 from ..dsl import vocabulary as voc
 from ..errors import CompileError, Diagnostic
 
@@ -57,6 +58,8 @@ class IR:
     output_scale: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     input_units: tuple[str | None, ...] = ()
     output_units: tuple[str | None, ...] = ()
+    # the public contract (contract.Signature), built by lower(); None for a hand-made IR
+    signature: Signature | None = None
 
     @property
     def n_inputs(self) -> int:

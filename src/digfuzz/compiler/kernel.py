@@ -17,8 +17,10 @@ import numpy as np
 
 from ..errors import CompileError, Diagnostic, KernelInputError
 from . import kernel_core
+from ..contract.signature import Signature
 from .ir import IR
 from .lower import lower, refresh_structure
+from .signature import signature_of_ir
 
 DTYPES = {"float32": jnp.float32, "float64": jnp.float64}
 
@@ -110,6 +112,11 @@ class Kernel:
     @property
     def output_names(self) -> tuple[str, ...]:
         return self.ir.output_names
+
+    @property
+    def signature(self) -> Signature:
+        """The public contract: ports, bindings, roles, source hash (contract.Signature)."""
+        return signature_of_ir(self.ir)
 
     def init_state(self, batch: int) -> dict:
         """The state before the first tick, for a batch of `batch` rows (0 allowed).

@@ -13,6 +13,7 @@ from ..dsl import vocabulary as voc
 from ..dsl.expand import expand
 from ..errors import CompileError, Diagnostic
 from ..span import NO_SPAN
+from .signature import signature_of
 from .ir import EXACT_AGGREGATIONS, IR, PIECEWISE_LINEAR, SUGENO_SHAPES, facts_used
 
 
@@ -470,6 +471,7 @@ def lower(ruleset: ast.RuleSet) -> IR:
         output_scale=np.asarray([_scale(v) for v in rs.outputs], dtype=np.float64).reshape(-1, 2),
         input_units=tuple(v.unit for v in rs.inputs),
         output_units=tuple(v.unit for v in rs.outputs),
+        signature=signature_of(rs),
     )
     return ir.validate()
 
