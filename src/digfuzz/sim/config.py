@@ -76,6 +76,12 @@ class Machine:
     home: tuple[float, float, float, float]  # rad, reset pose
     sensor_sigma_p: float  # Pa, pressure sensor noise
 
+    @property
+    def plate_thickness(self) -> float:
+        """m, the bucket's side plates and cutting edge: 3 % of the bucket link, at least 1 cm
+        (the URDF's plates, the soil's bearing edge, the sonar mount and its lead)."""
+        return max(0.01, 0.03 * self.lengths[2])
+
 
 # --- lab rig: the paper's test bench, mini-excavator scale ------------------------------------
 # Cylinder flow limit: pump 2 x 10 cc/rev at 2000 rpm [assumption; ref section 2 gives 2000 rpm]

@@ -75,8 +75,7 @@ def default_offset(cfg: SonarConfig, machine) -> tuple[float, float, float]:
     sign = 1.0 if cfg.direction == "swing+" else -1.0
     if cfg.mount_link == "bucket":
         lk, b = machine.lengths[2], machine.bucket
-        plate = max(0.01, 0.03 * lk)
-        return 0.45 * lk, sign * (b.width / 2 + plate + 0.01), -0.4 * b.depth
+        return 0.45 * lk, sign * (b.width / 2 + machine.plate_thickness + 0.01), -0.4 * b.depth
     if cfg.mount_link == "arm":
         return 0.9 * machine.lengths[1], sign * (machine.link_section[1] / 2 + 0.01), 0.0
     raise ValueError(f"sonar mount_link must be 'arm' or 'bucket', not {cfg.mount_link!r}")

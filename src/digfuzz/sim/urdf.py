@@ -36,7 +36,7 @@ def bucket_plates(machine: Machine) -> list[tuple[tuple[float, float, float], tu
     """(center, size) of the scoop's plates in the bucket link frame."""
     lk = machine.lengths[2]
     w, depth = machine.bucket.width, machine.bucket.depth
-    t = max(0.01, 0.03 * lk)  # plate thickness
+    t = machine.plate_thickness
     return [
         ((lk / 2, 0.0, t / 2), (lk, w, t)),  # floor on the chord, outer side
         ((t / 2, 0.0, -depth / 2), (t, w, depth)),  # back plate at the pivot end

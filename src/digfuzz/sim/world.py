@@ -54,7 +54,7 @@ class World:
         self._tip_prev: tuple[float, float, float] | None = None
         self._get_link = client.getLinkState
         self.machine = m
-        self._edge = max(0.01, 0.03 * self.lk)  # cutting-edge thickness for the bearing term
+        self._edge = m.plate_thickness  # the cutting edge, for the bearing term
         self._apply = client.applyExternalForce
         # joint torques (boom, arm, bucket) of this step's soil force: the fast servo carries them
         # at the commanded speed (docs/simulator.md, "Fast actuation")
