@@ -8,9 +8,8 @@ from dataclasses import replace
 
 import pytest
 
-from digfuzz.cli.run_cmds import TRANSPORT, context
+from digfuzz.cli.run_cmds import context
 from digfuzz.runtime import setup
-from digfuzz.runtime import transport as tr
 from digfuzz.runtime.loop import run_episode
 from digfuzz.runtime.verdicts import judge
 from digfuzz.sim.config import get_machine
@@ -28,7 +27,7 @@ def _carton(scenario):
 def _run(scenario, seed):
     cfg = scenario.env_config
     offset = default_offset(cfg.sonar, get_machine(cfg.machine))
-    ctl, loop_cfg = setup.build(scenario, sonar_offset=offset, swing=tr.TransportConfig(**TRANSPORT))
+    ctl, loop_cfg = setup.build(scenario, sonar_offset=offset)
     with ExcavatorEnv(cfg) as env:
         episode = run_episode([env], ctl, Command, cfg=loop_cfg, seeds=[seed])
     return judge(episode, context(scenario, ctl))

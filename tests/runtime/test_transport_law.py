@@ -22,7 +22,7 @@ def test_scale_is_one_in_free_space_and_without_echo():
 
 
 def test_scale_is_square_law_inside_and_zero_at_the_surface():
-    d = np.array([0.9, 0.5, 0.2]) * CFG.d0
+    d = np.array([0.9, 0.5, 0.35]) * CFG.d0  # inside (dd, d0)
     assert np.allclose(tr.impedance_scale(d, CFG.d0, CFG.dd), (d / CFG.d0) ** 2)
     assert tr.impedance_scale(np.array([CFG.dd]), CFG.d0, CFG.dd)[0] == 0.0
     assert tr.impedance_scale(np.array([0.5 * CFG.dd]), CFG.d0, CFG.dd)[0] == 0.0

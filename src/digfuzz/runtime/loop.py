@@ -35,8 +35,8 @@ class LoopConfig:
     torque_step: float = 800.0  # N m change per tick
     swing_speed: float = 0.66  # rad/s
     sonar_min: float = 0.06  # m, all-stop below this during transport
-    sonar_invalid_ticks: int = 10
-    max_age: float = 0.015  # s: one control period and a half
+    sonar_invalid_ticks: int = sf.SONAR_INVALID_TICKS
+    max_age: float = sf.MAX_AGE  # s
     watchdog: wd.WatchdogConfig | None = None  # None: no watchdogs (setup.build arms them)
 
     def safety(self) -> sf.SafetyConfig:

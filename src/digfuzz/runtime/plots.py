@@ -60,7 +60,7 @@ def plot_dig(episode, ctx, path, title: str | None = None, row: int = 0) -> Path
     return _save(plt, fig, path)
 
 
-def plot_transport(episode, ctx, path, title: str | None = None, row: int = 0, d0: float = 0.5) -> Path:
+def plot_transport(episode, ctx, path, title: str | None = None, row: int = 0) -> Path:
     plt = _pyplot()
     a = episode.arrays()
     phase = a["phase"][:, row]
@@ -81,7 +81,7 @@ def plot_transport(episode, ctx, path, title: str | None = None, row: int = 0, d
     ax2.set_ylabel("swing speed θ̇1 (rad/s)")
     for ax in (ax1, ax2):
         ax.axvline(ctx.dd, color="r", lw=1, label="Δd (surface)")
-        ax.axvline(d0, color="0.5", lw=1, ls="--", label="d0 (region)")
+        ax.axvline(ctx.d0, color="0.5", lw=1, ls="--", label="d0 (region)")
         ax.invert_xaxis()
         ax.legend(fontsize=8)
     ax3.plot(t, np.minimum(clearance, 1.0), "C2-", label="true clearance (capped 1 m)")

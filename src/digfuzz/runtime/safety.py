@@ -50,15 +50,22 @@ LOGGED_BITS = HOLD_BITS | STOP_BITS | COMMAND_NONFINITE  # limits are routine, n
 WATCHDOG_BITS = RELIEF_HELD | TRANSPORT_LOAD | NO_PROGRESS  # recorded by the watchdogs, with a cause
 
 
+# s: a sample older than one control period and a half (at 100 Hz) is stale
+MAX_AGE = 0.015
+# ticks in a row without a finite sonar reading during transport before the all-stop: 0.1 s,
+# two samples of the 20 Hz sonar
+SONAR_INVALID_TICKS = 10
+
+
 @dataclass(frozen=True)
 class SafetyConfig:
     lo: tuple[float, ...]  # per command channel
     hi: tuple[float, ...]
     max_step: tuple[float, ...]  # largest change per tick, per channel
     zero_hold: tuple[bool, ...] = ()  # channels whose hold value is 0 (torques); default none
-    max_age: float = 0.05  # s, a sample older than this is stale
+    max_age: float = MAX_AGE  # s
     sonar_min: float = 0.06  # m, hard minimum distance during transport
-    sonar_invalid_ticks: int = 5
+    sonar_invalid_ticks: int = SONAR_INVALID_TICKS
 
     def arrays(self):
         """(lo, hi, max_step, zero_hold) as arrays, built once (the config is frozen; the

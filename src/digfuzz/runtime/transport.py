@@ -34,7 +34,9 @@ from .signals import low_pass
 class TransportConfig:
     kp: float = 2.0e4  # N*m/rad, free-space swing stiffness
     cv: float = 8.0e3  # N*m*s/rad, free-space swing damping
-    d0: float = 1.0  # m, depth of the virtual resistance region
+    # m, depth of the virtual resistance region: the lab rig's sonar sees a board face from
+    # about 0.6 m (docs/runtime.md)
+    d0: float = 0.5
     dd: float = 0.15  # m, the high-stiffness surface's distance from the obstacle face
     gamma: float = 1.0e3  # N*s/m: f_r = -gamma * l * omega, tau_r = f_r * l
     wall_k: float = 3.0e4  # N/m, stiffness of the virtual surface (normal direction)
@@ -55,7 +57,7 @@ class TransportConfig:
     settle_tol: float = 0.03  # rad, dump angle reached within this
     law: str = "impedance"  # swing law: a key of SWING_LAWS ("impedance" or "apf")
     apf_eta: float = 7.5  # N*m^2, APF repulsion gain: balances kp*lead_max near dd (baseline only)
-    apf_rho0: float = 1.0  # m, APF region of influence (baseline only)
+    apf_rho0: float = 0.5  # m, APF region of influence (baseline only), as deep as d0
 
 
 # phases of one transport, per row
