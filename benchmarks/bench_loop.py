@@ -133,13 +133,15 @@ def time_layers(ctl, stream):
 def old_kernel_call(kernel, stream, cfg):
     """Today's kernel call as the old runtime made it: kernel.step with a dict, then every
     output and trace entry read back to numpy."""
+    from tests.runtime.baseline.convert import dig_config
     from tests.runtime.baseline.kernel_io import kernel_inputs
 
+    io = dig_config(cfg).io
     n = stream[0].batch
     ks, ts = kernel.init_state(n), []
     clock = time.perf_counter
     for o in stream:
-        x = kernel_inputs(cfg.io, o, np.zeros((n, 3)))
+        x = kernel_inputs(io, o, np.zeros((n, 3)))
         t0 = clock()
         ks, outputs, trace = kernel.step(ks, x)
         [np.asarray(v, float) for v in outputs.values()]

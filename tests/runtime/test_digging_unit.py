@@ -4,18 +4,40 @@ arm: scaling, one kernel call per tick for the batch, rule effects, events, mode
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from dataclasses import replace as dataclasses_replace
 
 import numpy as np
 import pytest
 
+from digfuzz.contract import Port, RoleBinding, Signature, load_profile
 from digfuzz.runtime import digging as dg
 from digfuzz.runtime.controller import Obs
-from digfuzz.runtime.kernel_io import IoSpec, VarSpec, kernel_inputs, signal_value
+from digfuzz.runtime.kernel_io import ContractError, KernelIo, signal_column
 from digfuzz.sim import kinematics as kin
 
-IO = IoSpec(inputs=(VarSpec("p3", 0.0, 1.0, 0.0, 15.0, "MPa"), VarSpec("θ3", 0.0, 1.0, -0.79, 2.33, "rad"),
-                    VarSpec("Δp3", 0.0, 1.0, -5.0, 5.0, "MPa")),
-            outputs=(VarSpec("Δz", -1.0, 1.0), VarSpec("Δvx", -1.0, 1.0)))
+LAB = load_profile("lab")
+ROLES = (RoleBinding("give_up", "return_to_start", "event"), RoleBinding("tries", "tries", "counter"),
+         RoleBinding("obstacle", "obstacle", "fact"))
+INPUTS = (Port("p3", 0.0, 1.0, (0.0, 15.0), "MPa", "arm.p_head"),
+          Port("θ3", 0.0, 1.0, (-0.79, 2.33), "rad", "arm.theta"),
+          Port("Δp3", 0.0, 1.0, (-5.0, 5.0), "MPa", "arm.dp_head"))
+
+
+def signature(outputs=(("Δz", "tip.dz"), ("Δvx", "tip.dvx")), inputs=INPUTS) -> Signature:
+    """A stand-in kernel's signature, bound to the lab profile."""
+    return Signature("stand-in", "lab", inputs, tuple(Port(n, -1.0, 1.0, binding=c) for n, c in outputs),
+                     ("obstacle",), ("return_to_start",), ("tries",), ROLES)
+
+
+SIG = signature()
+
+
+def quiet_trace(n):
+    """The trace of a tick in which nothing is seen, raised or counted."""
+    return {"rules": np.zeros((n, 1)), "facts": np.zeros((n, 1)), "events": np.zeros((n, 1), bool),
+            "counters": np.zeros((n, 1), int)}
+
+
 PLAN = dg.DigPlan(start=(2.1, 0.25), depth=0.1, length=0.8, speed=0.12, pitch=-2.05)
 
 
@@ -27,17 +49,26 @@ class FakeKernel:
     give_up_at: int = -1
     calls: int = 0
     seen: list = field(default_factory=list)
-    event_names: tuple = ("return_to_start",)
-    counter_names: tuple = ("tries",)
+    signature: Signature = SIG
+
+    @property
+    def event_names(self):  # what the frozen baseline runtime reads
+        return self.signature.events
+
+    @property
+    def counter_names(self):
+        return self.signature.counters
 
     def init_state(self, n):
         return {"k": 0}
 
     def step(self, state, x):
+        if isinstance(x, dict):  # the frozen baseline runtime calls it with a dict
+            x = np.column_stack([x[p.name] for p in self.signature.inputs])
         self.calls += 1
-        self.seen.append({k: np.array(v) for k, v in x.items()})
-        n = len(x["p3"])
-        hot = np.asarray(x["p3"]) > 0.6
+        self.seen.append({p.name: np.array(x[:, j]) for j, p in enumerate(self.signature.inputs)})
+        n = len(x)
+        hot = x[:, 0] > 0.6
         out = {"Δz": np.where(hot, self.dz_out, 0.0), "Δvx": np.zeros(n)}
         k = state["k"] + 1
         ev = np.full((n, 1), k == self.give_up_at)
@@ -57,7 +88,7 @@ def obs_at(rz: np.ndarray, p3: np.ndarray, t: float) -> Obs:
 
 
 def run(kernel, n=2, ticks=1200, p3=2e6):
-    cfg = dg.DiggingConfig(kernel=kernel, io=IO, plan=PLAN)
+    cfg = dg.DiggingConfig(kernel=kernel, profile=LAB, plan=PLAN)
     start = np.tile(PLAN.waypoints()[0], (n, 1))
     obs = obs_at(start, np.full(n, p3), 0.0)
     state = dg.init_dig(cfg, obs)
@@ -72,27 +103,35 @@ def run(kernel, n=2, ticks=1200, p3=2e6):
 def test_inputs_are_scaled_with_the_declared_units():
     obs = obs_at(np.array([[2.0, -0.1]]), np.array([7.5e6]), 0.0)
     dp = np.array([[0.0, 2.5e6, 0.0]])
-    x = kernel_inputs(IO, obs, dp)
-    assert x["p3"][0] == pytest.approx(0.5)
-    assert x["Δp3"][0] == pytest.approx(0.75)
-    assert x["θ3"][0] == pytest.approx((obs.theta[0, 2] + 0.79) / 3.12)
+    x = KernelIo.build(FakeKernel(), LAB).inputs(obs, dp)[0]
+    assert x[0] == pytest.approx(0.5)
+    assert x[2] == pytest.approx(0.75)
+    assert x[1] == pytest.approx((obs.theta[0, 2] + 0.79) / 3.12)
 
 
-@pytest.mark.parametrize("name,col", [("p2", ("p_head", 0)), ("dp4", None), ("theta3", ("theta", 2)),
-                                      ("θ4", ("theta", 3)), ("Δp3", None)])
-def test_signal_names(name, col):
+@pytest.mark.parametrize("signal,field,col", [("boom.p_head", "p_head", 0), ("bucket.dp_head", "dp", 2),
+                                              ("arm.theta", "theta", 2), ("bucket.theta", "theta", 3),
+                                              ("arm.dp_head", "dp", 1), ("bucket.p_rod", "p_rod", 2),
+                                              ("bucket.fill", "fill", None)])
+def test_each_profile_signal_reads_its_observation(signal, field, col):
     obs = obs_at(np.array([[2.0, -0.1]]), np.array([3e6]), 0.0)
+    obs = Obs(**{**obs.__dict__, "p_rod": np.array([[4.0, 5.0, 6.0]]), "fill": np.array([0.25])})
     dp = np.array([[1.0, 2.0, 3.0]])
-    got = signal_value(name, obs, dp)[0]
-    if col is None:
-        assert got == {"dp4": 3.0, "Δp3": 2.0}[name]
-    else:
-        assert got == getattr(obs, col[0])[0, col[1]]
+    kernel = FakeKernel(signature=signature(inputs=(Port("x", 0.0, 1.0, binding=signal),)))
+    got = KernelIo.build(kernel, LAB).inputs(obs, dp)[0, 0]
+    want = dp if field == "dp" else getattr(obs, field)
+    assert got == (want[0] if col is None else want[0, col])
 
 
-def test_unknown_signal_is_an_error():
-    with pytest.raises(KeyError):
-        signal_value("p9", obs_at(np.array([[2.0, -0.1]]), np.array([3e6]), 0.0), np.zeros((1, 3)))
+def test_an_unknown_signal_or_an_unbound_part_is_a_contract_error():
+    for sig in (signature(inputs=(Port("p3", 0.0, 1.0, binding="arm.p_hed"),)),
+                signature(inputs=(Port("p3", 0.0, 1.0),)),
+                signature(outputs=(("speed", None),)),
+                dataclasses_replace(SIG, roles=ROLES[1:]),
+                dataclasses_replace(SIG, machine="20t")):
+        with pytest.raises(ContractError):
+            KernelIo.build(FakeKernel(signature=sig), LAB)
+    assert signal_column(LAB, "arm.p_head") == 1
 
 
 def test_no_rule_action_follows_the_plan_and_finishes():
@@ -110,9 +149,9 @@ def test_dz_output_lifts_the_target_and_relaxes_back():
     state, traces = run(kernel, n=1, ticks=50, p3=12e6)  # p3 = 0.8 of the universe
     dz = np.array([t["dz"][0] for t in traces])
     assert np.all(np.diff(dz) >= 0) and dz[1] > dz[0] > 0
-    assert dz.max() == pytest.approx(dg.DiggingConfig(kernel, IO, PLAN).dz_range[1])  # bounded
+    assert dz.max() == pytest.approx(dg.DiggingConfig(kernel, LAB, PLAN).dz_range[1])  # bounded
     kernel2 = FakeKernel(dz_out=0.0)
-    cfg = dg.DiggingConfig(kernel=kernel2, io=IO, plan=PLAN)
+    cfg = dg.DiggingConfig(kernel=kernel2, profile=LAB, plan=PLAN)
     relaxed = dg.init_dig(cfg, obs_at(state.target, np.array([2e6]), 0.0))
     relaxed = dg.DigState(**{**relaxed.__dict__, "dz": np.array([0.1])})
     obs = obs_at(relaxed.target, np.array([2e6]), 0.0)
@@ -128,7 +167,7 @@ def test_return_event_sends_the_bucket_back_to_the_start():
     modes = np.array([t["mode"][0] for t in traces])
     assert modes[298] == dg.DIGGING and modes[299] == dg.RETURNING
     assert state.mode[0] == dg.RETURNED
-    assert np.linalg.norm(state.target[0] - PLAN.waypoints()[0]) <= dg.DiggingConfig(kernel, IO, PLAN).return_tol
+    assert np.linalg.norm(state.target[0] - PLAN.waypoints()[0]) <= dg.DiggingConfig(kernel, LAB, PLAN).return_tol
     assert state.return_tries[0] == 0  # the counter as the rule read it: the tick before
 
 
@@ -173,19 +212,20 @@ def test_trajectory_files_and_plots(tmp_path):
 class BackOffKernel:
     """Δx = -0.5 every tick: the rules keep backing the tooth off (a stone that never gives)."""
 
+    signature: Signature = signature(outputs=(("Δx", "tip.dx"),))
+
     def init_state(self, n):
         return {}
 
     def step(self, state, x):
-        n = len(x["p3"])
-        return state, {"Δx": np.full(n, -0.5)}, {"rules": np.zeros((n, 1))}
+        n = len(x)
+        return state, {"Δx": np.full(n, -0.5)}, quiet_trace(n)
 
 
 def test_the_plan_does_not_run_ahead_of_a_stalled_backed_off_tip():
     """Backing off moves the target behind the plan; the plan must not make up for it by
     running on along the path (it used to, and 'finished' the dig with the bucket stuck)."""
-    io = IoSpec(inputs=IO.inputs, outputs=(VarSpec("Δx", -1.0, 1.0),))
-    cfg = dg.DiggingConfig(kernel=BackOffKernel(), io=io, plan=PLAN)
+    cfg = dg.DiggingConfig(kernel=BackOffKernel(), profile=LAB, plan=PLAN)
     stuck = np.array([[PLAN.start[0] - 0.1, -PLAN.depth]])  # the tip held 10 cm into the drag
     state = dg.init_dig(cfg, obs_at(np.array([PLAN.waypoints()[0]]), np.array([2e6]), 0.0))
     state = dg.DigState(**{**state.__dict__, "s": np.array([0.35 + 0.08])})
@@ -204,19 +244,20 @@ class RecordingKernel:
     """No rule action; keeps the Δp3 it was given, scaled back to MPa."""
 
     seen: list = field(default_factory=list)
+    signature: Signature = SIG
 
     def init_state(self, n):
         return {}
 
     def step(self, state, x):
-        self.seen.append(float(np.asarray(x["Δp3"])[0]) * 10.0 - 5.0)
-        n = len(x["p3"])
-        return state, {"Δz": np.zeros(n), "Δvx": np.zeros(n)}, {"rules": np.zeros((n, 1))}
+        self.seen.append(float(x[0, 2]) * 10.0 - 5.0)
+        n = len(x)
+        return state, {"Δz": np.zeros(n), "Δvx": np.zeros(n)}, quiet_trace(n)
 
 
 def _dp3_seen(p3_series, **cfg_kw):
     kernel = RecordingKernel()
-    cfg = dg.DiggingConfig(kernel=kernel, io=IO, plan=PLAN, **cfg_kw)
+    cfg = dg.DiggingConfig(kernel=kernel, profile=LAB, plan=PLAN, **cfg_kw)
     rz = np.array([PLAN.waypoints()[0]])
     state = dg.init_dig(cfg, obs_at(rz, np.array([p3_series[0]]), 0.0))
     for k, p3 in enumerate(p3_series):
@@ -240,7 +281,7 @@ def test_the_way_back_waits_for_a_tip_that_does_not_follow():
     """A jammed bucket (the tip does not move) must not see its return target run off up to
     the start: that lifted a lip still under the stone and wedged it."""
     kernel = FakeKernel(give_up_at=1)
-    cfg = dg.DiggingConfig(kernel=kernel, io=IO, plan=PLAN)
+    cfg = dg.DiggingConfig(kernel=kernel, profile=LAB, plan=PLAN)
     stuck = np.array([[PLAN.start[0] - 0.1, -PLAN.depth]])
     state = dg.init_dig(cfg, obs_at(stuck, np.array([2e6]), 0.0))
     entry = PLAN.start[1] + PLAN.depth
@@ -256,7 +297,7 @@ def test_the_way_back_starts_from_the_tip_not_from_an_unreached_dig_target():
     """The rules had lifted the dig target 6 cm above a jammed tip when rule 5 gave up: the
     way back, waiting for the tip to come within return_lead of its target, never started."""
     kernel = FakeKernel(give_up_at=3)
-    cfg = dg.DiggingConfig(kernel=kernel, io=IO, plan=PLAN)
+    cfg = dg.DiggingConfig(kernel=kernel, profile=LAB, plan=PLAN)
     stuck = np.array([[PLAN.start[0] - 0.1, -PLAN.depth]])
     entry = PLAN.start[1] + PLAN.depth
     state = dg.init_dig(cfg, obs_at(stuck, np.array([2e6]), 0.0))
@@ -278,8 +319,7 @@ def test_the_way_back_starts_from_the_tip_not_from_an_unreached_dig_target():
 def test_a_back_off_on_the_entry_moves_the_target_back_along_the_drag_not_up():
     """Δx is the tooth's increment in the dig direction (the drag's): on the vertical entry
     a back-off puts the target behind the plan point in r, at the plan point's height."""
-    io = IoSpec(inputs=IO.inputs, outputs=(VarSpec("Δx", -1.0, 1.0),))
-    cfg = dg.DiggingConfig(kernel=BackOffKernel(), io=io, plan=PLAN)
+    cfg = dg.DiggingConfig(kernel=BackOffKernel(), profile=LAB, plan=PLAN)
     on_entry = 0.2  # m along the plan: 20 cm down the 0.35 m entry
     state = dg.init_dig(cfg, obs_at(np.array([PLAN.waypoints()[0]]), np.array([2e6]), 0.0))
     state = dg.DigState(**{**state.__dict__, "s": np.array([on_entry])})

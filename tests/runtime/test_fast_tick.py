@@ -17,7 +17,7 @@ from digfuzz.cli.run_cmds import prepare
 from digfuzz.runtime import digging as dg
 from digfuzz.runtime import loop
 from digfuzz.runtime.controller import Obs, stack
-from digfuzz.runtime.kernel_io import io_from_ir
+from digfuzz.contract import load_profile
 from digfuzz.sim import kinematics as kin
 from digfuzz.sim.env import Command
 
@@ -25,7 +25,7 @@ from .baseline import convert
 from .baseline import digging as old_dg
 from .baseline import loop as old_loop
 from .baseline import safety as old_sf
-from .test_digging_unit import IO, PLAN, FakeKernel
+from .test_digging_unit import LAB, PLAN, FakeKernel
 
 
 def assert_same(new, old, where="", kernel=None):
@@ -64,7 +64,7 @@ def assert_same(new, old, where="", kernel=None):
 @pytest.fixture(scope="module")
 def arm_digging():
     kernel = digfuzz.compile(digfuzz.load(rulesets.path("arm_digging")))
-    return kernel, io_from_ir(kernel.ir)
+    return kernel, load_profile("lab")
 
 
 def _stream(rows: int, ticks: int, seed: int):
@@ -116,19 +116,19 @@ def _run_dig_pair(new_cfg, old_cfg, rows=3, ticks=1000, seed=0):
 
 @pytest.mark.parametrize("fast", [True, False])
 def test_dig_step_is_the_old_dig_step_bit_for_bit(arm_digging, fast):
-    kernel, io = arm_digging
-    cfg = dg.DiggingConfig(kernel=kernel, io=io, plan=PLAN, fast_kernel=fast)
+    kernel, profile = arm_digging
+    cfg = dg.DiggingConfig(kernel=kernel, profile=profile, plan=PLAN, fast_kernel=fast)
     assert cfg.kio.fast is fast
     modes = _run_dig_pair(cfg, convert.dig_config(cfg))
     assert modes == {dg.DIGGING, dg.RETURNING, dg.RETURNED, dg.FINISHED}  # every branch ran
 
 
 def test_dig_step_without_the_rule_trace(arm_digging):
-    kernel, io = arm_digging
-    cfg = dg.DiggingConfig(kernel=kernel, io=io, plan=PLAN, trace_rules=False)
+    kernel, profile = arm_digging
+    cfg = dg.DiggingConfig(kernel=kernel, profile=profile, plan=PLAN, trace_rules=False)
     obs = _obs(np.tile(PLAN.waypoints()[0], (2, 1)), np.zeros((2, 2)), np.full((2, 3), 3e6),
                np.zeros(2), 0.0)
-    full = dg.DiggingConfig(kernel=kernel, io=io, plan=PLAN)
+    full = dg.DiggingConfig(kernel=kernel, profile=profile, plan=PLAN)
     _, _, ta = dg.dig_step(cfg, dg.init_dig(cfg, obs), obs)
     _, _, tb = dg.dig_step(full, dg.init_dig(full, obs), obs)
     assert ta["rules"] is None and tb["rules"].shape == (2, kernel.ir.n_rules)
@@ -137,9 +137,10 @@ def test_dig_step_without_the_rule_trace(arm_digging):
 
 
 def test_a_stand_in_kernel_goes_the_old_way_with_the_same_results():
-    """A kernel with only init_state/step (the unit tests' fakes) is called with a dict."""
+    """A kernel with only a signature, init_state and step (the unit tests' fakes) goes
+    through step."""
     kernels = FakeKernel(dz_out=0.5, give_up_at=400), FakeKernel(dz_out=0.5, give_up_at=400)
-    cfg = dg.DiggingConfig(kernel=kernels[0], io=IO, plan=PLAN)
+    cfg = dg.DiggingConfig(kernel=kernels[0], profile=LAB, plan=PLAN)
     assert not cfg.kio.fast
     old_cfg = convert.dig_config(dataclasses.replace(cfg, kernel=kernels[1]))
     lag, p, fill = _stream(2, 900, 1)

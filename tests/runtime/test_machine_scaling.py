@@ -1,7 +1,8 @@
 """The runtime's lab-tuned numbers on another machine (runtime.scaling): each named field is
 multiplied by its quantity's factor, the lab rig is its own reference (the very objects come
-back), the ruleset's inputs read a machine's pressures in the lab's units, and setup.build
-hands the 20 t machine its scaled dig, lift, transport and loop configurations."""
+back), the 20 t ruleset differs from the lab one only in its scales, so a 20 t arm at relief reads
+as the lab arm at relief, and setup.build hands the 20 t machine its scaled dig, lift,
+transport and loop configurations."""
 
 from __future__ import annotations
 
@@ -14,19 +15,19 @@ from digfuzz.runtime import scaling
 from digfuzz.runtime import transport as tr
 from digfuzz.runtime.controller import Obs
 from digfuzz.runtime.digging import DigPlan, DiggingConfig
-from digfuzz.runtime.kernel_io import IoSpec, KernelIo, VarSpec, signal_gains
+from digfuzz.contract import load_profile
+from digfuzz.runtime.kernel_io import KernelIo
 from digfuzz.runtime.loop import LoopConfig
 from digfuzz.runtime.workcycle import LiftConfig
 from digfuzz.sim.config import CAT320, LAB, QUANTITIES, Scale, swing_inertia
 
 BIG = Scale.between(CAT320)
 PLAN = DigPlan(start=(2.1, 0.25), depth=0.1, length=0.8)
-IO = IoSpec(inputs=(VarSpec("p3", 0.0, 1.0, 0.0, 15.0, "MPa"), VarSpec("Δp3", 0.0, 1.0, -5.0, 5.0, "MPa"),
-                    VarSpec("θ3", 0.0, 1.0, -0.79, 2.33, "rad")), outputs=(VarSpec("Δz", -1.0, 1.0),))
 
 
 def configs():
-    return [DiggingConfig(kernel=None, io=IO, plan=PLAN), LiftConfig(), tr.TransportConfig(),
+    return [DiggingConfig(kernel=None, profile=load_profile("lab"), plan=PLAN), LiftConfig(),
+            tr.TransportConfig(),
             LoopConfig()]
 
 
@@ -78,16 +79,20 @@ def obs(p_head, dp_source=None) -> Obs:
                fill=np.zeros(n))
 
 
-def test_the_ruleset_reads_a_machines_pressures_in_the_lab_units():
+def test_the_20t_ruleset_reads_a_machines_pressures_as_the_lab_one_reads_the_lab_rigs():
     """A 20 t arm at relief reads as the lab arm at relief; angles read as they are."""
-    lab = KernelIo.build(None, IO, {}, fast=False)
-    big = KernelIo.build(None, IO, {}, fast=False,
-                         signal_gain=signal_gains(scaling.pressure_gain(BIG)))
+    import digfuzz
+    from digfuzz import rulesets
+
+    def kio(name, machine):
+        kernel = digfuzz.compile(digfuzz.load(rulesets.path(name)))
+        return KernelIo.build(kernel, load_profile(machine), fast=False)
+
+    lab, big = kio("arm_digging", "lab"), kio("arm_digging_20t", "20t")
     dp = np.array([[0.0, 2e6 * BIG.pressure, 0.0]])
-    big_x = big.inputs(obs([[1e6, CAT320.relief, 1e6]]), dp)
+    big_x = big.inputs(obs([[1e6 * BIG.pressure, CAT320.relief, 1e6 * BIG.pressure]]), dp)
     lab_x = lab.inputs(obs([[1e6, LAB.relief, 1e6]]), dp / BIG.pressure)
-    assert big_x == pytest.approx(lab_x)
-    assert lab.gain is None and KernelIo.build(None, IO, {}, signal_gain=signal_gains()).gain is None
+    assert big_x == pytest.approx(lab_x, abs=1e-5)  # the 20t scales are written to 6 digits
 
 
 def test_setup_builds_the_20t_controller_in_its_own_units():
@@ -99,7 +104,9 @@ def test_setup_builds_the_20t_controller_in_its_own_units():
     dig, lab_dig = ctl.cfg.dig, lab_ctl.cfg.dig
     assert dig.dz_range == pytest.approx(tuple(BIG.length * v for v in lab_dig.dz_range))
     assert dig.plan.start[1] == pytest.approx(BIG.length * lab_dig.plan.start[1])
-    assert dig.pressure_gain == pytest.approx(1.0 / BIG.pressure) and lab_dig.pressure_gain == 1.0
+    assert dig.profile.name == "20t" and lab_dig.profile.name == "lab"
+    gains = {c.effect: c.gain for c in dig.profile.channels}
+    assert gains == pytest.approx({c.effect: BIG.length * c.gain for c in lab_dig.profile.channels})
     assert ctl.cfg.lift.height == pytest.approx(BIG.length * lab_ctl.cfg.lift.height)
     assert loop.torque_step == pytest.approx(BIG.torque * lab_loop.torque_step)
 

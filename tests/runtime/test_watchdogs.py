@@ -272,11 +272,12 @@ def test_the_stall_time_gives_the_shipped_rules_their_tries():
     leave the way back one period more to release the load: N periods in all."""
     import digfuzz
     from digfuzz import rulesets
-    from digfuzz.cli.run_cmds import give_up_tries
 
     ruleset = digfuzz.load(rulesets.path("arm_digging"))
-    (counter,) = [c for c in ruleset.counters if c.name == "tries"]
-    budget = give_up_tries(ruleset) * counter.repeat * DT
+    sig = digfuzz.compile(ruleset).signature
+    tries, give_up = sig.role("tries").target, sig.role("give_up").target
+    (counter,) = [c for c in ruleset.counters if c.name == tries]
+    budget = sig.gate(give_up, tries) * counter.repeat * DT
     assert budget <= CFG.stall_time
 
 

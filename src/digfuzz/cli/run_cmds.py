@@ -14,14 +14,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..contract import GIVE_UP, TRIES
 from ..experiments.campaign import default_workers
 from ..experiments.stats import wilson_interval
 from ..sim.__main__ import import_pybullet_quietly, scenario_name
 
 DEFAULT_RULESET = "arm_digging"
-# Δd and d0 used for every transport run (docs/runtime.md): the lab rig's sonar sees a
-# board face from about 0.6 m, so the resistance region is 0.5 m deep.
-TRANSPORT = {"d0": 0.5, "dd": 0.15, "apf_rho0": 0.5}
 
 
 @dataclass
@@ -35,58 +33,37 @@ class Run:
     ruleset: str | None = None
 
 
-def ruleset_path(name_or_path: str | None) -> Path:
+def ruleset_path(name_or_path: str | None, machine: str = "lab") -> Path:
+    """A rule file, or a shipped ruleset by name; None: the shipped default for ``machine``."""
     from .. import rulesets
 
     if not name_or_path:
-        return rulesets.path(DEFAULT_RULESET)
+        return rulesets.path(rulesets.default_for(machine))
     p = Path(name_or_path)
     return p if p.suffix == ".fz" or p.exists() else rulesets.path(name_or_path)
 
 
 @functools.lru_cache(maxsize=4)
-def compiled(path: str):
-    """(ruleset, kernel, io spec, tries threshold) for a rule file, compiled once."""
+def compiled(path: str, machine: str = "lab"):
+    """(ruleset, kernel) for a rule file checked against ``machine``'s profile (a contract
+    mismatch is a SemanticError with positioned diagnostics, exit 1), compiled once."""
     import digfuzz
 
-    from ..runtime.kernel_io import io_from_ir
+    from ..dsl import load
 
-    ruleset = digfuzz.load(path)
-    kernel = digfuzz.compile(ruleset)
-    return ruleset, kernel, io_from_ir(kernel.ir), give_up_tries(ruleset)
-
-
-def give_up_tries(ruleset, counter: str = "tries") -> int:
-    """The N of the rule that raises return_to_start on ``tries >= N`` (3 if absent)."""
-    from ..dsl.ast import And, CounterCmp, Not, Or
-
-    def walk(e):
-        if isinstance(e, CounterCmp) and e.counter == counter and e.op in (">=", "=="):
-            return e.value
-        if isinstance(e, CounterCmp) and e.counter == counter and e.op == ">":
-            return e.value + 1
-        if isinstance(e, (And, Or)):
-            return next((v for v in map(walk, e.operands) if v is not None), None)
-        if isinstance(e, Not):
-            return walk(e.operand)
-        return None
-
-    for rule in ruleset.rules:
-        if any(c.target == "return_to_start" for c in rule.conclusions):
-            n = walk(rule.premise)
-            if n is not None:
-                return int(n)
-    return 3
+    ruleset = load(path, machine=machine)
+    return ruleset, digfuzz.compile(ruleset)
 
 
-def context(scenario, ctl, ruleset=None, n_tries: int = 3):
-    """The verdict's view of a scenario: plans and the true geometry of rocks/obstacles."""
+def context(scenario, ctl):
+    """The verdict's view of a scenario: plans, the true geometry of rocks/obstacles, and
+    what the ruleset's roles are (its obstacle fact, its give-up count)."""
     from ..runtime.verdicts import Context
 
     from ..sim.config import Scale
 
     scale = Scale.between(scenario.env_config.machine)
-    kw = {"name": scenario.name, "label": scenario.label, "n_tries": n_tries,
+    kw = {"name": scenario.name, "label": scenario.label,
           "length_scale": scale.factor("length"), "force_scale": scale.factor("force")}
     cfg = ctl.cfg
     if cfg.dig is not None:
@@ -99,11 +76,16 @@ def context(scenario, ctl, ruleset=None, n_tries: int = 3):
             half_z = rk.size[0] / 2 if rk.shape == "sphere" else rk.size[2] / 2
             x, _, z = rk.position
             kw["rock_box"] = (x - half_r, x + half_r, z - half_z, z + half_z)
-        if ruleset is not None:
-            facts = [f.name for f in ruleset.facts]
-            kw["obstacle_fact"] = facts.index("obstacle") if "obstacle" in facts else 0
+        kio = cfg.dig.kio
+        sig = cfg.dig.kernel.signature
+        kw["obstacle_fact"] = kio.obstacle_col
+        # the count at which the give-up rules can fire (none: the verdict's default)
+        n = sig.gate(sig.role(GIVE_UP).target, sig.role(TRIES).target)
+        if n is not None:
+            kw["n_tries"] = n
     if cfg.transport is not None:
         kw["dd"] = cfg.swing.dd
+        kw["d0"] = cfg.swing.d0
         kw["dump_angle"] = cfg.transport.theta_goal
         kw["dump_z"] = cfg.transport.z_goal
         kw["has_obstacle"] = any(o.kind != "target" for o in scenario.env_config.obstacles)
@@ -123,24 +105,21 @@ def prepare(name: str, seed: int, ruleset: str | None = None, law: str = "impeda
     return (*prepare_scenario(scenario, ruleset, law), scenario)
 
 
-def prepare_scenario(scenario, ruleset: str | None = None, law: str = "impedance"):
-    """(env, controller, loop config, verdict context) for a loaded scenario."""
+def prepare_scenario(scenario, ruleset: str | None = None, law: str = "impedance", kernel=None):
+    """(env, controller, loop config, verdict context) for a loaded scenario. ``kernel``: a
+    KernelLike to dig with (e.g. runtime.kernels.load_module) instead of compiling ``ruleset``."""
     from ..runtime import setup
-    from ..runtime import transport as tr
     from ..sim.config import get_machine
     from ..sim.env import ExcavatorEnv
     from ..sim.sonar import default_offset
 
     env_cfg = scenario.env_config
     offset = env_cfg.sonar.mount_offset or default_offset(env_cfg.sonar, get_machine(env_cfg.machine))
-    rs = kernel = io = None
-    n_tries = 3
-    if scenario.dig is not None:
-        rs, kernel, io, n_tries = compiled(str(ruleset_path(ruleset)))
-    ctl, loop_cfg = setup.build(scenario, kernel, io, sonar_offset=offset, law=law,
-                                swing=tr.TransportConfig(**TRANSPORT))
+    if scenario.dig is not None and kernel is None:
+        kernel = compiled(str(ruleset_path(ruleset, env_cfg.machine)), env_cfg.machine)[1]
+    ctl, loop_cfg = setup.build(scenario, kernel, sonar_offset=offset, law=law)
     env = ExcavatorEnv(env_cfg)
-    return env, ctl, loop_cfg, context(scenario, ctl, rs, n_tries)
+    return env, ctl, loop_cfg, context(scenario, ctl)
 
 
 def run_one(name: str, seed: int = 0, ruleset: str | None = None, law: str = "impedance",
@@ -165,7 +144,8 @@ def trace_names(run: Run) -> dict[str, list[str]]:
              "cmd_joint_velocity": ["boom", "arm", "bucket"]}
     dig = run.ctx.planned is not None
     if dig:
-        ruleset = compiled(str(ruleset_path(run.ruleset)))[0]
+        machine = run.scenario.env_config.machine
+        ruleset = compiled(str(ruleset_path(run.ruleset, machine)), machine)[0]
         names["dig_rules"] = [r.label for r in ruleset.rules]
         names["dig_facts"] = [f.name for f in ruleset.facts]
         names["dig_events"] = [e.name for e in ruleset.events]
@@ -186,7 +166,7 @@ def save(run: Run, out_dir, stem: str | None = None) -> dict[str, Path]:
     if run.ctx.planned is not None:
         plots.plot_dig(run.episode, run.ctx, png, title=title)
     else:
-        plots.plot_transport(run.episode, run.ctx, png, title=title, d0=TRANSPORT["d0"])
+        plots.plot_transport(run.episode, run.ctx, png, title=title)
     paths["png"] = png
     return paths
 

@@ -8,8 +8,9 @@ runtime and the simulator can all depend on it.
 - ``signature``: a kernel's public Signature and the KernelLike protocol.
 """
 
-from .profile import Channel, MachineProfile, Role, Signal, load_profile, profile_names
+from .profile import (GIVE_UP, OBSTACLE, TRIES, Channel, MachineProfile, Role, Signal,
+                      load_profile, profile_names)
 from .signature import Gate, KernelLike, Port, RoleBinding, Signature
 
-__all__ = ["Channel", "Gate", "KernelLike", "MachineProfile", "Port", "Role", "RoleBinding",
+__all__ = ["GIVE_UP", "OBSTACLE", "TRIES", "Channel", "Gate", "KernelLike", "MachineProfile", "Port", "Role", "RoleBinding",
            "Signal", "Signature", "load_profile", "profile_names"]

@@ -18,6 +18,9 @@ from importlib import resources
 from . import units
 
 ROLE_KINDS = ("fact", "event", "counter")
+# the roles a digging controller needs, by meaning (every shipped profile declares them;
+# the runtime names them only through these)
+GIVE_UP, TRIES, OBSTACLE = "give_up", "tries", "obstacle"
 
 
 @dataclass(frozen=True)
@@ -127,3 +130,30 @@ def parse_profile(data: dict, where: str = "<profile>") -> MachineProfile:
         if role.kind not in ROLE_KINDS:
             raise ProfileError(f"{where}: role {role.name}: kind {role.kind!r} not in {ROLE_KINDS}")
     return profile
+
+
+def _range(lo: float, hi: float, unit: str) -> str:
+    if unit == "Pa":  # pressures read in MPa
+        return f"{lo / 1e6:g} to {hi / 1e6:g} MPa"
+    return f"{lo:g} to {hi:g}" + ("" if unit == "1" else f" {unit}")
+
+
+def markdown_table(profiles: tuple[MachineProfile, ...]) -> str:
+    """The profiles side by side as Markdown (docs/runtime.md embeds it; a test keeps the
+    two equal): signals with their range per machine, channels with their gain, roles."""
+    head = "| kind | name | meaning | unit | rate | " + " | ".join(p.name for p in profiles) + " |"
+    rule = "|---|---|---|---|---|" + "---|" * len(profiles)
+    rows = [head, rule]
+    first = profiles[0]
+    for s in first.signals:
+        per = [_range(p.signal(s.name).lo, p.signal(s.name).hi, s.unit) for p in profiles]
+        rows.append(f"| sensor | `{s.name}` | {s.description} | {s.unit} | {s.rate_hz:g} Hz | "
+                    + " | ".join(per) + " |")
+    for c in first.channels:
+        per = [f"{p.channel(c.name).gain:.4g} {c.unit} at 1" for p in profiles]
+        rows.append(f"| channel | `{c.name}` | {c.description} | {c.unit} | "
+                    f"{first.control_hz:g} Hz | " + " | ".join(per) + " |")
+    for r in first.roles:
+        per = ["required" if p.role(r.name).required else "optional" for p in profiles]
+        rows.append(f"| role | `{r.name}` | {r.description} | {r.kind} | - | " + " | ".join(per) + " |")
+    return "\n".join(rows)

@@ -159,15 +159,12 @@ def run_campaign(plan: Plan, progress: Callable[[EpisodeResult], None] | None = 
 
     Raises what an episode raised (the remaining episodes are cancelled); a bad ruleset
     raises its DslError here, before any worker starts."""
-    from ..cli.run_cmds import ruleset_path
-
     start = time.perf_counter()
     jobs = plan.episodes()
-    path = str(ruleset_path(plan.ruleset))
     workers = min(plan.workers, len(jobs))
-    needs_kernel = _check_plan(plan, path, load_ruleset=workers > 1)
-    init = (path, needs_kernel, plan.compile_cache)
-    results = run_jobs(run_episode, [(name, seed, path, plan.law) for name, seed in jobs],
+    kernels = kernels_needed(plan.scenarios, plan.ruleset, load=workers > 1)
+    init = (kernels, plan.compile_cache)
+    results = run_jobs(run_episode, [(name, seed, plan.ruleset, plan.law) for name, seed in jobs],
                        init, workers, progress)
     return CampaignResult(plan, tuple(results), time.perf_counter() - start, workers)
 
@@ -209,25 +206,34 @@ def raise_worker_error() -> None:
         raise _WORKER["error"]
 
 
-def _check_plan(plan: Plan, ruleset: str, load_ruleset: bool) -> bool:
-    """Fail early, in this process, on an unknown scenario or (before a pool starts) a bad
-    rule file; True when some scenario digs (needs the kernel)."""
+def kernels_needed(scenarios, ruleset: str | None, load: bool) -> tuple[tuple[str, str], ...]:
+    """(rule file, machine) of every digging scenario, failing early in this process on an
+    unknown scenario or (``load``: before a pool starts) a rule file that does not check
+    against its machine's profile (DslError with positioned diagnostics)."""
+    from ..cli.run_cmds import ruleset_path
     from ..sim.scenarios import load_scenario
 
-    needs_kernel = any(load_scenario(name).dig is not None for name in plan.scenarios)
-    if needs_kernel and load_ruleset:
-        import digfuzz
+    out: list[tuple[str, str]] = []
+    for name in scenarios:
+        scenario = load_scenario(name)
+        machine = scenario.env_config.machine
+        pair = (str(ruleset_path(ruleset, machine)), machine)
+        if scenario.dig is not None and pair not in out:
+            out.append(pair)
+    if load:
+        from ..dsl import load as load_ruleset
 
-        digfuzz.load(ruleset)  # DslError with diagnostics; no jax needed
-    return needs_kernel
+        for path, machine in out:
+            load_ruleset(path, machine=machine)  # no jax needed
+    return tuple(out)
 
 
 _WORKER: dict = {}  # what this process's initialisation found (cache dir, seconds, error)
 
 
-def init_worker(ruleset: str, needs_kernel: bool, compile_cache: bool = True) -> float:
-    """Get a process ready for episodes: compile cache, pybullet, the ruleset compiled and
-    its kernel jit-compiled. Returns the seconds it took."""
+def init_worker(kernels: tuple[tuple[str, str], ...], compile_cache: bool = True) -> float:
+    """Get a process ready for episodes: compile cache, pybullet, each (rule file, machine)
+    of ``kernels`` checked, compiled and jit-compiled. Returns the seconds it took."""
     start = time.perf_counter()
     if compile_cache:
         from .cache import enable_compile_cache
@@ -236,8 +242,8 @@ def init_worker(ruleset: str, needs_kernel: bool, compile_cache: bool = True) ->
     from ..sim.__main__ import import_pybullet_quietly
 
     import_pybullet_quietly()
-    if needs_kernel:
-        warm_kernel(ruleset)
+    for path, machine in kernels:
+        warm_kernel(path, machine)
     _WORKER["setup_seconds"] = time.perf_counter() - start
     return _WORKER["setup_seconds"]
 
@@ -254,14 +260,14 @@ def _pool_init(*args) -> None:
         _WORKER["error"] = exc
 
 
-def warm_kernel(ruleset: str):
+def warm_kernel(ruleset: str, machine: str = "lab"):
     """Compile the ruleset (cached per process by run_cmds.compiled) and its one-row tick,
     the path the digging controller steps (with the rule trace the loop records), so the
     jit compile (or its read from the disk cache) happens here rather than in the first
     episode."""
     from ..cli.run_cmds import compiled
 
-    _, kernel, _, _ = compiled(ruleset)
+    _, kernel = compiled(ruleset, machine)
     kernel.tick(1, rules=True).warm()
     return kernel
 

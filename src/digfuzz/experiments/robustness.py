@@ -58,15 +58,12 @@ class VariedResult:
 
 
 def run_varied(plan: VariedPlan, progress=None) -> VariedResult:
-    from ..cli.run_cmds import ruleset_path
-
     start = time.perf_counter()
     jobs = plan.episodes()
-    path = str(ruleset_path(plan.ruleset))
     workers = min(plan.workers, len(jobs)) or 1
-    init = (path, True)
-    decisions = cp.run_jobs(varied_episode, [(*job, path, plan.law) for job in jobs], init,
-                            workers, progress)
+    init = (cp.kernels_needed(plan.scenarios, plan.ruleset, load=workers > 1),)
+    decisions = cp.run_jobs(varied_episode, [(*job, plan.ruleset, plan.law) for job in jobs],
+                            init, workers, progress)
     return VariedResult(plan, tuple(decisions), time.perf_counter() - start, workers)
 
 

@@ -1,4 +1,4 @@
-"""Shipped rulesets, as package data: `path(name)` and `names()`."""
+"""Shipped rulesets, as package data: `path(name)`, `names()` and `default_for(machine)`."""
 
 from __future__ import annotations
 
@@ -6,6 +6,10 @@ from importlib import resources
 from pathlib import Path
 
 EXTENSION = ".fz"
+
+# the shipped digging ruleset run on each machine when none is named (its `machine` line
+# must name that machine; tests/rulesets checks it)
+DEFAULTS = {"lab": "arm_digging", "20t": "arm_digging_20t"}
 
 
 def directory() -> Path:
@@ -23,3 +27,12 @@ def path(name: str) -> Path:
     if not found.is_file():
         raise FileNotFoundError(f"no shipped ruleset {name!r}; shipped: {', '.join(names())}")
     return found
+
+
+def default_for(machine: str) -> str:
+    """The name of the shipped ruleset written for ``machine``."""
+    try:
+        return DEFAULTS[machine]
+    except KeyError:
+        raise FileNotFoundError(f"no shipped ruleset for machine {machine!r}; "
+                                f"shipped for: {', '.join(sorted(DEFAULTS))}") from None

@@ -11,7 +11,8 @@ and its outputs move the target:
   returns to its depth);
 - ``Δvx`` (or ``Δv``) / ``Δvz``: increments of the tip speed along the path / upward.
 
-Events and counters come from the ruleset: ``return_to_start`` sends the bucket back to
+Which output drives which effect, and which event gives up, come from the ruleset's
+bindings and roles (kernel_io, the contract): the give-up event sends the bucket back to
 the dig start; the dig ends when the path is done or the bucket is full. Nothing here
 knows about rocks: lifting over, digging deeper and giving up are the rules' doing.
 """
@@ -26,12 +27,12 @@ import numpy as np
 
 from . import arm
 from .controller import Commands, Obs
-from .kernel_io import IoSpec, KernelIo, signal_gains
+from ..contract import TRIES, MachineProfile
+from .kernel_io import KernelIo
 
 # digging modes, per row
 DIGGING, RETURNING, FINISHED, RETURNED = 0, 1, 2, 3
 MODE_NAMES = ("digging", "returning", "finished", "returned")
-RETURN_EVENT = "return_to_start"
 
 
 @dataclass(frozen=True)
@@ -108,14 +109,11 @@ def distance_to_path(points: np.ndarray, xy: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class DiggingConfig:
-    kernel: Any  # compiled Kernel: input_names, init_state, step
-    io: IoSpec
+    kernel: Any  # contract.KernelLike: a signature bound to ``profile``, init_state, step
+    profile: MachineProfile  # the machine's signals, channels (with their gains) and roles
     plan: DigPlan
     arm: arm.ArmConfig = field(default_factory=arm.ArmConfig)
     dt: float = 0.01
-    # output gains when the ruleset gives no physical scale: value at universe 1.0
-    gains: dict[str, float] = field(default_factory=lambda: {
-        "dx": 0.03, "dz": 0.03, "dvx": 0.002, "dv": 0.002, "dvz": 0.002})
     relax_tau: float = 1.5  # s, decay of the path correction when no rule pushes
     # m, bounds of the vertical correction: 20 cm below the plan takes the bucket's lip (which
     # stands ~4 cm above the teeth at the drag pitch) under a lab-size stone 0.2 m deep; at 15 cm
@@ -145,12 +143,8 @@ class DiggingConfig:
     # shorter and the trace's "rules" is None)
     trace_rules: bool = True
     # a compiled Kernel is called through its single-call path (Kernel.tick: one packed call
-    # per tick); False, or a kernel without one, goes through kernel.step with a dict
+    # per tick); False, or a kernel without one, goes through kernel.step
     fast_kernel: bool = True
-    # the head pressures (and their changes) times this before the ruleset's scales: a
-    # machine's pressures in the units of the one the ruleset is written for
-    # (runtime.scaling.pressure_gain: the relief ratio)
-    pressure_gain: float = 1.0
 
     @functools.cached_property
     def path(self) -> PathGeometry:
@@ -160,9 +154,8 @@ class DiggingConfig:
     @functools.cached_property
     def kio(self) -> KernelIo:
         """The scalings and effects as arrays, and how the kernel is called."""
-        return KernelIo.build(self.kernel, self.io, self.gains, fast=self.fast_kernel,
-                              rules=self.trace_rules, event=RETURN_EVENT,
-                              signal_gain=signal_gains(self.pressure_gain))
+        return KernelIo.build(self.kernel, self.profile, fast=self.fast_kernel,
+                              rules=self.trace_rules)
 
 
 @dataclass(frozen=True)
@@ -177,8 +170,8 @@ class DigState:
     p_prev: np.ndarray  # (N, W, 3) the last W head pressures, oldest first (for Δp; W = 2 dp_window
     # with dp_mean, else dp_window)
     kernel: Any
-    tries: np.ndarray  # (N,) the ruleset's counter (0 when it has none)
-    return_tries: np.ndarray  # (N,) counter value when return_to_start was raised (-1: never)
+    tries: np.ndarray  # (N,) the ruleset's tries counter (its role)
+    return_tries: np.ndarray  # (N,) counter value when the give-up event was raised (-1: never)
 
 
 def init_dig(cfg: DiggingConfig, obs: Obs) -> DigState:
@@ -196,26 +189,45 @@ def init_dig(cfg: DiggingConfig, obs: Obs) -> DigState:
 
 def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     """One tick for the batch: returns (state, Commands, trace)."""
-    dt = cfg.dt
-    n = obs.batch
-    p = np.asarray(obs.p_head, float)
-    # Δp over dp_window control ticks (50 ms): a per-tick difference of a noisy 100 Hz signal
-    # crosses the "L" threshold several times during one rise, which counted as many tries;
-    # with dp_mean, between the means of the last two windows (one rise still reads as one)
+    p_hist, dp = pressure_change(cfg, state, np.asarray(obs.p_head, float))
+    kstate, eff, tries, give_up, (rules, facts, events, outputs) = cfg.kio.run(
+        state.kernel, obs, dp)
+    digging = state.mode == DIGGING
+    dz, dx, speed = rule_effects(cfg, state, eff, digging)
+    s, dig_target = path_progress(cfg, state, obs, digging, speed, dx, dz)
+    mode, start_return, return_tries = next_mode(cfg, state, obs, digging, give_up, s)
+    target, mode = next_target(cfg, state, obs, mode, digging & ~start_return, start_return,
+                               dig_target)
+    joints, reachable, cmds = arm_command(cfg, state, obs, target, mode)
+    new = DigState(mode=mode, s=s, dz=dz, dx=dx, speed=speed, target=target, joints=joints,
+                   p_prev=p_hist, kernel=kstate, tries=tries, return_tries=return_tries)
+    trace = {"mode": mode, "s": s, "dz": dz, "target": target, "reachable": reachable,
+             "return_tries": return_tries, TRIES: tries, "rules": rules, "facts": facts,
+             "events": events, "outputs": outputs}
+    return new, cmds, trace
+
+
+def pressure_change(cfg: DiggingConfig, state: DigState, p: np.ndarray):
+    """(pressure history, Δp (N, 3)). Δp over dp_window control ticks (50 ms): a per-tick
+    difference of a noisy 100 Hz signal crosses "L" several times during one rise, which
+    counted as many tries; with dp_mean, between the means of the last two windows (one
+    rise still reads as one)."""
     p_hist = np.concatenate([state.p_prev[:, 1:], p[:, None, :]], axis=1)
     if cfg.dp_mean:
         w = cfg.dp_window  # a mean is a sum over the axis, then / w (np.mean, without its wrapper)
         dp = np.add.reduce(p_hist[:, w:], axis=1) / w - np.add.reduce(p_hist[:, :w], axis=1) / w
     else:
         dp = p - state.p_prev[:, 0]
-    kstate, eff, tries, give_up, (rules, facts, events, outputs) = cfg.kio.run(
-        state.kernel, obs, dp)
-    digging = state.mode == DIGGING
-    # np.count_nonzero: the cheapest "how many" of a small bool array
-    all_dig = np.count_nonzero(digging) == n
+    return p_hist, dp
 
-    # rule effects, only while digging (eff columns: EFFECTS, 0 where no output drives one);
-    # min/max bound like np.clip (the bounds are not 0), without its wrapper
+
+def rule_effects(cfg: DiggingConfig, state: DigState, eff: np.ndarray, digging: np.ndarray):
+    """(dz, dx, speed): the corrections the rules move, only while digging (eff columns:
+    kernel_io.EFFECTS), relaxing toward the plan and bounded; min/max bound like np.clip
+    (the bounds are not 0), without its wrapper."""
+    dt = cfg.dt
+    # np.count_nonzero: the cheapest "how many" of a small bool array
+    all_dig = np.count_nonzero(digging) == len(digging)
     dz = state.dz + _while(digging, all_dig, eff[:, 1] + eff[:, 3] * dt)
     lo, hi = cfg.dz_range
     dz = np.minimum(np.maximum(dz - dz * dt / cfg.relax_tau, lo), hi)
@@ -223,59 +235,68 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     lo, hi = cfg.dx_range
     dx = np.minimum(np.maximum(dx - dx * dt / cfg.relax_tau, lo), hi)
     lo, hi = cfg.speed_range
-    speed = np.minimum(np.maximum(state.speed + _while(digging, all_dig, eff[:, 4]), lo), hi)
+    speed = np.minimum(np.maximum(state.speed + _while(digging, all_dig, eff[:, 2]), lo), hi)
+    return dz, dx, speed
 
+
+def path_progress(cfg: DiggingConfig, state: DigState, obs: Obs, digging, speed, dx, dz):
+    """(s, dig target): the plan point moves on unless the tip lags *along* the path (held
+    back by a stall), behind the target or too far behind the plan point; a vertical lag
+    (resting on something) must not stop it, or the dig could never go on."""
     path = cfg.path
-    # the plan waits while the tip lags *along* the path (held back by a stall), behind the
-    # target or too far behind the plan point; a vertical lag (resting on something) must not
-    # stop it, or the dig could never go on
     base_now, tangent_now = path.at(state.s)
     lag = np.add.reduce((state.target - obs.tip_rz) * tangent_now, axis=1)
     ahead = np.add.reduce((base_now - obs.tip_rz) * tangent_now, axis=1)
     moving = (lag < cfg.lead_max) & (ahead < cfg.lead_max + cfg.run_ahead_max)
-    s = state.s + np.where(digging & moving, speed * dt, 0.0)
+    s = state.s + np.where(digging & moving, speed * cfg.dt, 0.0)
     base, _ = path.at(s)
     # Δx is the paper's tooth increment in x, the horizontal dig direction (the drag's), not the
     # local path tangent: on the vertical entry a back-off along the tangent went up, cancelled
     # rule 4's push down, and left a lip that had landed on a stone's top resting there
     dig_target = base + path.tangent[-1] * dx[:, None]
     dig_target[:, 1] += dz  # (r + 0.0 before: the same number, r is never -0)
+    return s, dig_target
 
-    tries = state.tries if tries is None else tries
-    if give_up is None:
-        give_up = np.zeros(n, bool)
+
+def next_mode(cfg: DiggingConfig, state: DigState, obs: Obs, digging, give_up, s):
+    """(mode, rows that start back this tick, tries counted at the give-up): the give-up
+    event sends a digging row back; the path's end or a full bucket finishes it. The
+    give-up rule read the counter as of the previous tick (docs/semantics.md §6)."""
     start_return = digging & give_up
-    # the give-up rule read the counter as of the previous tick (docs/semantics.md §6)
     return_tries = np.where(start_return, state.tries, state.return_tries)
-    done = digging & ~give_up & ((s >= path.total) | (obs.fill >= cfg.fill_full))
+    done = digging & ~give_up & ((s >= cfg.path.total) | (obs.fill >= cfg.fill_full))
     mode = np.where(start_return, RETURNING, np.where(done, FINISHED, state.mode))
-    returning = mode == RETURNING
+    return mode, start_return, return_tries
 
-    dig_on = digging & ~start_return  # a row that starts back this tick already heads back
-    if np.count_nonzero(returning):
-        ret_target, arrived = _way_back(cfg, state, obs, start_return, returning)
-        mode = np.where(arrived, RETURNED, mode)
-        target = np.where(dig_on[:, None], dig_target,
-                          np.where(returning[:, None], ret_target, state.target))
-    else:
-        target = np.where(dig_on[:, None], dig_target, state.target)
+
+def next_target(cfg: DiggingConfig, state: DigState, obs: Obs, mode, dig_on, start_return,
+                dig_target):
+    """(commanded tip, mode): the dig target while digging (a row that starts back this
+    tick already heads back), the way back while returning, else where it was; a row back
+    at the start is RETURNED."""
+    returning = mode == RETURNING
+    if not np.count_nonzero(returning):
+        return np.where(dig_on[:, None], dig_target, state.target), mode
+    ret_target, arrived = _way_back(cfg, state, obs, start_return, returning)
+    target = np.where(dig_on[:, None], dig_target,
+                      np.where(returning[:, None], ret_target, state.target))
+    return target, np.where(arrived, RETURNED, mode)
+
+
+def arm_command(cfg: DiggingConfig, state: DigState, obs: Obs, target, mode):
+    """(joint targets, reachable, Commands): the tip target through the arm's IK at the
+    plan's pitch and its tracking law; finished and returned rows hold still."""
+    n = len(target)
     rzp = np.empty((n, 3))
     rzp[:, :2] = target
     rzp[:, 2] = cfg.plan.pitch
     joints, reachable = arm.joint_targets(rzp, state.joints, cfg.arm)
-    rate = (joints - state.joints) / dt
+    rate = (joints - state.joints) / cfg.dt
     omega = arm.track(obs.theta[:, 1:], joints, rate, cfg.arm)
     held = (mode == FINISHED) | (mode == RETURNED)
     if np.count_nonzero(held):
         omega = np.where(held[:, None], 0.0, omega)
-    cmds = Commands(omega, np.full(n, np.nan), np.zeros(n))
-
-    new = DigState(mode=mode, s=s, dz=dz, dx=dx, speed=speed, target=target, joints=joints,
-                   p_prev=p_hist, kernel=kstate, tries=tries, return_tries=return_tries)
-    trace = {"mode": mode, "s": s, "dz": dz, "target": target, "reachable": reachable,
-             "return_tries": return_tries, "tries": tries, "rules": rules, "facts": facts,
-             "events": events, "outputs": outputs}
-    return new, cmds, trace
+    return joints, reachable, Commands(omega, np.full(n, np.nan), np.zeros(n))
 
 
 def _while(mask, everyone: bool, v):

@@ -22,7 +22,6 @@ from ..sim.config import Scale, swing_inertia
 # their own modules); the comment gives each one's unit
 QUANTITY: dict[str, dict[str, str]] = {
     "DiggingConfig": {
-        "gains": "length",  # m per tick (dx, dz) and m/s per tick (dv*) at universe 1
         "dz_range": "length", "dx_range": "length", "lead_max": "length",  # m
         "run_ahead_max": "length", "return_tol": "length", "return_lead": "length",  # m
         "speed_range": "length", "return_speed": "length",  # m/s
@@ -57,12 +56,6 @@ def scaled(config, scale: Scale):
     fields = QUANTITY.get(type(config).__name__, {})
     return replace(config, **{name: _times(getattr(config, name), scale.factor(kind))
                               for name, kind in fields.items()})
-
-
-def pressure_gain(scale: Scale) -> float:
-    """What a pressure on this machine is multiplied by to read in the reference machine's
-    units (the rulesets' pressure scales are written for it)."""
-    return 1.0 / scale.factor("pressure")
 
 
 def stoppable_swing_speed(machine, radius: float, distance: float) -> float:

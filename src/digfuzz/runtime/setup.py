@@ -1,8 +1,10 @@
 """Build the work-cycle controller for a scenario (duck-typed: the simulator's Scenario
 with its ``dig`` / ``transport`` plans and ``env_config``; nothing of sim.env is imported).
 
-The kernel and its IoSpec are passed in: loading and compiling a ruleset is the caller's
-business (the CLI), so the runtime stays free of the language front end.
+The kernel is passed in (anything KernelLike: a compiled Kernel, a standalone module, a
+loaded export): loading and compiling a ruleset is the caller's business (the CLI), so the
+runtime stays free of the language front end. The machine's profile comes from the
+scenario's machine; the kernel's signature must be bound to it (kernel_io.check_fits).
 """
 
 from __future__ import annotations
@@ -14,9 +16,9 @@ from . import transport as tr
 from . import watchdogs as wd
 from .arm import ArmConfig
 from .digging import DigPlan, DiggingConfig
-from .kernel_io import IoSpec
 from .loop import LoopConfig
 from .workcycle import CycleConfig, LiftConfig, SonarMount, TransportPlan, WorkCycleController
+from ..contract import load_profile
 from ..sim.config import Scale, get_machine
 
 APPROACH_Z = 0.25  # m on the reference machine, the dig starts with the tip this high above the start point
@@ -28,11 +30,10 @@ LEAD_MARGIN = 0.04  # m, extra lead for the oblique face; calibrated on T-2/T-5 
 def sonar_lead(machine, mount: SonarMount) -> float:
     """How far the bucket's leading side plate is ahead of the sonar along the swing: half
     the bucket width plus the plate, less the sonar's sideways offset."""
-    plate = max(0.01, 0.03 * machine.lengths[2])
-    return machine.bucket.width / 2 + plate - abs(mount.offset[1]) + LEAD_MARGIN
+    return machine.bucket.width / 2 + machine.plate_thickness - abs(mount.offset[1]) + LEAD_MARGIN
 
 
-def build(scenario, kernel=None, io: IoSpec | None = None, *, sonar_offset, law: str = "impedance",
+def build(scenario, kernel=None, *, sonar_offset, law: str = "impedance",
           swing: tr.TransportConfig | None = None, dig_overrides: dict | None = None):
     """(controller, loop config) for one scenario. ``sonar_offset``: the sensor's offset in
     its link frame (the simulator resolves a default one; the caller passes it in).
@@ -48,14 +49,14 @@ def build(scenario, kernel=None, io: IoSpec | None = None, *, sonar_offset, law:
                        offsets=offsets)
     dig = transport = None
     if scenario.dig is not None:
-        if kernel is None or io is None:
+        if kernel is None:
             raise ValueError(f"scenario {scenario.name} digs: it needs a compiled ruleset")
         d = scenario.dig
         plan = DigPlan(start=(d.start_r, APPROACH_Z * scale.length), depth=d.depth, length=d.length,
                        speed=d.speed, pitch=d.pitch, entry=0.0)
-        dig = scaling.scaled(DiggingConfig(kernel=kernel, io=io, plan=plan, arm=arm, dt=dt,
-                                           pressure_gain=scaling.pressure_gain(scale),
-                                           **(dig_overrides or {})), scale)
+        dig = scaling.scaled(DiggingConfig(kernel=kernel, profile=load_profile(machine.name),
+                                           plan=plan, arm=arm, dt=dt, **(dig_overrides or {})),
+                             scale)
     if scenario.transport is not None:
         t = scenario.transport
         transport = TransportPlan(theta_goal=t.dump_angle, z_goal=t.dump_z, r=t.radius,

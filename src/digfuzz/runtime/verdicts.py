@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..contract import TRIES
 from . import cycle
 from . import safety as sf
 from . import transport as tr
@@ -79,13 +80,16 @@ class Context:
     label: str
     planned: np.ndarray | None = None  # (M, 2) dig path waypoints (r, z)
     rock_box: tuple[float, float, float, float] | None = None  # r_min, r_max, z_min, z_top
+    # the count at which the ruleset gives up: the gate of its give_up role's event on its
+    # tries role's counter (contract.Signature.gate)
     n_tries: int = 3
     dig_start: tuple[float, float] | None = None
-    dd: float = 0.15
+    dd: float = 0.15  # m, the transport's stop surface (TransportConfig.dd)
+    d0: float = 0.5  # m, depth of its resistance region (TransportConfig.d0)
     dump_angle: float | None = None
     dump_z: float | None = None
     has_obstacle: bool = False
-    obstacle_fact: int = 0  # index of the ruleset's "obstacle" fact in the trace
+    obstacle_fact: int = 0  # trace column of the fact bound to the ruleset's obstacle role
     length_scale: float = 1.0  # the machine's lengths against the lab rig's (config.Scale)
     force_scale: float = 1.0  # its cylinder forces against the lab rig's
 
@@ -229,7 +233,7 @@ def judge_return(episode, ctx, row):
     began = np.flatnonzero(mode != 0)
     # the give-up rule read the counter as of the tick before it fired: count up to there
     until = began[0] if len(began) else len(t)
-    counter = a["dig_tries"][:until, row]
+    counter = a[f"dig_{TRIES}"][:until, row]  # the tries role's counter, logged by the digger
     tries = distinct_tries(t[:until], counter) if counted >= 0 else 0
     loaded = _tries_loaded(t[:until], counter, _anchor_force(episode, row)[:until],
                            load=TRY_LOAD * ctx.force_scale)
