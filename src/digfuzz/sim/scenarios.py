@@ -49,7 +49,9 @@ LENGTH_KEYS: dict[str, frozenset[str]] = {
     "transport": frozenset({"radius", "carry_z", "dump_z"}),
     "rocks": frozenset({"size", "top_depth"}),
     "obstacles": frozenset({"radius", "size", "base_z"}),
-    "sonar": frozenset({"mount_offset", "look_ahead", "min_range", "max_range", "sigma0", "bias"}),
+    # where the transducers sit and look scales with the machine; what a transducer reads
+    # (its range, noise and bias) does not: the same sensor, its faults in metres of reading
+    "sonar": frozenset({"mount_offset", "look_ahead"}),
     "jitter": frozenset({"dig.start_r", "obstacle.radius"}),
 }
 
