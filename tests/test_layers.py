@@ -1,4 +1,5 @@
-"""Data and imports flow one way: dsl -> compiler -> runtime <- sim."""
+"""Data and imports flow one way: dsl -> compiler -> runtime <- sim; the contract package
+(units, machine profiles, the kernel Signature) is a leaf every layer may use."""
 
 from __future__ import annotations
 
@@ -15,8 +16,10 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "digfuzz"
 FORBIDDEN = {
     "dsl": {"digfuzz.compiler", "digfuzz.runtime", "digfuzz.sim", "jax", "pybullet"},
     "compiler": {"digfuzz.runtime", "digfuzz.sim", "pybullet"},
-    "runtime": {"digfuzz.dsl", "lark", "digfuzz.sim.env"},
+    "runtime": {"digfuzz.dsl", "digfuzz.compiler", "lark", "digfuzz.sim.env"},
     "sim": {"digfuzz.dsl", "digfuzz.compiler", "digfuzz.runtime", "lark", "jax"},
+    "contract": {"digfuzz.dsl", "digfuzz.compiler", "digfuzz.runtime", "digfuzz.sim",
+                 "digfuzz.experiments", "digfuzz.cli", "lark", "jax", "numpy", "pybullet"},
 }
 
 
