@@ -10,7 +10,10 @@ names first (globally unique), then universes, term sets, variables, facts in
 layers (a rule concluding a fact of layer L only reads facts of layers < L, so the
 fact graph is acyclic whatever the source order), then rules, then coverage rules
 for any output/fact/event no rule concluded yet, then counters over numbered or
-named rules.
+named rules. ``bindings`` adds what a ruleset binds on a machine: any syntax
+(``"any"``: for the round trip), or bindings that pass the contract with a shipped
+profile (its name: every input reads a signal through a scale of its dimension that
+covers its range, every output drives a channel of its own, every role is bound).
 """
 
 from __future__ import annotations
@@ -25,19 +28,17 @@ from dataclasses import dataclass, field
 from hypothesis import strategies as st
 
 from digfuzz.compiler import reference_math as rm
+from digfuzz.contract import load_profile
+from digfuzz.contract import units as contract_units
 from digfuzz.dsl import vocabulary as voc
 from digfuzz.dsl.ast import (
     HOLD, And, Block, Conclusion, CounterCmp, CounterDecl, EventDecl, FactDecl, FactRef,
-    InputVar, Is, Not, OperatorSetting, Or, OutputVar, Range, Rule, RuleSet, Term, TermSet,
-    UniformPartition,
+    InputVar, Is, MachineDecl, Not, OperatorSetting, Or, OutputVar, Range, RoleDecl, Rule,
+    RuleSet, Term, TermSet, UniformPartition,
 )
 from digfuzz.dsl.expand import expand_variable
 
-KEYWORDS = frozenset(
-    "ruleset include operators terms uniform input output in from uses default hold "
-    "defuzzifier fact event above counter counts rearm below gap repeat ticks rule reset when "
-    "block if then is not and or with any very somewhat extremely seldom".split()
-)
+KEYWORDS = voc.KEYWORDS
 # Vocabulary words and number-like words are legal identifiers in principle, but a
 # generator gains nothing from them and they make failures harder to read.
 RESERVED = KEYWORDS | set(voc.SHAPES) | set(voc.T_NORMS) | set(voc.S_NORMS) | set(
@@ -48,7 +49,7 @@ _REST = _FIRST + "0123456789_"
 _DESC_ALPHABET = (
     "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789 .,;:-+()/%°αβΔθ"
 )
-UNITS = ("m", "deg", "rad", "kPa", "bar", "N", "s", "percent")
+UNITS = tuple(contract_units.UNITS)  # the vocabulary: any other unit is a checker error
 
 PIECEWISE_INPUT_SHAPES = ("triangle", "trapezoid", "left_shoulder", "right_shoulder",
                           "points", "singleton")
@@ -450,16 +451,24 @@ def rulesets(
     events: bool = True,
     termsets: bool = True,
     max_depth: int = 2,
+    bindings: str | None = None,
 ) -> RuleSet:
     """A checker-clean RuleSet. ``operators`` maps operator keys to the values allowed
     (one value: always set). ``stateful=False``: no counters and no ``default hold``.
     ``gaps=(lo, hi)``: every counter gets a ``gap N ticks`` with lo <= N <= hi (default:
-    sometimes one, of any valid size)."""
+    sometimes one, of any valid size). ``bindings``: None, "any" or a profile name (see
+    the module's doc; a profile needs facts, events and counters for its roles)."""
+    profile = load_profile(bindings) if bindings not in (None, "any") else None
+    if profile is not None and not (facts and events and stateful):
+        raise ValueError("a ruleset bound to a machine needs facts, events and counters")
     n_in = draw(st.integers(min_inputs, max_inputs))
     n_out = draw(st.integers(min_outputs, max_outputs))
     n_fact = draw(st.integers(0, 3)) if facts else 0
     n_event = draw(st.integers(0, 2)) if events else 0
     n_counter = draw(st.integers(min(min_counters, 2), 2)) if stateful else 0
+    if profile is not None:  # one of each kind for the roles, one channel per output
+        n_fact, n_event, n_counter = max(n_fact, 1), max(n_event, 1), max(n_counter, 1)
+        n_out = min(n_out, len(profile.channels))
     n_ts = draw(st.integers(0, 2)) if termsets else 0
     total = 1 + n_in + n_out + n_fact + n_event + n_counter + n_ts + 3
     names = draw(st.lists(identifiers(), min_size=total, max_size=total, unique=True))
@@ -553,11 +562,73 @@ def rulesets(
                    for k in range(len(bounds) - 1))
 
     used_sets = {u for v in (*ctx.inputs, *ctx.outputs) for u in v.uses}  # unused: a warning
-    return without_subnormals(RuleSet(
+    ruleset = RuleSet(
         name=rs_name, description=draw(descriptions()), operators=ops,
         termsets=tuple(ts for ts, _ in tsets if ts.name in used_sets), inputs=tuple(ctx.inputs), outputs=tuple(ctx.outputs),
         facts=tuple(fact_decls), events=tuple(event_decls), counters=tuple(counters), blocks=blocks,
-    ))
+    )
+    if bindings == "any":
+        ruleset = draw(_any_bindings(ruleset))
+    elif profile is not None:
+        ruleset = draw(_profile_bindings(ruleset, profile))
+    return without_subnormals(ruleset)
+
+
+def _dotted() -> st.SearchStrategy[str]:
+    return st.builds(lambda a, b: f"{a}.{b}", identifiers(), identifiers())
+
+
+@st.composite
+def _any_bindings(draw, ruleset: RuleSet) -> RuleSet:
+    """Whatever the syntax allows: a machine line or none, some inputs and outputs bound,
+    role lines naming anything (not checker-clean; for the round trip)."""
+    machine = draw(st.none() | st.sampled_from(("lab", "20t", "x1")).map(MachineDecl)
+                   | identifiers().map(MachineDecl))
+    maybe = st.none() | _dotted()
+    inputs = tuple(dataclasses.replace(v, sensor=draw(maybe)) for v in ruleset.inputs)
+    outputs = tuple(dataclasses.replace(v, drives=draw(maybe)) for v in ruleset.outputs)
+    declared = [d.name for d in (*ruleset.facts, *ruleset.events, *ruleset.counters,
+                                 *ruleset.inputs)]
+    target = st.sampled_from(declared) | identifiers() if declared else identifiers()
+    roles = tuple(draw(st.lists(st.builds(RoleDecl, identifiers(), target), max_size=3)))
+    return dataclasses.replace(ruleset, machine=machine, inputs=inputs, outputs=outputs,
+                               roles=roles)
+
+
+def _units_of(dimension: str) -> list[str | None]:
+    found: list[str | None] = [u.symbol for u in contract_units.UNITS.values()
+                               if u.dimension == dimension]
+    return found + [None] if dimension == "fraction" else found  # no unit: a plain number
+
+
+@st.composite
+def _profile_bindings(draw, ruleset: RuleSet, profile) -> RuleSet:
+    """Bindings that pass the contract with ``profile``."""
+    inputs = []
+    for var in ruleset.inputs:
+        signal = _pick(draw, profile.signals)
+        unit = _pick(draw, _units_of(signal.dimension))
+        factor = contract_units.si_factor(unit)
+        lo, hi = signal.lo / factor, signal.hi / factor
+        wider = draw(st.sampled_from((0.0, 0.0, 0.1)) | _floats(0.0, 0.5)) * (hi - lo)
+        s0, s1 = lo - wider * draw(_unit_fractions()), hi + wider * draw(_unit_fractions())
+        if draw(st.booleans()):
+            s0, s1 = s1, s0  # a falling scale: s0 -> lo of the universe
+        inputs.append(dataclasses.replace(var, sensor=signal.name, scale=Range(s0, s1),
+                                          unit=unit))
+    outputs = []
+    channels = draw(st.permutations(profile.channels))
+    for var, channel in zip(ruleset.outputs, channels):
+        scale, unit = var.scale, var.unit
+        if scale is not None or draw(st.booleans()):
+            scale = scale or Range(-1.0, 1.0)
+            unit = _pick(draw, _units_of(channel.dimension))
+        outputs.append(dataclasses.replace(var, drives=channel.name, scale=scale, unit=unit))
+    kinds = {"fact": ruleset.facts, "event": ruleset.events, "counter": ruleset.counters}
+    roles = tuple(RoleDecl(role.name, _pick(draw, kinds[role.kind]).name)
+                  for role in profile.roles)
+    return dataclasses.replace(ruleset, machine=MachineDecl(profile.name), inputs=tuple(inputs),
+                               outputs=tuple(outputs), roles=tuple(draw(st.permutations(roles))))
 
 
 def map_floats(node, f):

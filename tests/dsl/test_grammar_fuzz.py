@@ -29,7 +29,9 @@ def grammar_texts():
                         st.floats(-1e6, 1e6, allow_nan=False).map(repr))
     strings = st.text(alphabet='abc "\\é\n', max_size=8).map(
         lambda s: '"' + s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"')
+    machines = st.sampled_from(["lab", "20t", "lab2", "x"])  # known, a digit first, unknown
     explicit = {**keywords, "NAME": padded(names), "NUMBER": padded(numbers),
+                "MACHINE_NAME": padded(machines),
                 "COMMENT": st.just(" # c\n"), "STRING": padded(strings), "CMP": padded(st.sampled_from([">=", ">", "<=", "<", "=="]))}
     return from_lark(parser, start="start", explicit=explicit)
 
@@ -41,10 +43,11 @@ def test_grammar_text_parses_and_round_trips(text):
         ruleset = parse(text)
     except DslSyntaxError as err:
         # Grammatical text may still hold a literal the grammar cannot pin down (a rule
-        # number 1.5, a number that underflows to a subnormal: 2.2e-309) or break a limit;
-        # anything else means grammar and parser disagree.
+        # number 1.5, a number that underflows to a subnormal: 2.2e-309), break a limit or
+        # name a second machine (the AST holds one); anything else means grammar and parser
+        # disagree.
         assert err.first.code in ("not-an-integer", "number-underflow", "limit-depth",
-                                  "limit-name"), err.render()
+                                  "limit-name", "duplicate-machine"), err.render()
         return
     assert parse(format_ruleset(ruleset)) == ruleset
     try:

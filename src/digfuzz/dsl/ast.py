@@ -5,7 +5,8 @@ is a meaningful round trip. Numbers are Python floats (ints where the language
 says "count"). Names are strings as written, in NFC (never NFKC: see names.py).
 
 Declarations are grouped by kind in ``RuleSet``; within a kind they keep source
-order. The formatter prints the kinds in the order of the fields below.
+order. The formatter prints the kinds in the order of the fields below, but the machine
+line right under the header and the roles before the blocks.
 """
 
 from __future__ import annotations
@@ -176,6 +177,7 @@ class RoleDecl:
     target: str
     span: Span = _span()
     target_span: Span = _span()
+    role_span: Span = _span()  # the role's name after `role`
 
 
 # --- expressions -------------------------------------------------------------------------

@@ -146,7 +146,11 @@ def variable(var, notes: Notes) -> list[str]:
         parts.append(f"from [{number(var.scale.lo)}, {number(var.scale.hi)}]")
         if var.unit is not None:
             parts.append(var.unit if is_plain_name(var.unit) else string(var.unit))
+    if isinstance(var, ast.InputVar) and var.sensor is not None:
+        parts.append(f"sensor {var.sensor}")
     if isinstance(var, ast.OutputVar):
+        if var.drives is not None:
+            parts.append(f"drives {var.drives}")
         if var.default is not None:
             parts.append("default " + (ast.HOLD if var.default == ast.HOLD else number(var.default)))
         if var.defuzzifier is not None:
@@ -227,18 +231,30 @@ def include(i: ast.Include) -> str:
     return f"include {string(i.path)}"
 
 
+def machine(m: ast.MachineDecl) -> str:
+    return f"machine {m.name}"
+
+
+def role(r: ast.RoleDecl) -> str:
+    return f"role {r.role} = {r.target}"
+
+
 def format_ruleset(r: ast.RuleSet, notes: Notes | None = None) -> str:
     """Canonical text of `r`; with `notes` (see format_source), its comments too."""
     notes = notes if notes is not None else Notes()
     header = described(f"ruleset {r.name}", r.description)
+    head = annotated([header], notes, HEADER, first=True)
+    if r.machine is not None:  # part of the header: what the ruleset is written for
+        head += annotated([machine(r.machine)], notes, key(r.machine))
     sections = [
-        annotated([header], notes, HEADER, first=True),
+        head,
         section(of(r.includes, include), notes),
         operators(r.operators, notes),
         section(of(r.termsets, termset, False), notes),
         section(of(r.inputs, variable, False), notes),
         section(of(r.outputs, variable, False), notes),
         section(of(r.facts, fact) + of(r.events, event) + of(r.counters, counter), notes),
+        section(of(r.roles, role), notes),
         section(of(r.blocks, block, False), notes, apart=True),
     ]
     text = "\n\n".join("\n".join(s) for s in sections if s) + "\n"

@@ -18,13 +18,25 @@ from ..span import Span
 from .names import char_problem, closest_keyword, difference, fold, name_problem
 from .vocabulary import ITEM_KEYWORDS
 
-DECLARATIONS = ("INCLUDE", "OPERATORS", "TERMS", "INPUT", "OUTPUT", "FACT", "EVENT", "COUNTER",
-                "BLOCK")
+DECLARATIONS = ("INCLUDE", "MACHINE", "ROLE", "OPERATORS", "TERMS", "INPUT", "OUTPUT", "FACT",
+                "EVENT", "COUNTER", "BLOCK")
 HEDGES = ("NOT", "VERY", "SOMEWHAT", "EXTREMELY", "SELDOM")
+
+# What may follow `from [s0, s1]` on an input or output, where a name is the unit.
+SCALE_FOLLOWERS = ("sensor", "drives", "uses", "default", "defuzzifier")
+
+# A binding keyword out of its place: where it goes, and the declaration's order.
+BINDINGS = {
+    "SENSOR": ("it binds an input, after its universe and scale and before 'uses'",
+               'input NAME "..." in [lo, hi] from [s0, s1] UNIT sensor SIGNAL uses SET'),
+    "DRIVES": ("it binds an output, after its universe and scale and before 'default'",
+               'output NAME "..." in [lo, hi] from [s0, s1] UNIT drives CHANNEL default 0 uses SET'),
+}
 
 WORDS = {
     "NAME": "a name", "NUMBER": "a number", "STRING": 'a quoted string ("...")',
     "CMP": "a comparison (>=, >, <=, <, ==)", "$END": "end of file",
+    "MACHINE_NAME": "a machine name such as lab",
 }
 
 # label -> (code, message, hint). Each example is a whole file that fails at the
@@ -104,8 +116,8 @@ def expected_words(accepts: set[str], terminals: dict[str, str]) -> str:
     parts = []
     if set(DECLARATIONS) <= names:
         names -= set(DECLARATIONS)
-        parts.append("a declaration (include, operators, terms, input, output, fact, event, "
-                     "counter, block)")
+        parts.append("a declaration (include, machine, role, operators, terms, input, output, "
+                     "fact, event, counter, block)")
     if set(HEDGES) <= names:
         names -= set(HEDGES)
         parts.append("a hedge (not, very, somewhat, extremely, seldom)")
@@ -244,6 +256,13 @@ def typo_diagnostic(tok, accepts: set[str], terminals: dict[str, str], text: str
             keyword = closest_keyword(str(cand), ITEM_KEYWORDS)
             if keyword is not None:
                 return misspelt("keyword", cand, keyword, filename, "unknown-keyword")
+    if tok.type in ("NAME", "NUMBER") and len(before) >= 2 and before[-1].type == "NAME" and \
+            before[-2].type == "RSQB" and before[-1].line == tok.line:
+        # `from [0, 1] sensr arm.p_head`: the misspelt keyword was taken for the scale's unit
+        keyword = closest_keyword(str(before[-1]), SCALE_FOLLOWERS)
+        if keyword is not None:
+            return misspelt("keyword", before[-1], keyword, filename, "unknown-keyword",
+                            f"as written, '{before[-1]}' is the unit of the scale before it")
     if tok.type == "NAME":
         offered = _ordered(terminals[t] for t in accepts if is_keyword(t, terminals))
         if set(DECLARATIONS) <= accepts:  # an item starts here: `rule`, `defuzzifier` too
@@ -264,23 +283,32 @@ def _in_premise(before) -> bool:
     return False
 
 
+def unexpected_character(text: str, pos: int, line: int, col: int,
+                         filename: str) -> DslSyntaxError:
+    char = text[pos]
+    span = Span(filename, line, col, line, col + 1)
+    problem = char_problem(char)
+    if problem is not None:
+        code, message, hint = problem
+        return DslSyntaxError(Diagnostic("error", message, span, hint, code), text)
+    hint = "a string ends at a '\"' on the same line" if char == '"' else (
+        "names are letters, digits and '_'; comments start with '#'")
+    message = f"unexpected character {char!r}"
+    return DslSyntaxError(Diagnostic("error", message, span, hint, "syntax"), text)
+
+
 def syntax_error(exc, text: str, filename: str, start: str = "start") -> DslSyntaxError:
     from lark.exceptions import UnexpectedCharacters, UnexpectedToken
 
     terminals = terminal_texts()
-    if isinstance(exc, UnexpectedCharacters):
-        char = text[exc.pos_in_stream]
-        span = Span(filename, exc.line, exc.column, exc.line, exc.column + 1)
-        problem = char_problem(char)
-        if problem is not None:
-            code, message, hint = problem
-            return DslSyntaxError(Diagnostic("error", message, span, hint, code), text)
-        hint = "a string ends at a '\"' on the same line" if char == '"' else (
-            "names are letters, digits and '_'; comments start with '#'")
-        message = f"unexpected character {char!r}"
-        return DslSyntaxError(Diagnostic("error", message, span, hint, "syntax"), text)
-
     tok = exc.token if isinstance(exc, UnexpectedToken) else None
+    if tok is not None and tok.type == "MACHINE_NAME":
+        # Only the context-free fallback lexer reads `3r` or `１` as a machine name outside
+        # `machine NAME`: no terminal that fits there starts at its first character.
+        return unexpected_character(text, tok.start_pos, tok.line, tok.column, filename)
+    if isinstance(exc, UnexpectedCharacters):
+        return unexpected_character(text, exc.pos_in_stream, exc.line, exc.column, filename)
+
     at_end = tok is None or tok.type == "$END"
     if at_end:
         span, found = end_span(text, filename), "end of file"
@@ -302,6 +330,10 @@ def syntax_error(exc, text: str, filename: str, start: str = "start") -> DslSynt
         typo = typo_diagnostic(tok, set(accepts), terminals, text, filename)
         if typo is not None:
             return DslSyntaxError(typo, text)
+    if tok is not None and tok.type in BINDINGS and tok.type not in accepts:
+        where, order = BINDINGS[tok.type]
+        return DslSyntaxError(Diagnostic("error", f"unexpected keyword '{tok}': {where}", span,
+                                         order, "misplaced-binding"), text)
     message = f"unexpected {found}; expected {expected_words(accepts, terminals)}"
     code, hint = "syntax", None
     label, same_token = classify(exc, start)
@@ -311,6 +343,8 @@ def syntax_error(exc, text: str, filename: str, start: str = "start") -> DslSynt
     if label is not None:
         code, specific, hint = label
         message = f"{specific} (found {found})"
+    elif set(accepts) == {"DOT"}:
+        hint = "a signal or channel is written part.name, e.g. arm.p_head or tip.dz"
     elif tok is not None and is_keyword(tok.type, terminals) and "NAME" in accepts:
         hint = f"'{str(tok)}' is a keyword and cannot be used as a name"
         code = "keyword-as-name"

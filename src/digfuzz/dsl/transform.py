@@ -85,13 +85,18 @@ class ToAst(Transformer):
 
     def name(self, meta, children):
         (tok,) = children
+        self._name_tokens.append(tok)
+        return self._checked_name(tok)
+
+    def _checked_name(self, tok: Token) -> str:
+        """The text of a NAME or MACHINE_NAME token, refused with a positioned error where
+        it holds a character names may not hold, or is too long."""
         text = unicodedata.normalize("NFC", str(tok))  # a no-op: the parser's text is NFC
         problem = name_problem(str(tok))
         if problem is not None:
             i, code, message, hint = problem
             col = tok.column + i
             _fail(Span(self.filename, tok.line, col, tok.line, col + 1), message, code, hint)
-        self._name_tokens.append(tok)
         if len(text) > MAX_NAME_LENGTH:
             _fail(self._tok(tok), f"name is {len(text)} characters long, over the limit of "
                   f"{MAX_NAME_LENGTH}", "limit-name")
@@ -148,11 +153,18 @@ class ToAst(Transformer):
             return tuple(kinds.get(cls, ()))
 
         operators = tuple(s for group in of(_Operators) for s in group.settings)
+        machines = of(ast.MachineDecl)
+        if len(machines) > 1:  # the AST holds one: refuse the second here, where it stands
+            first, second = machines[:2]
+            _fail(second.span, f"a second machine line (machine {second.name}): a ruleset is "
+                  "written for one machine", "duplicate-machine",
+                  f"the first, machine {first.name}, is at line {first.span.line}")
         return ast.RuleSet(
             name=name, description=description, includes=of(ast.Include), operators=operators,
             termsets=of(ast.TermSet), inputs=of(ast.InputVar), outputs=of(ast.OutputVar),
             facts=of(ast.FactDecl), events=of(ast.EventDecl), counters=of(ast.CounterDecl),
             blocks=of(ast.Block), span=self._span(meta),
+            machine=machines[0] if machines else None, roles=of(ast.RoleDecl),
         )
 
     def header(self, meta, children):
@@ -162,6 +174,29 @@ class ToAst(Transformer):
     def include(self, meta, children):
         (tok,) = self._typed(children, "INCLUDE")
         return ast.Include(self._string(tok), self._span(meta))
+
+    def machine(self, meta, children):
+        (tok,) = self._typed(children, "MACHINE")
+        return ast.MachineDecl(self._checked_name(tok), self._span(meta))
+
+    def role(self, meta, children):
+        role, target = self._typed(children, "ROLE")
+        # the two names just transformed are this item's last two NAME tokens
+        role_tok, target_tok = self._name_tokens[-2:]
+        return ast.RoleDecl(role, target, self._span(meta), self._tok(target_tok),
+                            self._tok(role_tok))
+
+    def sensor(self, meta, children):
+        (signal,) = self._typed(children, "SENSOR")
+        return {"sensor": signal.text, "sensor_span": signal.span}
+
+    def drives(self, meta, children):
+        (signal,) = self._typed(children, "DRIVES")
+        return {"drives": signal.text, "drives_span": signal.span}
+
+    def signal(self, meta, children):
+        part, name = (c for c in children if not isinstance(c, Token))
+        return _Spanned(f"{part}.{name}", self._span(meta))
 
     def operators(self, meta, children):
         return _Operators(tuple(self._typed(children, "OPERATORS")))
@@ -243,9 +278,12 @@ class ToAst(Transformer):
         rest = self._typed(children, "FROM")
         fields = {"scale": rest[0]}
         if len(rest) > 1:
-            unit = rest[1]
-            fields["unit"] = self._string(unit) if isinstance(unit, Token) else unit
+            fields["unit"], fields["unit_span"] = rest[1].text, rest[1].span
         return fields
+
+    def unit(self, meta, children):
+        (unit,) = children
+        return _Spanned(self._string(unit) if isinstance(unit, Token) else unit, self._span(meta))
 
     def uses(self, meta, children):
         return {"uses": tuple(self._typed(children, "USES"))}
@@ -374,6 +412,14 @@ class ToAst(Transformer):
         name, op, value = children
         return ast.CounterCmp(name, str(op), self._int(value, "a counter comparison"),
                               self._span(meta))
+
+
+class _Spanned:
+    """A piece of text with the span it came from (a unit, a signal or channel name)."""
+
+    def __init__(self, text, span):
+        self.text = text
+        self.span = span
 
 
 class _Hedge(str):
