@@ -26,19 +26,21 @@ except PackageNotFoundError:  # running from a source tree
     __version__ = "0.0.0"
 
 
-def parse(text: str, filename: str = "<string>"):
+def parse(text: str, filename: str = "<string>", *, machine=None):
     """Parse and check ruleset text; raises DslError listing every problem."""
     from .dsl import parse_checked
 
-    return parse_checked(text, filename)
+    return parse_checked(text, filename, machine)
 
 
-def load(path, *, include_root=None):
+def load(path, *, include_root=None, machine=None):
     """Read, parse (with includes) and check a .fz file; raises DslError. Includes must
-    lie inside the file's folder, or inside `include_root` when given."""
+    lie inside the file's folder, or inside `include_root` when given. The contract with a
+    machine is checked when one is known: `machine` (a profile name such as "lab"), else
+    the file's `machine` line; its errors raise too, its warnings do not."""
     from .dsl import load as _load
 
-    return _load(path, include_root=include_root)
+    return _load(path, include_root=include_root, machine=machine)
 
 
 def compile(ruleset, **options):  # noqa: A001 - the verb users expect

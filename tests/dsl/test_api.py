@@ -14,7 +14,7 @@ from digfuzz.rulesets import path as shipped
 
 TEXT = """ruleset r "demo"
 terms lv = uniform S M L
-input x "in" in [0, 1] from [0, 10] "bar g" uses lv
+input x "in" in [0, 1] from [0, 10] "N m" uses lv
 output y in [-1, 1] default hold defuzzifier bisector uses lv
 fact f
 counter tries counts rule dig_out above 0.25 reset when not f
@@ -34,7 +34,7 @@ def test_importing_the_package_does_not_load_lark():
 def test_parse_builds_the_ast():
     r = parse(TEXT, "demo.fz")
     assert r.inputs[0] == ast.InputVar("x", ast.Range(0.0, 1.0), "in", ast.Range(0.0, 10.0),
-                                       "bar g", ("lv",))
+                                       "N m", ("lv",))
     assert r.outputs[0].default == ast.HOLD and r.outputs[0].defuzzifier == "bisector"
     assert r.counters[0] == ast.CounterDecl("tries", "dig_out", 0.25, ast.Not(ast.FactRef("f")))
     rule1, rule2, rule3 = r.rules

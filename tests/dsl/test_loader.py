@@ -66,7 +66,11 @@ def test_shipped_ruleset_loads_clean():
     from digfuzz.rulesets import path
 
     ruleset, _ = load_unchecked(path("arm_digging"))
-    assert check(ruleset) == []
+    diagnostics = check(ruleset)
+    assert [d for d in diagnostics if d.severity == "error"] == []
+    # its pressure and angle scales are narrower than the lab rig's ranges on purpose
+    # (a cylinder at relief reads LT): those warnings are all it draws
+    assert {d.code for d in diagnostics} <= {"scale-coverage"}
     assert [r.number for r in ruleset.blocks[0].rules] == [1, 2, 3, 4, 5, 6]
     assert {v.name for v in ruleset.inputs} == {"p2", "p3", "p4", "θ2", "θ3", "θ4", "Δp2", "Δp3", "Δp4"}
     assert [c.rule for c in ruleset.counters] == [4]

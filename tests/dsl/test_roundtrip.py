@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from digfuzz.dsl import check, format_ruleset, parse
 from digfuzz.errors import DslSyntaxError
@@ -11,9 +12,13 @@ from digfuzz.rulesets import path as shipped
 from tests.profile import examples
 from tests.strategies import rulesets
 
+# Rulesets with no bindings, with any the syntax allows, and bound to a machine.
+ANY_BINDINGS = st.sampled_from((None, "any", "lab", "20t")).flatmap(
+    lambda b: rulesets(bindings=b))
+
 
 @settings(max_examples=examples(100))
-@given(rulesets())
+@given(ANY_BINDINGS)
 def test_format_then_parse_is_identity(ruleset):
     text = format_ruleset(ruleset)
     assert parse(text) == ruleset
@@ -25,6 +30,14 @@ def test_format_then_parse_is_identity(ruleset):
 def test_generated_rulesets_check_without_errors(ruleset):
     errors = [d for d in check(parse(format_ruleset(ruleset))) if d.severity == "error"]
     assert errors == []
+
+
+@settings(max_examples=examples(30))
+@given(st.sampled_from(("lab", "20t")).flatmap(lambda m: rulesets(bindings=m)))
+def test_generated_bound_rulesets_pass_their_contract(ruleset):
+    diagnostics = check(parse(format_ruleset(ruleset)))
+    assert [d for d in diagnostics if d.severity == "error"] == []
+    assert not any(d.code == "scale-coverage" for d in diagnostics)
 
 
 def test_shipped_ruleset_round_trips():

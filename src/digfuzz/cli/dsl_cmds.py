@@ -1,7 +1,8 @@
-"""`digfuzz check FILE...` and `digfuzz fmt FILE [--check | --write]`."""
+"""`digfuzz check [--machine NAME] FILE...` and `digfuzz fmt FILE [--check | --write]`."""
 
 from __future__ import annotations
 
+import argparse
 import difflib
 import os
 import sys
@@ -15,8 +16,9 @@ def render(diagnostic, sources: dict[str, str]) -> str:
     return diagnostic.render(sources.get(diagnostic.span.file))
 
 
-def check_file(path: str) -> tuple[int, int, list[str]]:
-    """(errors, warnings, every diagnostic rendered) of one file."""
+def check_file(path: str, machine: str | None = None) -> tuple[int, int, list[str]]:
+    """(errors, warnings, every diagnostic rendered) of one file; `machine`: check the
+    contract with that machine (else with the file's own machine line, if any)."""
     from ..dsl import check
     from ..dsl.loader import load_unchecked
 
@@ -24,7 +26,7 @@ def check_file(path: str) -> tuple[int, int, list[str]]:
         ruleset, sources = load_unchecked(path)
     except DslError as err:
         return len(err.diagnostics), 0, [err.render()]
-    diagnostics = check(ruleset)
+    diagnostics = check(ruleset, machine=machine)
     errors = sum(d.severity == "error" for d in diagnostics)
     return errors, len(diagnostics) - errors, [render(d, sources) for d in diagnostics]
 
@@ -33,7 +35,7 @@ def run_check(args) -> int:
     """Diagnostics on stderr, one summary line per file on stdout; -q: no output at all."""
     failed = False
     for path in args.files:
-        errors, warnings, texts = check_file(path)
+        errors, warnings, texts = check_file(path, args.machine)
         failed |= errors > 0
         if args.quiet:
             continue
@@ -95,9 +97,22 @@ def run_fmt(args) -> int:
     return 0
 
 
+def machine_name(text: str) -> str:
+    """`--machine`: a shipped machine profile's name (else a usage error listing them)."""
+    from ..contract import profile_names
+
+    if text not in profile_names():
+        raise argparse.ArgumentTypeError(f"unknown machine {text!r}; known machines: "
+                                         f"{', '.join(profile_names())}")
+    return text
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser("check", help="parse and check rule files, print every diagnostic")
     p.add_argument("files", nargs="+", metavar="FILE")
+    p.add_argument("--machine", type=machine_name, metavar="NAME",
+                   help="check what the files bind against this machine's profile (lab, 20t); "
+                        "by default against the machine each file names, if any")
     p.add_argument("-q", "--quiet", action="store_true",
                    help="print nothing, not even errors: the exit code alone says it "
                         "(0 ok, 1 an error in some file)")

@@ -7,6 +7,8 @@ Declarations first (names, operators, universes, terms), then rules (references,
 conclusions, counters, chaining cycles), then usage warnings; the grid analysis
 (never-firing rules, coverage) runs only when everything before it is error-free,
 since it evaluates the terms. Numbers no kernel can use as written are check_numbers'.
+Units, and the contract with a machine when one is known, are check_contract's; they run
+last, so that a missing binding never hides a coverage warning.
 Every Diagnostic has a stable `code`; docs/language.md lists them all with an example
 message. `check` keeps the first MAX_PER_CODE of each code and sums up the rest in one
 diagnostic (a file with 2000 unused labels prints 12, not 2000); `check_all` keeps all.
@@ -18,6 +20,7 @@ from collections import Counter
 
 from ..errors import Diagnostic, DiagnosticSink, SemanticError
 from . import ast
+from .check_contract import check_machine, check_units
 from .check_coverage import GridAnalysis
 from .check_numbers import check_float32, check_output_range, check_subnormal
 from .check_rules import check_blocks, check_cycles, check_usage
@@ -30,9 +33,11 @@ from .limits import MAX_DEPTH
 MAX_PER_CODE = 10  # diagnostics shown per (severity, code); the rest become one summary
 
 
-def check(ruleset: ast.RuleSet) -> list[Diagnostic]:
-    """Every problem, in source order, at most MAX_PER_CODE of one code (group_repeated)."""
-    return group_repeated(check_all(ruleset))
+def check(ruleset: ast.RuleSet, machine=None) -> list[Diagnostic]:
+    """Every problem, in source order, at most MAX_PER_CODE of one code (group_repeated).
+    ``machine`` (a profile name or a contract.MachineProfile) checks the contract with that
+    machine; without it, with the machine of the ruleset's `machine` line, if any."""
+    return group_repeated(check_all(ruleset, machine))
 
 
 def check_depth(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
@@ -56,7 +61,7 @@ def check_depth(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
                     (node.operand,) if isinstance(node, ast.Not) else node.operands))
 
 
-def check_all(ruleset: ast.RuleSet) -> list[Diagnostic]:
+def check_all(ruleset: ast.RuleSet, machine=None) -> list[Diagnostic]:
     """Every diagnostic, in source order, none grouped."""
     sink = DiagnosticSink()
     check_depth(ruleset, sink)
@@ -87,6 +92,8 @@ def check_all(ruleset: ast.RuleSet) -> list[Diagnostic]:
         analysis.never_fires(sink)
         if not sink.errors:
             analysis.coverage(sink)
+    sink.items += check_units(ruleset)
+    sink.items += check_machine(ruleset, machine)
     return sorted(sink.items, key=lambda d: (d.span.file, d.span.line, d.span.col))
 
 

@@ -15,6 +15,7 @@ A file reached twice by two paths (a diamond) is included once; a cycle is an er
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 import stat
@@ -210,7 +211,8 @@ def load_library(target: Path, inc: ast.Include, span: Span, stack: tuple,
     text = normalise(decode(data, file))
     state.sources[file] = text
     lib = parse(text, file, start="library")
-    others = lib.inputs + lib.outputs + lib.facts + lib.events + lib.counters + lib.blocks
+    others = lib.inputs + lib.outputs + lib.facts + lib.events + lib.counters + lib.blocks \
+        + lib.roles + ((lib.machine,) if lib.machine else ())
     problems = [Diagnostic("error", "an included file may contain only 'terms' declarations",
                            d.span, "move this into the including file", "include-not-library")
                 for d in others + lib.operators]
@@ -232,7 +234,9 @@ def merged_termsets(ruleset: ast.RuleSet, path: Path, stack: tuple,
 
 def load_unchecked(path, *, include_root=None) -> tuple[ast.RuleSet, dict[str, str]]:
     """(ruleset with includes merged, file name -> normalised source text), without the
-    checker. Includes must stay inside `include_root` (default: the file's folder)."""
+    checker. Includes must stay inside `include_root` (default: the file's folder). The
+    ruleset's `source_sha256` is that of the file's bytes (its text as written), so
+    `sha256sum` on the file gives the same."""
     path = Path(path)
     name = str(path)
     sources: dict[str, str] = {}
@@ -250,13 +254,16 @@ def load_unchecked(path, *, include_root=None) -> tuple[ast.RuleSet, dict[str, s
         if err.source is None:  # positioned in some file of the load: show its line
             raise type(err)(err.diagnostics, sources) from None
         raise
-    return replace(ruleset, includes=(), termsets=termsets), sources
+    return replace(ruleset, includes=(), termsets=termsets,
+                   source_sha256=hashlib.sha256(data).hexdigest()), sources
 
 
-def load(path, *, include_root=None) -> ast.RuleSet:
-    """Read, resolve includes (see the module's doc), check; raise a DslError on any error."""
+def load(path, *, include_root=None, machine=None) -> ast.RuleSet:
+    """Read, resolve includes (see the module's doc), check; raise a DslError on any error.
+    The contract with a machine is checked too when one is known: the file's `machine`
+    line, or `machine` (a profile name or a MachineProfile; see check_pass.check)."""
     ruleset, sources = load_unchecked(path, include_root=include_root)
-    errors = [d for d in check(ruleset) if d.severity == "error"]
+    errors = [d for d in check(ruleset, machine=machine) if d.severity == "error"]
     if errors:
         raise SemanticError(errors, sources)
     return ruleset
