@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from dataclasses import dataclass
 
 
@@ -49,6 +50,18 @@ def si_factor(symbol: str | None) -> float:
     if symbol is None or symbol == "":
         return 1.0
     return UNITS[symbol].si
+
+
+def markdown_table() -> str:
+    """The vocabulary as Markdown (docs/language.md embeds it; a test keeps the two equal).
+    A unit that is no name (`m/s`, `N m`, `1`) is written as a string in a ruleset."""
+    rows = ["| unit | written | dimension | in SI |", "|---|---|---|---|"]
+    for u in UNITS.values():
+        si = SI_UNIT[u.dimension]
+        written = u.symbol if re.fullmatch(r"[^\W\d]\w*", u.symbol) else f'"{u.symbol}"'
+        rows.append(f"| {u.symbol} | `{written}` | {u.dimension} | "
+                    f"{u.si:.6g}{'' if si == '1' else ' ' + si} |")
+    return "\n".join(rows)
 
 
 def suggest(symbol: str) -> str | None:
