@@ -14,8 +14,10 @@ DEMO_SCENARIOS = ("S-a", "S-b", "S-c", "S-d", "T-1", "T-2", "T-3")
 
 
 def cmd_demo(args) -> int:
+    from ..experiments.cache import enable_compile_cache
     from .run_cmds import run_one, save
 
+    enable_compile_cache()
     import_pybullet_quietly()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
