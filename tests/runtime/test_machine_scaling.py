@@ -19,7 +19,8 @@ from digfuzz.contract import load_profile
 from digfuzz.runtime.kernel_io import KernelIo
 from digfuzz.runtime.loop import LoopConfig
 from digfuzz.runtime.workcycle import LiftConfig
-from digfuzz.sim.config import CAT320, LAB, QUANTITIES, Scale, swing_inertia
+from digfuzz.sim.config import (CAT320, LAB, QUANTITIES, REFERENCE_DIG_POSE, Scale, arm_drag_speed,
+                                dig_pose, swing_inertia)
 
 BIG = Scale.between(CAT320)
 PLAN = DigPlan(start=(2.1, 0.25), depth=0.1, length=0.8)
@@ -67,8 +68,41 @@ def test_factors_follow_the_quantity():
     assert BIG.factor("swing torque") == pytest.approx(CAT320.swing.torque_max / LAB.swing.torque_max)
     assert BIG.factor("angle") == 1.0
     assert BIG.factor("swing braking") == pytest.approx(BIG.inertia / BIG.length**2)
+    assert BIG.factor("tip speed") == pytest.approx(arm_drag_speed(CAT320) / arm_drag_speed(LAB))
+    assert Scale.between(LAB).factor("tip speed") == 1.0
     with pytest.raises(ValueError, match="no scaling"):
         BIG.factor("furlongs")
+
+
+def test_the_tip_speed_factor_is_what_the_arm_cylinders_allow_along_the_drag():
+    """arm_drag_speed: the drag speed at which the arm joint turns at its cylinder's flow
+    limit (v_max / moment arm), checked against a finite difference of the inverse kinematics;
+    the 20 t machine drives 1.57 x the rig's tip speed there, not the reach's 3.53."""
+    from digfuzz.sim import hydraulics, kinematics
+
+    for m in (LAB, CAT320):
+        theta = dig_pose(m)
+        r, z, pitch = kinematics.fk(theta, m)
+        k = sum(m.lengths) / sum(LAB.lengths)
+        assert (r, z, pitch) == pytest.approx((k * REFERENCE_DIG_POSE[0], k * REFERENCE_DIG_POSE[1],
+                                               REFERENCE_DIG_POSE[2]))
+        h = 1e-5
+        dth3 = (kinematics.ik(r - h, z, pitch, m)[1] - kinematics.ik(r + h, z, pitch, m)[1]) / (2 * h)
+        arm = m.cylinders[1]
+        rate = arm.v_max / hydraulics.moment_arm(arm, theta[2], m.joint_lower[2])
+        assert arm_drag_speed(m) == pytest.approx(rate / abs(dth3), rel=1e-6)
+    assert 1.5 < BIG.speed < 1.6 and BIG.speed < BIG.length
+    # the lab's top drag speed keeps its share of the arm's limit on the 20 t machine
+    top = DiggingConfig.__dataclass_fields__["speed_range"].default[1]
+    assert top * BIG.speed / arm_drag_speed(CAT320) == pytest.approx(top / arm_drag_speed(LAB))
+
+
+def test_the_reference_dig_pose_is_where_the_scenarios_drag_starts():
+    from digfuzz.sim.scenarios import load_scenario
+
+    for name in ("S-a", "S-b", "S-c", "S-d"):
+        d = load_scenario(name).dig
+        assert (d.start_r, -d.depth, d.pitch) == REFERENCE_DIG_POSE
 
 
 def obs(p_head, dp_source=None) -> Obs:
@@ -103,6 +137,9 @@ def test_setup_builds_the_20t_controller_in_its_own_units():
     _, lab_ctl, lab_loop, _, _ = prepare("S-b", 0)
     dig, lab_dig = ctl.cfg.dig, lab_ctl.cfg.dig
     assert dig.dz_range == pytest.approx(tuple(BIG.length * v for v in lab_dig.dz_range))
+    assert dig.speed_range == pytest.approx(tuple(BIG.speed * v for v in lab_dig.speed_range))
+    assert dig.return_speed == pytest.approx(BIG.speed * lab_dig.return_speed)
+    assert dig.plan.speed == pytest.approx(BIG.speed * lab_dig.plan.speed)
     assert dig.plan.start[1] == pytest.approx(BIG.length * lab_dig.plan.start[1])
     assert dig.profile.name == "20t" and lab_dig.profile.name == "lab"
     gains = {c.effect: c.gain for c in dig.profile.channels}

@@ -1,5 +1,5 @@
 """The scenarios on the 20 t machine ("S-a@20t"): every one loads, is the lab file with its
-lengths scaled by the machine's reach, lies inside the 20 t workspace (inverse kinematics
+lengths scaled by the machine's reach and its dig speed by its tip-speed factor, lies inside the 20 t workspace (inverse kinematics
 within the joint limits along the dig path, at the carry and dump poses, obstacles on the
 swing arc), and runs in closed loop to its verdict."""
 
@@ -14,7 +14,7 @@ import pytest
 
 from digfuzz.sim import kinematics
 from digfuzz.sim.config import CAT320, LAB, Scale
-from digfuzz.sim.scenarios import (LENGTH_KEYS, SCENARIO_DIR, SCHEMA, ScenarioFileError,
+from digfuzz.sim.scenarios import (LENGTH_KEYS, SCENARIO_DIR, SCHEMA, SPEED_KEYS, ScenarioFileError,
                                    list_scenarios, load_scenario, on_machine, overlay_path,
                                    split_name)
 
@@ -23,6 +23,7 @@ NAMES = list_scenarios(MACHINE)
 DIG = [n for n in NAMES if n.startswith("S-")]
 TRANSPORT = [n for n in NAMES if n.startswith("T-")]
 SCALE = Scale.between(CAT320, LAB).length
+SPEED = Scale.between(CAT320, LAB).factor("tip speed")
 JITTER_SEEDS = (None, 0, 1, 2, 3)
 # m, the runtime keeps its joint targets this far inside the limits (runtime.arm.ArmConfig.margin)
 ARM_MARGIN = 0.02
@@ -85,6 +86,8 @@ def test_overlays_replace_only_what_their_file_has(tmp_path):
 def test_length_keys_are_keys_of_the_schema():
     for table, keys in LENGTH_KEYS.items():
         assert keys <= SCHEMA[table], table
+    for table, keys in SPEED_KEYS.items():
+        assert keys <= SCHEMA[table] and not keys & LENGTH_KEYS.get(table, frozenset()), table
 
 
 def overlay(name: str) -> dict:
@@ -99,7 +102,8 @@ def test_lengths_scale_by_the_reach_and_angles_do_not(name):
     over = overlay(name)
     if lab.dig is not None:
         for key in ("start_r", "depth", "length", "speed"):
-            want = over.get("dig", {}).get(key, SCALE * getattr(lab.dig, key))
+            factor = SPEED if key == "speed" else SCALE  # a tip speed: what the arm allows
+            want = over.get("dig", {}).get(key, factor * getattr(lab.dig, key))
             assert getattr(big.dig, key) == pytest.approx(want), key
         assert big.dig.pitch == lab.dig.pitch
         for k, (a, b) in enumerate(zip(lab.env_config.rocks, big.env_config.rocks)):
@@ -117,7 +121,8 @@ def test_lengths_scale_by_the_reach_and_angles_do_not(name):
             assert getattr(big.transport, key) == pytest.approx(SCALE * getattr(lab.transport, key))
         for key in ("carry_pitch", "start_angle", "dump_angle", "swing_speed"):
             assert getattr(big.transport, key) == getattr(lab.transport, key)
-        assert big.env_config.sonar.bias == pytest.approx(SCALE * lab.env_config.sonar.bias)
+        # the transducer's reading faults are its own, not the machine's (LENGTH_KEYS["sonar"])
+        assert big.env_config.sonar.bias == lab.env_config.sonar.bias
     for a, b in zip(lab.env_config.obstacles, big.env_config.obstacles):
         assert (b.kind, b.angle) == (a.kind, a.angle)
         assert b.radius == pytest.approx(SCALE * a.radius)

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 MPA = 1.0e6
 G = 9.81
 
@@ -153,23 +155,61 @@ MACHINES: dict[str, Machine] = {"lab": LAB, "20t": CAT320}
 # The machine the scenario files and the runtime's tuned defaults are written for.
 REFERENCE = LAB
 
-# quantity -> exponents of (length, pressure, swing torque, swing inertia) in its scale factor.
-# Time is not scaled, so angles, angular rates and durations keep their values and a speed
-# scales like a length. The swing has two kinds of torque numbers: what a swing law demands
+# quantity -> exponents of (length, pressure, swing torque, swing inertia, tip speed) in its
+# scale factor. Time is not scaled, so angles, angular rates and durations keep their values. A
+# tip speed the arm has to drive through the soil keeps its share of what the arm cylinder's
+# flow allows ("tip speed", Scale.speed), not the reach: a speed scaled like a length ran the
+# 20 t arm past its flow limit. The swing has two kinds of torque numbers: what a swing law demands
 # (its limit and the free-space stiffness and damping, whose torque at the planned lead is a
 # share of the motor's) keeps its share of the machine's swing torque; a gain that has to stop
 # the swing (the virtual resistance region and surface, forces at the tip lever) keeps its
 # value per unit of swing inertia, so it brakes as hard. The 20 t machine is torque-starved
 # beside the rig (9.7 x the torque for 230 x the inertia): its braking gains saturate.
-QUANTITIES: dict[str, tuple[int, int, int, int]] = {
-    "angle": (0, 0, 0, 0),  # rad, rad/s, s and plain numbers
-    "length": (1, 0, 0, 0),  # m, and m/s
-    "pressure": (0, 1, 0, 0),  # Pa
-    "force": (2, 1, 0, 0),  # N at a cylinder or the tip: a pressure on an area
-    "swing torque": (0, 0, 1, 0),  # N m, N m/rad, N m s/rad
-    "swing braking": (-2, 0, 0, 1),  # N/m, N s/m: a force per m (or m/s) at the tip lever, so a torque per rad (or rad/s) x lever^2
-    "apf gain": (2, 0, 1, 0),  # N m^2: balances a swing torque at a distance squared
+QUANTITIES: dict[str, tuple[int, int, int, int, int]] = {
+    "angle": (0, 0, 0, 0, 0),  # rad, rad/s, s and plain numbers
+    "length": (1, 0, 0, 0, 0),  # m, and a rate of a length that the geometry sets (m/s)
+    "tip speed": (0, 0, 0, 0, 1),  # m/s of the teeth along the drag, which the arm drives
+    "pressure": (0, 1, 0, 0, 0),  # Pa
+    "force": (2, 1, 0, 0, 0),  # N at a cylinder or the tip: a pressure on an area
+    "swing torque": (0, 0, 1, 0, 0),  # N m, N m/rad, N m s/rad
+    "swing braking": (-2, 0, 0, 1, 0),  # N/m, N s/m: a force per m (or m/s) at the tip lever, so a torque per rad (or rad/s) x lever^2
+    "apf gain": (2, 0, 1, 0, 0),  # N m^2: balances a swing torque at a distance squared
 }
+
+# (r, z, pitch) of the tip where the reference machine's drag starts (the shipped scenario
+# files' [dig] start_r, -depth and pitch); another machine's dig pose is this point scaled by
+# its reach, the pitch kept (dig_pose)
+REFERENCE_DIG_POSE = (2.1, -0.10, -2.05)
+
+
+def dig_pose(machine: Machine) -> tuple[float, float, float, float]:
+    """(th1..th4) with the tip at REFERENCE_DIG_POSE scaled by the machine's reach against
+    the reference (swing at 0): where the tip speeds of two machines are compared."""
+    from .kinematics import ik  # kinematics imports this module
+
+    r, z, pitch = REFERENCE_DIG_POSE
+    k = sum(machine.lengths) / sum(REFERENCE.lengths)
+    return (0.0, *ik(k * r, k * z, pitch, machine))
+
+
+def arm_drag_speed(machine: Machine, theta=None) -> float:
+    """m/s: the tip speed along the drag (horizontal, toward the machine, depth and bucket
+    pitch held) at which the arm cylinder runs at its flow limit, at `theta` (default
+    dig_pose). The arm joint's rate limit is the cylinder's rod speed over its moment arm,
+    v_max / r3(th3) (hydraulics.moment_arm); the drag asks |dth3/dr| rad per m of tip travel
+    (the inverse of kinematics.jacobian, the boom and bucket doing their share), so the tip
+    can go v_max / (r3 |dth3/dr|). Lab rig 0.33 m/s, 20 t machine 0.51 m/s (arm at 0.57 and
+    0.35 rad/s). The arm's rotation alone (rate limit x the arm-pivot-to-tip distance, 0.65 and
+    1.20 m/s) overstates both: the tip does not move square to that radius, and the boom
+    has to follow to hold the depth."""
+    from .hydraulics import moment_arm
+    from .kinematics import jacobian
+
+    theta = dig_pose(machine) if theta is None else theta
+    arm = machine.cylinders[1]
+    rate = arm.v_max / moment_arm(arm, theta[2], machine.joint_lower[2])
+    per_metre = np.linalg.solve(jacobian(theta, machine), [-1.0, 0.0, 0.0])[1]
+    return float(rate / abs(per_metre))
 
 
 def swing_inertia(machine: Machine, theta=None) -> float:
@@ -202,36 +242,47 @@ class Scale:
 
     One geometric factor for every length (the reach: sum of the link lengths), the relief
     pressure ratio for pressures, the swing torque ratio and the swing inertia ratio (home
-    pose) for the swing's two kinds of torque numbers (QUANTITIES). Time is not scaled: the
+    pose) for the swing's two kinds of torque numbers (QUANTITIES), and for the tip speeds
+    along the drag the ratio of what the arm cylinders allow there:
+
+        speed = arm_drag_speed(machine) / arm_drag_speed(reference)
+        arm_drag_speed = v_max / (r3(th3) |dth3/dr|)  at dig_pose (the reference's drag
+        start, scaled by reach): the arm cylinder's flow-limited rod speed over its moment
+        arm, per radian of arm the drag asks per metre of tip travel
+
+    (20 t against the lab rig: 1.57, where the reach is 3.53). Time is not scaled: the
     rulesets count in control ticks (a try at most every 150 ticks, a pressure change over 5),
     and a 20 t machine works in cycles of about the rig's seconds [assumption], so angles and
-    angular rates are the same numbers and a tip speed grows like a length."""
+    angular rates are the same numbers; a rate of a length that the geometry sets (the tip's
+    climb over a surface at a kept swing rate) grows like a length."""
 
     length: float
     pressure: float
     torque: float
     inertia: float
+    speed: float = 1.0
 
     @classmethod
     def between(cls, machine: str | Machine, reference: str | Machine = REFERENCE) -> Scale:
         m, ref = get_machine(machine), get_machine(reference)
         if m is ref:
-            return cls(1.0, 1.0, 1.0, 1.0)
+            return cls(1.0, 1.0, 1.0, 1.0, 1.0)
         return cls(length=sum(m.lengths) / sum(ref.lengths), pressure=m.relief / ref.relief,
                    torque=m.swing.torque_max / ref.swing.torque_max,
-                   inertia=float(swing_inertia(m) / swing_inertia(ref)))
+                   inertia=float(swing_inertia(m) / swing_inertia(ref)),
+                   speed=arm_drag_speed(m) / arm_drag_speed(ref))
 
     @property
     def identity(self) -> bool:
-        return self == Scale(1.0, 1.0, 1.0, 1.0)
+        return self == Scale(1.0, 1.0, 1.0, 1.0, 1.0)
 
     def factor(self, quantity: str) -> float:
         """What a number of this kind of quantity is multiplied by (a key of QUANTITIES)."""
         try:
-            a, b, c, d = QUANTITIES[quantity]
+            a, b, c, d, e = QUANTITIES[quantity]
         except KeyError:
             raise ValueError(f"no scaling for {quantity!r}; known: {sorted(QUANTITIES)}") from None
-        return self.length**a * self.pressure**b * self.torque**c * self.inertia**d
+        return self.length**a * self.pressure**b * self.torque**c * self.inertia**d * self.speed**e
 
 
 def get_machine(name_or_machine: str | Machine) -> Machine:

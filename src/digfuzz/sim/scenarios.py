@@ -9,7 +9,8 @@ against the machine's maximum tip force at the dig pose (hydraulics.max_tip_forc
 A file is written for the machine its `[scenario] machine` names. `S-a@20t` (or
 `load_scenario("S-a", machine="20t")`) is the same file on another machine: every length in it
 (LENGTH_KEYS) is multiplied by the machine's geometric scale against the file's machine
-(`config.Scale`), angles, fractions and factors are kept. Where that machine's physics needs
+(`config.Scale`), the dig's tip speed (SPEED_KEYS) by its tip-speed factor (what the arm
+cylinders allow along the drag), angles, fractions and factors are kept. Where that machine's physics needs
 another value than the scaled one, `scenarios/<machine>/<name>.toml` (an overlay) replaces those
 keys, in that machine's units; it may only replace keys the file has (`check_overlay`).
 """
@@ -41,11 +42,12 @@ JITTER_KEYS = frozenset({
 APPROACH_HEIGHT = 0.25
 MACHINE_SEPARATOR = "@"  # "S-a@20t": scenario S-a on machine 20t
 
-# the keys of each table that hold lengths (m, or m/s: time is not scaled), multiplied by the
-# machine scale when a file is loaded for another machine; every other key is an angle, a
+# the keys of each table that hold lengths (m), multiplied by the machine scale when a file is
+# loaded for another machine; SPEED_KEYS hold tip speeds (m/s), multiplied by its tip-speed
+# factor (config.Scale.speed); every other key is an angle, an angular rate (swing_speed), a
 # fraction, a factor, a density or a name and keeps its value
 LENGTH_KEYS: dict[str, frozenset[str]] = {
-    "dig": frozenset({"start_r", "depth", "length", "speed"}),
+    "dig": frozenset({"start_r", "depth", "length"}),
     "transport": frozenset({"radius", "carry_z", "dump_z"}),
     "rocks": frozenset({"size", "top_depth"}),
     "obstacles": frozenset({"radius", "size", "base_z"}),
@@ -54,6 +56,9 @@ LENGTH_KEYS: dict[str, frozenset[str]] = {
     "sonar": frozenset({"mount_offset", "look_ahead"}),
     "jitter": frozenset({"dig.start_r", "obstacle.radius"}),
 }
+# the planned speed of the teeth along the drag, which the arm drives through the soil: scaled
+# like a length it ran the 20 t arm at its flow limit (docs/sim-api.md, "What is scaled")
+SPEED_KEYS: dict[str, frozenset[str]] = {"dig": frozenset({"speed"})}
 
 
 @dataclass(frozen=True)
@@ -233,11 +238,14 @@ def _scaled(value, factor: float):
     return [float(v) * factor for v in value] if isinstance(value, list) else float(value) * factor
 
 
-def scale_lengths(raw: dict, factor: float) -> dict:
-    """A parsed file with every length (LENGTH_KEYS) multiplied by `factor`; the rest as it is."""
+def scale_lengths(raw: dict, factor: float, speed: float | None = None) -> dict:
+    """A parsed file with every length (LENGTH_KEYS) multiplied by `factor` and every tip speed
+    (SPEED_KEYS) by `speed` (None: kept); the rest as it is."""
     def table(name: str, entry: dict) -> dict:
         keys = LENGTH_KEYS.get(name, frozenset())
-        return {k: _scaled(v, factor) if k in keys else v for k, v in entry.items()}
+        speeds = SPEED_KEYS.get(name, frozenset()) if speed is not None else frozenset()
+        return {k: _scaled(v, factor) if k in keys else _scaled(v, speed) if k in speeds else v
+                for k, v in entry.items()}
 
     return {name: [table(name, e) for e in value] if isinstance(value, list) else table(name, value)
             for name, value in raw.items()}
@@ -310,7 +318,7 @@ def load_scenario(name: str, jitter_seed: int | None = None, *, machine: str | N
     machine = own if wanted is None else get_machine(wanted)
     scale = Scale.between(machine, own)
     if machine is not own:
-        raw = scale_lengths(raw, scale.length)
+        raw = scale_lengths(raw, scale.length, scale.factor("tip speed"))
         name = on_machine(base, machine.name)
     else:
         name = base
