@@ -1,5 +1,6 @@
 """The scenarios on the 20 t machine ("S-a@20t"): every one loads, is the lab file with its
-lengths scaled by the machine's reach and its dig speed by its tip-speed factor, lies inside the 20 t workspace (inverse kinematics
+lengths scaled by the machine's reach and its dig speed by its tip-speed factor, keeps the lab's
+relation of the bucket lip to the stone's top, lies inside the 20 t workspace (inverse kinematics
 within the joint limits along the dig path, at the carry and dump poses, obstacles on the
 swing arc), and runs in closed loop to its verdict."""
 
@@ -17,6 +18,7 @@ from digfuzz.sim.config import CAT320, LAB, Scale
 from digfuzz.sim.scenarios import (LENGTH_KEYS, SCENARIO_DIR, SCHEMA, SPEED_KEYS, ScenarioFileError,
                                    list_scenarios, load_scenario, on_machine, overlay_path,
                                    split_name)
+from digfuzz.sim.urdf import lip_end
 
 MACHINE = "20t"
 NAMES = list_scenarios(MACHINE)
@@ -129,6 +131,19 @@ def test_lengths_scale_by_the_reach_and_angles_do_not(name):
         assert b.base_z == pytest.approx(SCALE * a.base_z)
         if a.kind != "target":  # the dump marker's size is the loader's default, not the file's
             assert b.size == pytest.approx(tuple(SCALE * v for v in a.size))
+
+
+@pytest.mark.parametrize("name", ["S-b", "S-c", "S-d"])
+def test_the_stones_top_is_level_with_the_lip_as_on_the_lab_rig(name):
+    """The lab stone's top stands at the lip's end's height above the cut bottom (0.04 m over
+    0.10 m): the teeth meet the face, the lip does not land on the top. The 20 t overlays keep
+    that relation with the 20 t bucket's lip (0.138 m), to 5 mm."""
+    for machine in ("lab", MACHINE):
+        s = load_scenario(name, machine=machine)
+        (rock,) = s.env_config.rocks
+        top = rock.position[2] + rock.half_height
+        rise = lip_end(CAT320 if machine == MACHINE else LAB, s.dig.pitch)[1]
+        assert top - (-s.dig.depth) == pytest.approx(rise, abs=0.005), machine
 
 
 @pytest.mark.parametrize("machine", [LAB, CAT320])

@@ -8,6 +8,7 @@ and bucket continue straight. The bucket is an open scoop: a floor plate on the 
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 
@@ -44,6 +45,17 @@ def bucket_plates(machine: Machine) -> list[tuple[tuple[float, float, float], tu
         ((lk / 2, -w / 2 - t / 2, -depth / 2), (lk, t, depth)),
         ((lk - t / 2, 0.0, -0.15 * depth), (t, w, 0.3 * depth)),  # lip behind the cutting edge
     ]
+
+
+def lip_end(machine: Machine, pitch: float) -> tuple[float, float]:
+    """(ahead, up) m of the lip's end from the teeth at bucket pitch `pitch`, in the dig plane:
+    the lip plate's edge on the cutting-edge side (bucket_plates' last plate, its end away from
+    the floor), ahead = toward the machine (-r, the drag direction), up = +z. At the drag pitch
+    -2.05 rad: lab rig (0.080, 0.042) m, 20 t machine (0.266, 0.138) m."""
+    (cx, _, cz), (sx, _, sz) = bucket_plates(machine)[-1]
+    dx, dz = cx + sx / 2 - machine.lengths[2], cz - sz / 2  # from the tip (lk, 0, 0), link frame
+    c, s = math.cos(pitch), math.sin(pitch)  # link x is (c, s) in (r, z), link z is (-s, c)
+    return -(dx * c - dz * s), dx * s + dz * c
 
 
 def _joint(name, parent, child, xyz, axis, lo, hi) -> str:
