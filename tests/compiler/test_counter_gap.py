@@ -12,7 +12,8 @@ import pytest
 
 from digfuzz.compiler import compile_ruleset, kernel_core, lower
 from digfuzz.compiler import reference as ref
-from digfuzz.compiler.export import load_exported, write_export
+from digfuzz.compiler.export import write_export
+from digfuzz.runtime.kernels import load_export
 from digfuzz.compiler.module import write_module
 from digfuzz.dsl import parse_checked
 from digfuzz.errors import CompileError
@@ -214,7 +215,7 @@ def test_a_standalone_module_keeps_the_gap(tmp_path):
 def test_an_exported_step_keeps_the_gap_and_its_state(tmp_path):
     k = kernel(" gap 4 ticks")
     path = write_export(k, tmp_path / "gap.dfx", "src")
-    loaded = load_exported(path, source="src")
+    loaded = load_export(path, source="src")
     assert loaded.header["state"] == ["counts", "prev", "since", "hold"]
     state = loaded.init_state(1)
     assert sorted(state) == sorted(k.init_state(1))
@@ -225,4 +226,4 @@ def test_an_exported_step_keeps_the_gap_and_its_state(tmp_path):
     assert counts == reference_run(" gap 4 ticks", XS)[0]
     # an artifact from before the gap state ("since") is refused, not called and crashed
     with pytest.raises(CompileError, match="recompile"):
-        load_exported(artifact_without(path, "state", tmp_path / "old.dfx"))
+        load_export(artifact_without(path, "state", tmp_path / "old.dfx"))

@@ -9,7 +9,8 @@ import pytest
 
 from digfuzz.cli import main
 from digfuzz.compiler import compile_ruleset
-from digfuzz.compiler.export import MAGIC, STATE_KEYS, load_exported, write_export
+from digfuzz.compiler.export import MAGIC, STATE_KEYS, write_export
+from digfuzz.runtime.kernels import load_export
 from digfuzz.dsl import ast as A
 from digfuzz.errors import CompileError
 from digfuzz.rulesets import path as ruleset_path
@@ -28,7 +29,7 @@ def artifact(tmp_path_factory):
 
 def test_exported_step_matches_the_kernel_at_any_batch(artifact):
     kernel, path = artifact
-    loaded = load_exported(path, source=SOURCE)
+    loaded = load_export(path, source=SOURCE)
     assert loaded.input_names == kernel.input_names and loaded.output_names == ("y",)
     for n in (3, 11):
         x = np.random.default_rng(n).random((n, 2))
@@ -51,7 +52,7 @@ def held_and_counted():
 @pytest.mark.parametrize("dtype", ["float64", "float32"])
 def test_loaded_init_state_equals_the_kernels(tmp_path, dtype):
     kernel = compile_ruleset(held_and_counted(), dtype=dtype)
-    loaded = load_exported(write_export(kernel, tmp_path / "held.dfx", SOURCE), source=SOURCE)
+    loaded = load_export(write_export(kernel, tmp_path / "held.dfx", SOURCE), source=SOURCE)
     for n in (1, 5):
         want, got = kernel.init_state(n), loaded.init_state(n)
         assert set(got) == set(want) == set(STATE_KEYS)
@@ -77,13 +78,13 @@ def artifact_without(path, key: str, out):
 def test_an_artifact_without_an_initial_state_is_refused(artifact, tmp_path):
     _, path = artifact
     with pytest.raises(CompileError, match="initial state"):
-        load_exported(artifact_without(path, "init_state", tmp_path / "old.dfx"))
+        load_export(artifact_without(path, "init_state", tmp_path / "old.dfx"))
 
 
 def test_a_different_source_is_refused(artifact):
     _, path = artifact
     with pytest.raises(CompileError, match="different source"):
-        load_exported(path, source=SOURCE + " edited")
+        load_export(path, source=SOURCE + " edited")
 
 
 def test_a_different_version_is_refused(artifact, tmp_path):
@@ -95,19 +96,19 @@ def test_a_different_version_is_refused(artifact, tmp_path):
     forged = tmp_path / "old.dfx"
     forged.write_bytes(MAGIC + json.dumps(header).encode() + b"\n" + payload)
     with pytest.raises(CompileError, match="jax 0.0.1"):
-        load_exported(forged)
+        load_export(forged)
 
 
 def test_not_an_artifact_is_refused(tmp_path):
     junk = tmp_path / "junk.dfx"
     junk.write_bytes(b"hello")
     with pytest.raises(CompileError, match="not a digfuzz export"):
-        load_exported(junk)
+        load_export(junk)
 
 
 def test_cli_export_round_trip(tmp_path):
     fz = ruleset_path("arm_digging")
     out = tmp_path / "arm.dfx"
     assert main(["compile", str(fz), "-o", str(out), "--format", "export"]) == 0
-    loaded = load_exported(out, source=fz)
+    loaded = load_export(out, source=fz)
     assert loaded.header["dtype"] == "float32" and len(loaded.input_names) == 9

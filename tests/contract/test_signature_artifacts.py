@@ -12,7 +12,8 @@ import pytest
 
 import digfuzz
 from digfuzz import rulesets
-from digfuzz.compiler.export import load_exported, write_export
+from digfuzz.compiler.export import write_export
+from digfuzz.runtime.kernels import load_export
 from digfuzz.compiler.module import write_module
 from digfuzz.contract import KernelLike, load_profile
 from digfuzz.runtime.controller import Obs
@@ -31,7 +32,7 @@ def forms(tmp_path_factory):
     sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
     write_module(kernel.ir, out / "k.py", "float32", sha)
     write_export(kernel, out / "k.export", text)
-    return kernel, load_module(out / "k.py"), load_exported(out / "k.export", text), sha
+    return kernel, load_module(out / "k.py"), load_export(out / "k.export", text), sha
 
 
 def test_every_form_carries_the_same_signature(forms):

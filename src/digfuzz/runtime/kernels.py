@@ -1,7 +1,7 @@
 """KernelLike values from compiled artifacts, without the compiler: a standalone module
-written by ``digfuzz compile -o kernel.py`` needs only numpy and jax, and brings its own
-signature (``SIGNATURE_JSON``), so the runtime can drive a machine with it in a process
-that never imports the language or the compiler.
+written by ``digfuzz compile -o kernel.py`` needs only numpy and jax, an export artifact
+(``--format export``) only jax; each brings its own signature, so the runtime can drive a
+machine with it in a process that never imports the language or the compiler.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from types import ModuleType
 from typing import Any
 
 from ..contract import Signature
+from ..contract import artifact
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,3 +43,56 @@ def load_module(path) -> ModuleKernel:
     if text is None:
         raise ValueError(f"{path}: no SIGNATURE_JSON; recompile it with this digfuzz")
     return ModuleKernel(module, Signature.from_json(text))
+
+
+@dataclass(frozen=True, eq=False)
+class ExportKernel:
+    """A loaded export artifact as a KernelLike. ``step`` returns (state, outputs (N,
+    n_outputs) array, trace dict), as the exported function does."""
+
+    header: dict
+    exported: Any
+
+    @property
+    def signature(self) -> Signature:
+        return Signature.from_json(self.header["signature"])
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return tuple(self.header["inputs"])
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return tuple(self.header["outputs"])
+
+    def _dtypes(self) -> dict:
+        import jax.numpy as jnp
+
+        dtype = jnp.dtype(self.header["dtype"])
+        return {k: jnp.int32 if k in artifact.INT_STATE else dtype for k in artifact.STATE_KEYS}
+
+    def init_state(self, batch: int) -> dict:
+        """The compiled kernel's initial state, every row the one stored in the header."""
+        import jax.numpy as jnp
+
+        dtypes, rows = self._dtypes(), self.header["init_state"]
+        return {k: jnp.broadcast_to(jnp.asarray(rows[k], dtypes[k]), (batch, len(rows[k])))
+                for k in artifact.STATE_KEYS}
+
+    def step(self, state, x):
+        import jax.numpy as jnp
+
+        return self.exported.call(state, jnp.asarray(x, self.header["dtype"]))
+
+
+def load_export(path, source=None, check_versions: bool = True) -> ExportKernel:
+    """Load an export artifact; refuse it (CompileError, code export-mismatch) when its header
+    does not match the source text given (text, or a Path), or this digfuzz and jax, or a
+    float64 artifact without x64."""
+    import jax
+    from jax import export as jax_export
+
+    header, payload = artifact.read(path, source, artifact.versions() if check_versions else None)
+    if header.get("dtype") == "float64" and not jax.config.read("jax_enable_x64"):
+        artifact.refuse(f"{path}: a float64 artifact needs JAX_ENABLE_X64=1")
+    return ExportKernel(header, jax_export.deserialize(bytearray(payload)))
