@@ -201,10 +201,11 @@ def test_carry_dump_and_obstacles_are_inside_the_20t_workspace(name, seed):
 
 # Closed loop at one seed. Strict: a fix shows as XPASS and its mark must go.
 KNOWN_FAILURES = {
-    "S-c@20t": "after the entry the tip rides up to 10 cm above the plan (the boom lags under "
-               "the soil's uplift) and the bucket's lip lands on the stone's top: the boom "
-               "presses down at relief on a stone that holds, no back-off clears the lip, the "
-               "stone is never got under and the rules give up",
+    "S-c@20t": "the lip's end meets the stone's top corner with the teeth 0.27 m short of the "
+               "face (the lab's 0.08 m, scaled); rule 4 takes the bucket down in front of the "
+               "face faster than the 20 t boom follows, so the plan waits and the teeth never "
+               "advance under the stone; the bucket rises, the lip lands on the top and the "
+               "rules give up (docs/runtime.md, dig out on hard stones)",
 }
 SEED = 0
 QUICK = ("S-b@20t", "T-2@20t")  # one of each kind in the default run; the rest under -m slow
