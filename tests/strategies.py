@@ -23,7 +23,7 @@ import math
 import sys
 import unicodedata
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from hypothesis import strategies as st
 
@@ -32,7 +32,7 @@ from digfuzz.contract import load_profile
 from digfuzz.contract import units as contract_units
 from digfuzz.dsl import vocabulary as voc
 from digfuzz.dsl.ast import (
-    HOLD, And, Block, Conclusion, CounterCmp, CounterDecl, EventDecl, FactDecl, FactRef,
+    HOLD, And, Block, Conclusion, CounterCmp, CounterDecl, EventDecl, Expect, FactDecl, FactRef,
     InputVar, Is, MachineDecl, Not, OperatorSetting, Or, OutputVar, Range, RoleDecl, Rule,
     RuleSet, Term, TermSet, UniformPartition,
 )
@@ -60,6 +60,45 @@ SUGENO_SHAPES = ("constant", "linear", "singleton")
 # Breakpoints mostly on a coarse grid (ties and shared breakpoints are the edge cases
 # worth hitting), sometimes anywhere.
 _GRID = tuple(k / 16 for k in range(17))
+
+
+@st.composite
+def _expects(draw, ctx: _Ctx, events: list[str], counters: list[str], names: list[str]):
+    """0-3 checker-clean properties (`expect` lines) of every kind the ruleset allows."""
+    kinds = ["bound", "range", "monotone", "slope"] + ["never"] * bool(events) + \
+        ["after"] * bool(events and counters)
+    out = []
+    for k in range(draw(st.integers(0, 3))):
+        kind = _pick(draw, kinds)
+        name = names[k] if draw(st.booleans()) else None
+        premise = draw(st.none() | _exprs(ctx, 99, True, 1))
+        out_var = _pick(draw, ctx.outputs)
+        u = out_var.universe
+        if kind == "bound":
+            out.append(Expect("bound", out_var.name, name, premise,
+                              draw(st.sampled_from(("<", "<=", ">", ">="))),
+                              draw(_floats(u.lo, u.hi))))
+        elif kind == "range":
+            lo, hi = sorted(draw(st.lists(_floats(u.lo, u.hi), min_size=2, max_size=2)))
+            out.append(Expect("range", out_var.name, name, premise, range=Range(lo, hi)))
+        elif kind == "monotone":
+            out.append(Expect("monotone", out_var.name, name, premise,
+                              wrt=_pick(draw, ctx.inputs).name,
+                              direction=draw(st.sampled_from(("increasing", "decreasing")))))
+        elif kind == "slope":
+            wrt = _pick(draw, ctx.inputs).name
+            if ("d" + out_var.name).lower() in RESERVED or ("d" + wrt).lower() in RESERVED:
+                continue
+            out.append(Expect("slope", out_var.name, name, premise,
+                              draw(st.sampled_from(("<=", "<"))), draw(_floats(0.0, 100.0)),
+                              wrt=wrt))
+        elif kind == "never":
+            out.append(Expect("never", _pick(draw, events), name,
+                              premise if premise is not None else draw(_exprs(ctx, 99, True, 1))))
+        else:
+            out.append(Expect("after", _pick(draw, events), name, counter=_pick(draw, counters),
+                              count=draw(st.integers(1, 10)), ticks=draw(st.integers(1, 1000))))
+    return out
 
 
 def identifiers() -> st.SearchStrategy[str]:
@@ -452,6 +491,7 @@ def rulesets(
     termsets: bool = True,
     max_depth: int = 2,
     bindings: str | None = None,
+    properties: bool = True,
 ) -> RuleSet:
     """A checker-clean RuleSet. ``operators`` maps operator keys to the values allowed
     (one value: always set). ``stateful=False``: no counters and no ``default hold``.
@@ -470,7 +510,7 @@ def rulesets(
         n_fact, n_event, n_counter = max(n_fact, 1), max(n_event, 1), max(n_counter, 1)
         n_out = min(n_out, len(profile.channels))
     n_ts = draw(st.integers(0, 2)) if termsets else 0
-    total = 1 + n_in + n_out + n_fact + n_event + n_counter + n_ts + 3
+    total = 1 + n_in + n_out + n_fact + n_event + n_counter + n_ts + 3 + 3  # 3 for properties
     names = draw(st.lists(identifiers(), min_size=total, max_size=total, unique=True))
     take = iter(names)
 
@@ -567,6 +607,9 @@ def rulesets(
         termsets=tuple(ts for ts, _ in tsets if ts.name in used_sets), inputs=tuple(ctx.inputs), outputs=tuple(ctx.outputs),
         facts=tuple(fact_decls), events=tuple(event_decls), counters=tuple(counters), blocks=blocks,
     )
+    if properties:
+        ruleset = replace(ruleset, expects=tuple(draw(_expects(
+            ctx, [e.name for e in event_decls], [c.name for c in counters], next_names(3)))))
     if bindings == "any":
         ruleset = draw(_any_bindings(ruleset))
     elif profile is not None:

@@ -44,10 +44,12 @@ def test_grammar_text_parses_and_round_trips(text):
     except DslSyntaxError as err:
         # Grammatical text may still hold a literal the grammar cannot pin down (a rule
         # number 1.5, a number that underflows to a subnormal: 2.2e-309), break a limit or
-        # name a second machine (the AST holds one); anything else means grammar and parser
-        # disagree.
+        # name a second machine (the AST holds one), or write a slope's names without
+        # their d (|A/dB|: the grammar takes any NAME there); anything else means grammar
+        # and parser disagree.
         assert err.first.code in ("not-an-integer", "number-underflow", "limit-depth",
-                                  "limit-name", "duplicate-machine"), err.render()
+                                  "limit-name", "duplicate-machine", "bad-derivative"), \
+            err.render()
         return
     assert parse(format_ruleset(ruleset)) == ruleset
     try:

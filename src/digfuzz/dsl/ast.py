@@ -298,6 +298,49 @@ class Include:
     span: Span = _span()
 
 
+# --- properties (digfuzz test) ---------------------------------------------------------
+
+EXPECT_KINDS = ("bound", "range", "monotone", "slope", "never", "after")
+
+
+@dataclass(frozen=True)
+class Expect:
+    """``expect [NAME:] CLAIM``: a property of the ruleset's semantics, checked by
+    ``digfuzz test`` (docs/testing.md). ``kind`` says which claim, and which fields count:
+
+    - ``bound``: ``[when P then] target op value`` (an output against a number);
+    - ``range``: ``[when P then] target in [lo, hi]``;
+    - ``monotone``: ``target increasing|decreasing in wrt [where P]``;
+    - ``slope``: ``|d target / d wrt| op value [where P]`` (a Lipschitz bound);
+    - ``never``: ``no target while P`` (an event not raised);
+    - ``after``: ``after count counter within ticks ticks: target`` (an event raised).
+
+    ``premise`` is P (None: everywhere); a point satisfies it where its degree is >= 0.5.
+    """
+
+    kind: str
+    target: str
+    name: str | None = None
+    premise: Expr | None = None
+    op: str | None = None
+    value: float | None = None
+    range: Range | None = None
+    wrt: str | None = None
+    direction: str | None = None  # "increasing" | "decreasing"
+    counter: str | None = None
+    count: int | None = None
+    ticks: int | None = None
+    span: Span = _span()
+    target_span: Span = _span()
+    wrt_span: Span = _span()
+    counter_span: Span = _span()
+
+    @property
+    def label(self) -> str:
+        """How reports name the property: its name, else its line."""
+        return self.name if self.name else f"line {self.span.line}"
+
+
 @dataclass(frozen=True)
 class RuleSet:
     name: str
@@ -314,6 +357,9 @@ class RuleSet:
     span: Span = _span()
     machine: MachineDecl | None = None
     roles: tuple[RoleDecl, ...] = ()
+    expects: tuple[Expect, ...] = ()
+    # `properties for "FILE"`: a property file of the ruleset FILE (the loader merges them)
+    properties_for: Include | None = None
     # SHA-256 of the top-level file's text, set by the loader (provenance, not meaning)
     source_sha256: str | None = field(default=None, compare=False, repr=False)
 
@@ -325,5 +371,5 @@ class RuleSet:
 Node = Union[
     Term, UniformPartition, TermSet, Range, InputVar, OutputVar, FactDecl, EventDecl,
     CounterDecl, MachineDecl, RoleDecl, Is, FactRef, CounterCmp, Not, And, Or, Conclusion, Rule, Block,
-    OperatorSetting, Include, RuleSet,
+    OperatorSetting, Include, Expect, RuleSet,
 ]

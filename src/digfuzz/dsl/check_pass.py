@@ -23,6 +23,7 @@ from . import ast
 from .check_contract import check_machine, check_units
 from .check_coverage import GridAnalysis
 from .check_numbers import check_float32, check_output_range, check_subnormal
+from .check_props import check_expects
 from .check_rules import check_blocks, check_cycles, check_usage
 from .check_terms import (
     check_finite, check_operators, check_output, check_termsets, check_universe,
@@ -47,6 +48,7 @@ def check_depth(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
     stay shallow."""
     exprs = [(r.premise, r.span) for r in ruleset.rules]
     exprs += [(c.reset, c.span) for c in ruleset.counters if c.reset is not None]
+    exprs += [(e.premise, e.span) for e in ruleset.expects if e.premise is not None]
     for expr, span in exprs:
         stack = [(expr, 0)]
         while stack:
@@ -87,6 +89,7 @@ def check_all(ruleset: ast.RuleSet, machine=None) -> list[Diagnostic]:
     check_blocks(ruleset, scope, sink, used)
     check_cycles(ruleset, scope, sink)
     check_usage(ruleset, scope, sink, used)
+    check_expects(ruleset, scope, sink)
     if not sink.errors:
         analysis = GridAnalysis(ruleset, scope)
         analysis.never_fires(sink)

@@ -239,10 +239,31 @@ def role(r: ast.RoleDecl) -> str:
     return f"role {r.role} = {r.target}"
 
 
+def expect(e: ast.Expect) -> str:
+    """One property on one line (docs/language.md §9)."""
+    when = f"when {expr(e.premise)} then " if e.premise is not None else ""
+    where = f" where {expr(e.premise)}" if e.premise is not None else ""
+    if e.kind == "bound":
+        claim = f"{when}{e.target} {e.op} {number(e.value)}"
+    elif e.kind == "range":
+        claim = f"{when}{e.target} in [{number(e.range.lo)}, {number(e.range.hi)}]"
+    elif e.kind == "monotone":
+        claim = f"{e.target} {e.direction} in {e.wrt}{where}"
+    elif e.kind == "slope":
+        claim = f"|d{e.target}/d{e.wrt}| {e.op} {number(e.value)}{where}"
+    elif e.kind == "never":
+        claim = f"no {e.target} while {expr(e.premise)}"
+    else:
+        claim = f"after {e.count} {e.counter} within {e.ticks} ticks: {e.target}"
+    return "expect " + (f"{e.name}: " if e.name else "") + claim
+
+
 def format_ruleset(r: ast.RuleSet, notes: Notes | None = None) -> str:
     """Canonical text of `r`; with `notes` (see format_source), its comments too."""
     notes = notes if notes is not None else Notes()
     header = described(f"ruleset {r.name}", r.description)
+    if r.properties_for is not None:
+        header = f"properties for {string(r.properties_for.path)}"
     head = annotated([header], notes, HEADER, first=True)
     if r.machine is not None:  # part of the header: what the ruleset is written for
         head += annotated([machine(r.machine)], notes, key(r.machine))
@@ -256,6 +277,7 @@ def format_ruleset(r: ast.RuleSet, notes: Notes | None = None) -> str:
         section(of(r.facts, fact) + of(r.events, event) + of(r.counters, counter), notes),
         section(of(r.roles, role), notes),
         section(of(r.blocks, block, False), notes, apart=True),
+        section(of(r.expects, expect), notes),
     ]
     text = "\n\n".join("\n".join(s) for s in sections if s) + "\n"
     tail = dangling(notes, END, "", True)

@@ -112,7 +112,7 @@ def _token_end(node) -> tuple[int, int]:
 
 def item_place(node, index: int) -> Place:
     kind = node.data
-    if kind == "header":
+    if kind in ("header", "properties_header"):
         return _place(node, HEADER)
     if kind == "operators":
         p = _place(node, (OPERATORS, index), [_place(s) for s in node.children if _is_tree(s)])

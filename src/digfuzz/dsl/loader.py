@@ -212,7 +212,7 @@ def load_library(target: Path, inc: ast.Include, span: Span, stack: tuple,
     state.sources[file] = text
     lib = parse(text, file, start="library")
     others = lib.inputs + lib.outputs + lib.facts + lib.events + lib.counters + lib.blocks \
-        + lib.roles + ((lib.machine,) if lib.machine else ())
+        + lib.roles + lib.expects + ((lib.machine,) if lib.machine else ())
     problems = [Diagnostic("error", "an included file may contain only 'terms' declarations",
                            d.span, "move this into the including file", "include-not-library")
                 for d in others + lib.operators]
@@ -232,7 +232,8 @@ def merged_termsets(ruleset: ast.RuleSet, path: Path, stack: tuple,
     return found + ruleset.termsets
 
 
-def load_unchecked(path, *, include_root=None) -> tuple[ast.RuleSet, dict[str, str]]:
+def load_unchecked(path, *, include_root=None, _for: tuple | None = None
+                   ) -> tuple[ast.RuleSet, dict[str, str]]:
     """(ruleset with includes merged, file name -> normalised source text), without the
     checker. Includes must stay inside `include_root` (default: the file's folder). The
     ruleset's `source_sha256` is that of the file's bytes (its text as written), so
@@ -249,6 +250,13 @@ def load_unchecked(path, *, include_root=None) -> tuple[ast.RuleSet, dict[str, s
     state = _Loading(root, sources, budget=limits.MAX_TOTAL_BYTES - len(data),
                      explicit_root=include_root is not None)
     try:
+        if ruleset.properties_for is not None:
+            if _for is not None:  # (the naming property file's path, its span, its sources)
+                raise SemanticError(Diagnostic(
+                    "error", f"'{shown(_for[0])}' is itself a property file", _for[1],
+                    f"name the ruleset it is for, {shown(ruleset.properties_for.path)}",
+                    "properties-cycle"), _for[2])
+            return properties_of(ruleset, top, state)
         termsets = merged_termsets(ruleset, top, ((top, identity),), state)
     except DslError as err:
         if err.source is None:  # positioned in some file of the load: show its line
@@ -256,6 +264,28 @@ def load_unchecked(path, *, include_root=None) -> tuple[ast.RuleSet, dict[str, s
         raise
     return replace(ruleset, includes=(), termsets=termsets,
                    source_sha256=hashlib.sha256(data).hexdigest()), sources
+
+
+def properties_of(props: ast.RuleSet, path: Path, state: _Loading):
+    """A property file (`properties for "FILE"`, then `expect` lines only): the ruleset FILE,
+    loaded as the top-level file would be (its own includes, inside the same boundary), with
+    the file's properties after its own."""
+    others = props.includes + props.operators + props.termsets + props.inputs + \
+        props.outputs + props.facts + props.events + props.counters + props.blocks + props.roles \
+        + ((props.machine,) if props.machine else ())
+    problems = [Diagnostic("error", "a property file may contain only 'expect' lines", d.span,
+                           f"move this into {shown(props.properties_for.path)}, the ruleset the "
+                           "properties are for", "properties-only") for d in others]
+    if problems:
+        raise SemanticError(problems, state.sources)
+    target, span = resolve_include(props.properties_for, path, state)
+    if target == path:
+        raise SemanticError(Diagnostic("error", "a property file cannot be for itself", span,
+                                       None, "properties-cycle"), state.sources)
+    ruleset, sources = load_unchecked(target, include_root=state.root,
+                                      _for=(props.properties_for.path, span, state.sources))
+    state.sources.update(sources)
+    return replace(ruleset, expects=ruleset.expects + props.expects), state.sources
 
 
 def load(path, *, include_root=None, machine=None) -> ast.RuleSet:

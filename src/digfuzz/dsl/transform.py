@@ -14,6 +14,7 @@ the keyword `is`).
 from __future__ import annotations
 
 import unicodedata
+from dataclasses import replace
 
 from lark import Token, Transformer, v_args
 
@@ -138,8 +139,15 @@ class ToAst(Transformer):
 
     # --- top level -----------------------------------------------------------------
     def start(self, meta, children):
-        (name, description), items = children[0], children[1:]
+        head, items = children[0], children[1:]
+        if isinstance(head, ast.Include):  # `properties for "FILE"`
+            return replace(self._ruleset(meta, "", None, items), properties_for=head)
+        (name, description) = head
         return self._ruleset(meta, name, description, items)
+
+    def properties_header(self, meta, children):
+        (tok,) = self._typed(children, "PROPERTIES", "FOR")
+        return ast.Include(self._string(tok), self._span(meta))
 
     def library(self, meta, children):
         return self._ruleset(meta, "<library>", None, children)
@@ -165,6 +173,7 @@ class ToAst(Transformer):
             facts=of(ast.FactDecl), events=of(ast.EventDecl), counters=of(ast.CounterDecl),
             blocks=of(ast.Block), span=self._span(meta),
             machine=machines[0] if machines else None, roles=of(ast.RoleDecl),
+            expects=of(ast.Expect),
         )
 
     def header(self, meta, children):
@@ -412,6 +421,93 @@ class ToAst(Transformer):
         name, op, value = children
         return ast.CounterCmp(name, str(op), self._int(value, "a counter comparison"),
                               self._span(meta))
+
+
+    # --- properties ------------------------------------------------------------------
+    def expect(self, meta, children):
+        rest = self._typed(children, "EXPECT")
+        name = rest[0].text if isinstance(rest[0], _Label) else None
+        claim = rest[-1]
+        return replace(claim, name=name, span=self._span(meta))
+
+    def expect_label(self, meta, children):
+        return _Label(children[0])
+
+    def expect_where(self, meta, children):
+        return _Where(self._typed(children, "WHERE")[0])
+
+    def direction(self, meta, children):
+        return _Direction(str(children[0]))
+
+    def _claim_names(self, meta) -> list[Token]:
+        """The NAME tokens inside this claim, in source order."""
+        return [t for t in self._name_tokens if meta.start_pos <= t.start_pos < meta.end_pos]
+
+    def _premise(self, children):
+        """The expression after `when` (None without one)."""
+        for i, c in enumerate(children):
+            if isinstance(c, Token) and c.type == "WHEN":
+                return children[i + 1]
+        return None
+
+    def bound_claim(self, meta, children):
+        target, op, value = children[-3:]
+        tok = self._claim_names(meta)[-1]
+        return ast.Expect("bound", target, premise=self._premise(children), op=str(op),
+                          value=self._number(value), target_span=self._tok(tok))
+
+    def range_claim(self, meta, children):
+        target, rng = [c for c in children if not isinstance(c, Token)][-2:]
+        tok = self._claim_names(meta)[-1]
+        return ast.Expect("range", target, premise=self._premise(children), range=rng,
+                          target_span=self._tok(tok))
+
+    def monotone_claim(self, meta, children):
+        target, direction, wrt, *rest = self._typed(children, "IN")
+        toks = self._claim_names(meta)
+        return ast.Expect("monotone", target, premise=rest[0].expr if rest else None,
+                          wrt=wrt, direction=str(direction), target_span=self._tok(toks[0]),
+                          wrt_span=self._tok(toks[1]))
+
+    def slope_claim(self, meta, children):
+        d_target, d_wrt, op, value, *rest = children
+        toks = self._claim_names(meta)[:2]
+        for tok in toks:
+            if not str(tok).startswith("d") or len(str(tok)) < 2:
+                _fail(self._tok(tok), f"'{tok}' is not a derivative: write |dOUTPUT/dINPUT|, "
+                      "e.g. |dΔz/dp3|", "bad-derivative",
+                      "the d is written against the name: dΔz is the derivative of Δz")
+        spans = [Span(self.filename, t.line, t.column + 1, t.end_line, t.end_column) for t in toks]
+        return ast.Expect("slope", d_target[1:], premise=rest[0].expr if rest else None,
+                          op=str(op), value=self._number(value), wrt=d_wrt[1:],
+                          target_span=spans[0], wrt_span=spans[1])
+
+    def never_claim(self, meta, children):
+        target, premise = self._typed(children, "NO", "WHILE")
+        tok = self._claim_names(meta)[0]
+        return ast.Expect("never", target, premise=premise, target_span=self._tok(tok))
+
+    def after_claim(self, meta, children):
+        count, counter, ticks, target = self._typed(children, "AFTER", "WITHIN", "TICKS")
+        toks = self._claim_names(meta)
+        return ast.Expect("after", target, counter=counter,
+                          count=self._int(count, "the number of counts after 'after'"),
+                          ticks=self._int(ticks, "the number of ticks after 'within'"),
+                          target_span=self._tok(toks[-1]), counter_span=self._tok(toks[0]))
+
+
+class _Label:
+    def __init__(self, text):
+        self.text = text
+
+
+class _Where:
+    def __init__(self, expr):
+        self.expr = expr
+
+
+class _Direction(str):
+    """`increasing` or `decreasing`."""
 
 
 class _Spanned:

@@ -44,12 +44,13 @@ HEDGES = ("not", "very", "somewhat", "extremely", "seldom")
 KEYWORDS = frozenset(
     "ruleset include operators terms uniform input output in from uses default hold defuzzifier "
     "fact event above counter counts rearm below gap repeat ticks rule reset when block if then "
-    "is not and or with any very somewhat extremely seldom machine sensor drives role".split()
+    "is not and or with any very somewhat extremely seldom machine sensor drives role "
+    "expect properties for increasing decreasing no while after within where".split()
 )
 # The keywords that begin a top-level item, in the grammar's order (then `rule`, which
 # belongs in a block but is often typed at the top level).
 ITEM_KEYWORDS = ("ruleset", "include", "machine", "role", "operators", "terms", "input", "output",
-                 "fact", "event", "counter", "block", "rule")
+                 "fact", "event", "counter", "block", "expect", "properties", "rule")
 
 T_NORMS = (
     "min", "product", "bounded_difference", "drastic", "einstein", "hamacher", "nilpotent_min",
