@@ -6,6 +6,8 @@ from importlib import resources
 from pathlib import Path
 
 EXTENSION = ".fz"
+# `NAME.properties.fz`: the properties of ruleset NAME (`properties for "NAME.fz"`), no ruleset
+PROPERTIES = ".properties.fz"
 
 # the shipped digging ruleset run on each machine when none is named (its `machine` line
 # must name that machine; tests/rulesets checks it)
@@ -17,7 +19,17 @@ def directory() -> Path:
 
 
 def names() -> list[str]:
-    return sorted(p.stem for p in directory().glob(f"*{EXTENSION}"))
+    """The shipped rulesets (property files are not rulesets: see `properties`)."""
+    return sorted(p.stem for p in directory().glob(f"*{EXTENSION}")
+                  if not p.name.endswith(PROPERTIES))
+
+
+def properties(name: str) -> Path:
+    """The property file of a shipped ruleset (`digfuzz test` runs it)."""
+    found = directory() / f"{name}{PROPERTIES}"
+    if not found.is_file():
+        raise FileNotFoundError(f"no property file for shipped ruleset {name!r}")
+    return found
 
 
 def path(name: str) -> Path:
