@@ -53,10 +53,11 @@ SKIPPED = {
     ("sim", "run-all"): "runs every scenario with the scripted path follower (minutes)",
     ("make", "demo"): "`digfuzz demo` in a fresh .venv (minutes)",
     ("make", "test"): "the whole test suite, this module included",
+    ("test",): "searches and sweeps every property of a file (seconds to a minute)",
 }
 
 FZ_KEYWORDS = ("ruleset", "include", "operators", "terms", "input", "output", "fact",
-               "event", "counter", "block", "rule", "machine", "role")
+               "event", "counter", "block", "rule", "machine", "role", "expect")
 FENCE = re.compile(r"^ {0,3}(`{3,}|~{3,})\s*([\w+-]*)")
 NUMBER = re.compile(r"(?<![\w.])[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?(?![\w.])")
 PLACEHOLDER = re.compile(r"^[A-Z][A-Z_]*(\.\.\.)?$")
