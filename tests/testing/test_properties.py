@@ -168,3 +168,16 @@ def test_plugin_import_loads_neither_jax_nor_lark():
             "assert not {'jax', 'lark', 'digfuzz.compiler'} & set(sys.modules), sys.modules\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+def test_a_ruleset_with_a_sibling_property_file_is_tested_with_it(tmp_path):
+    from digfuzz import rulesets
+    from digfuzz.cli.test_cmds import with_property_file
+
+    shipped = rulesets.path("arm_digging")
+    assert with_property_file(str(shipped)) == str(rulesets.properties("arm_digging"))
+    lone = tmp_path / "lone.fz"
+    lone.write_text("ruleset lone\n", encoding="utf-8")
+    assert with_property_file(str(lone)) == str(lone)  # no sibling: the file itself
+    props = str(rulesets.properties("arm_digging"))
+    assert with_property_file(props) == props

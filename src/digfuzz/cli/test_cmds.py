@@ -6,14 +6,32 @@ from __future__ import annotations
 import sys
 
 
+def with_property_file(path: str) -> str:
+    """A ruleset's sibling property file (`x.fz` -> `x.properties.fz`, which holds the
+    ruleset and its own expect lines merged), if there is one; else the path itself."""
+    from pathlib import Path
+
+    from ..rulesets import EXTENSION, PROPERTIES
+
+    p = Path(path)
+    if p.name.endswith(PROPERTIES) or not p.name.endswith(EXTENSION):
+        return path
+    sibling = p.with_name(p.name[: -len(EXTENSION)] + PROPERTIES)
+    return str(sibling) if sibling.is_file() else path
+
+
 def run_test(args) -> int:
     from ..testing.report import print_report, to_json
     from ..testing.runner import run_file
 
     methods = tuple(m for m in ("search", "sweep") if m not in (args.skip or ()))
+    paths = [with_property_file(path) for path in args.files]
+    for given, used in zip(args.files, paths):
+        if used != given:
+            print(f"{given}: testing with its property file {used}", file=sys.stderr)
     results = [run_file(path, examples=args.examples, points=args.points, seed=args.seed,
                         pattern=args.k, methods=methods, with_differential=args.differential)
-               for path in args.files]
+               for path in paths]
     if args.json:
         print(to_json(results))
     else:
@@ -32,7 +50,9 @@ def register(sub) -> None:
     p = sub.add_parser("test", help="check a ruleset's properties (expect lines): hypothesis "
                                     "search and exhaustive sweep")
     p.add_argument("files", nargs="+", metavar="FILE",
-                   help="a ruleset with expect lines, or a property file (properties for ...)")
+                   help="a ruleset with expect lines (its sibling NAME.properties.fz, if there is "
+                        "one, is used instead: it holds the ruleset's lines too), or a property "
+                        "file (properties for ...)")
     p.add_argument("-k", metavar="NAME", help="only the properties whose name matches this "
                    "glob (an unnamed one by its line number)")
     p.add_argument("--examples", type=int, default=DEFAULT_EXAMPLES,
