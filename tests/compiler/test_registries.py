@@ -124,3 +124,15 @@ def test_points_padding_adds_nothing():
 def test_sugeno_shapes_are_not_memberships():
     with pytest.raises(ValueError):
         membership.SHAPE_FUNCTIONS["constant"](0.0, np.asarray([1.0]))
+
+
+def test_points_read_each_breakpoint_exactly_in_a_batch():
+    """A batch at a segment's right end reads that point's y itself: a degree of 5.6e-17
+    there (XLA's reciprocal product) made a `seldom` rule fire at 5e-9 where the reference
+    says 0 (found by the float64 gap-sequence differential test)."""
+    import jax.numpy as jnp  # float64: tests/conftest.py turns x64 on
+
+    p = np.array([30.000000034434773, 0.5, 47.86074321545249, 0.0, 56.857366111369075, 1.0])
+    xs = jnp.asarray([[p[0], p[2], p[4], 30.0, p[2]]], jnp.float64)
+    got = np.asarray(membership.points(xs, jnp.asarray(p, jnp.float64)))
+    np.testing.assert_array_equal(got, [[0.5, 0.0, 1.0, 0.5, 0.0]])

@@ -45,14 +45,16 @@ def points(x, p):
     """Linear interpolation through (x0,y0)...(xn,yn); p is (..., 2K), padded by repeating
     the last point. Each value comes from its own segment, y0 and yn exactly beyond the
     ends: a running sum of the segments' rises cancels (0.9 + (1e-30 - 0.9) == 0), and a
-    tiny degree read as 0 decides whether a rule fires at all."""
+    tiny degree read as 0 decides whether a rule fires at all. For the same reason a point
+    on a segment's right end is y1 itself: XLA divides a batch by a broadcast denominator
+    as a product with its reciprocal, which left 0.5 + (1 - 2^-53)(0 - 0.5) = 5.6e-17 there."""
     xs, ys = p[..., 0::2], p[..., 1::2]
     x = jnp.asarray(x)
     k = xs.shape[-1]
     value = ys[..., k - 1]
     for i in reversed(range(k - 1)):  # the first segment whose right end is >= x wins
         x0, x1, y0, y1 = xs[..., i], xs[..., i + 1], ys[..., i], ys[..., i + 1]
-        inside = y0 + _ratio(x - x0, x1 - x0) * (y1 - y0)
+        inside = jnp.where(x == x1, y1, y0 + _ratio(x - x0, x1 - x0) * (y1 - y0))
         value = jnp.where(x <= x1, inside, value)
     value = jnp.where(x >= xs[..., k - 1], ys[..., k - 1], value)
     return jnp.where(x <= xs[..., 0], ys[..., 0], value)
