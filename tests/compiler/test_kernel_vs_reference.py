@@ -20,6 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from digfuzz.compiler import reference as ref
+from digfuzz.dsl import ast
 from digfuzz.compiler import reference_defuzz as rd
 from digfuzz.compiler.kernel_core import SINCE_NONE
 from tests.profile import examples
@@ -130,6 +131,25 @@ def _close(a: float, b: float, tol: float) -> bool:
 EPS32 = float(np.finfo(np.float32).eps)
 # docs/semantics.md §5.3: the float32 error, in units of eps32 times the output's scale.
 FLOAT32_ULPS = 16
+# hedges with a square root, whose slope is unbounded at one end (seldom near 1, somewhat
+# and seldom near 0): a degree's rounding d moves them by up to sqrt(d) (§5.3)
+SQRT_HEDGES = frozenset({"somewhat", "seldom"})
+
+
+def _hedges(expr) -> set[str]:
+    """Every hedge an expression uses."""
+    if isinstance(expr, ast.Is):
+        return set(expr.hedges)
+    inner = getattr(expr, "operands", None) or ([expr.operand] if isinstance(expr, ast.Not) else [])
+    return set().union(*map(_hedges, inner)) if inner else set()
+
+
+def strength_error(rs) -> float:
+    """How far float32 rounding may move a rule strength (§5.3): FLOAT32_ULPS eps32, or its
+    square root where a premise takes a square-root hedge."""
+    used = set().union(*(_hedges(r.premise) for r in rs.rules)) if rs.rules else set()
+    linear = FLOAT32_ULPS * EPS32
+    return math.sqrt(linear) if used & SQRT_HEDGES else linear
 
 
 def _concluding(rs, r_trace, name) -> list[float]:
@@ -153,7 +173,7 @@ def _sugeno_spread(rs, row, out) -> float:
 
 def float32_bound(rs, row, name, r_value, r_trace) -> float:
     """How far the float32 kernel may be from the float64 reference on the same float32
-    inputs and parameters (§5.3): FLOAT32_ULPS eps32 of the output's scale (its width, or
+    inputs and parameters (§5.3): a strength's error (strength_error) of the output's scale (its width, or
     for a Sugeno output the magnitude of what it averages), divided by the strongest rule
     concluding it (a strength's rounding moves the value by about eps32 * width / alpha),
     plus one float32 step of the value itself (its representation)."""
@@ -163,7 +183,7 @@ def float32_bound(rs, row, name, r_value, r_trace) -> float:
         scale = max(scale, _sugeno_spread(rs, row, out))
     alpha = max(_concluding(rs, r_trace, name), default=1.0)
     step = float(np.spacing(np.float32(abs(r_value))))
-    return FLOAT32_ULPS * EPS32 * scale / min(1.0, max(alpha, FLOAT32_FIRING_FLOOR)) + step
+    return strength_error(rs) * scale / min(1.0, max(alpha, FLOAT32_FIRING_FLOOR)) + step
 
 
 MAXIMA = ("mean_of_maximum", "smallest_of_maximum", "largest_of_maximum")

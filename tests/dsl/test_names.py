@@ -9,7 +9,7 @@ import string
 import unicodedata
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from digfuzz.dsl import check, format_ruleset, parse
@@ -340,8 +340,8 @@ def typo_files(draw):
     else:
         letter = draw(st.sampled_from(LETTERS).filter(lambda c: c != keyword[i]))
         typo = keyword[:i] + letter + keyword[i + 1:]
-    if typo in KEYWORDS:  # no single edit of these keywords makes another, but say so
-        typo = keyword[0] + typo
+    # one edit can make another keyword (rule -> role): that is no typo, draw again
+    assume(typo not in KEYWORDS)
     col = lines[at].index(keyword) + 1
     lines[at] = lines[at].replace(keyword, typo, 1)
     return "\n".join(lines) + "\n", at + 1, col, keyword
