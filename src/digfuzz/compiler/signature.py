@@ -7,13 +7,19 @@ from __future__ import annotations
 
 from ..contract.signature import Gate, Port, RoleBinding, Signature
 from ..dsl import ast
-from ..dsl.check_contract import declared_kinds
 
 
 def _port(v, binding) -> Port:
     scale = None if v.scale is None else (float(v.scale.lo), float(v.scale.hi))
     return Port(v.name, float(v.universe.lo), float(v.universe.hi), scale, v.unit, binding,
                 v.description)
+
+
+def _kinds(rs: ast.RuleSet) -> dict[str, str]:
+    kinds = {f.name: "fact" for f in rs.facts}
+    kinds.update({e.name: "event" for e in rs.events})
+    kinds.update({c.name: "counter" for c in rs.counters})
+    return kinds
 
 
 def _required_counts(expr) -> list[tuple[str, int]]:
@@ -51,7 +57,7 @@ def _smallest(pairs):
 
 def signature_of(rs: ast.RuleSet) -> Signature:
     """The Signature of a checked (expanded) RuleSet."""
-    kinds = declared_kinds(rs)
+    kinds = _kinds(rs)
     return Signature(
         ruleset=rs.name, machine=None if rs.machine is None else rs.machine.name,
         inputs=tuple(_port(v, v.sensor) for v in rs.inputs),

@@ -350,7 +350,7 @@ def _check_output(var: ast.OutputVar, ruleset: ast.RuleSet, profile: MachineProf
                    problem[1])
 
 
-def declared_kinds(ruleset: ast.RuleSet) -> dict[str, str]:
+def _kinds(ruleset: ast.RuleSet) -> dict[str, str]:
     """Declared name -> its kind (the first declaration of a name: duplicates are
     check_terms' business)."""
     found: dict[str, str] = {}
@@ -368,7 +368,7 @@ def _short(description: str) -> str:
 
 
 def _check_roles(ruleset: ast.RuleSet, profile: MachineProfile, sink: DiagnosticSink) -> None:
-    kinds = declared_kinds(ruleset)
+    kinds = _kinds(ruleset)
     bound: dict[str, ast.RoleDecl] = {}
     for decl in ruleset.roles:
         if decl.role in bound:
