@@ -106,7 +106,7 @@ def run_closed_loop(name: str, seed: int, mode: str) -> dict:
 
     from digfuzz.cli import run_cmds
     from digfuzz.runtime.loop import run_episode
-    from digfuzz.runtime.verdicts import judge
+    from digfuzz.experiments.verdicts import judge
 
     env, ctl, loop_cfg, ctx, scenario = run_cmds.prepare(name, seed)
     env.close()

@@ -8,7 +8,7 @@ import pytest
 from digfuzz.experiments.decisions import Decision, allowed_decisions, stone_on_cut
 from digfuzz.experiments.robustness import VariedPlan, run_varied
 from digfuzz.experiments.variations import get_variation
-from digfuzz.runtime.verdicts import Context
+from digfuzz.experiments.verdicts import Context
 
 PATH = np.array([[2.1, 0.0], [2.0, -0.10], [1.3, -0.10]])  # (r, z): down to 10 cm, then drag
 

@@ -11,7 +11,7 @@ import pytest
 from digfuzz.cli.run_cmds import context
 from digfuzz.runtime import setup
 from digfuzz.runtime.loop import run_episode
-from digfuzz.runtime.verdicts import judge
+from digfuzz.experiments.verdicts import judge
 from digfuzz.sim.config import get_machine
 from digfuzz.sim.env import Command, ExcavatorEnv
 from digfuzz.sim.scenarios import load_scenario

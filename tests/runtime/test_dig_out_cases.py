@@ -15,7 +15,7 @@ from digfuzz.cli.run_cmds import prepare_scenario
 from digfuzz.experiments.decisions import judge_decision
 from digfuzz.experiments.variations import get_variation
 from digfuzz.runtime.loop import run_episode
-from digfuzz.runtime.verdicts import judge
+from digfuzz.experiments.verdicts import judge
 from digfuzz.sim.env import Command
 from digfuzz.sim.scenarios import load_scenario
 

@@ -183,9 +183,9 @@ def test_return_backs_out_along_the_drag_before_rising():
 
 
 def test_trajectory_files_and_plots(tmp_path):
-    from digfuzz.runtime import log, plots
+    from digfuzz.experiments import log, plots
     from digfuzz.runtime.loop import Episode
-    from digfuzz.runtime.verdicts import Context
+    from digfuzz.experiments.verdicts import Context
 
     kernel = FakeKernel()
     _, traces = run(kernel, n=1, ticks=200)

@@ -9,7 +9,7 @@ from digfuzz.runtime import cycle, workcycle
 from digfuzz.runtime.controller import Obs
 from digfuzz.runtime.digging import DIGGING, RETURNED, RETURNING
 from digfuzz.runtime.loop import Episode
-from digfuzz.runtime.verdicts import Context, judge
+from digfuzz.experiments.verdicts import Context, judge
 
 LK = workcycle.CycleConfig().arm.machine.lengths[2]
 

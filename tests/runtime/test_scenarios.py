@@ -1,6 +1,6 @@
 """Closed-loop acceptance: the shipped ruleset and the transport controller against the
 simulator's scenarios, over jittered seeds. By default 3 seeds per scenario; the full 10
-run under ``-m slow``. Success criteria live in digfuzz.runtime.verdicts."""
+run under ``-m slow``. Success criteria live in digfuzz.experiments.verdicts."""
 
 from __future__ import annotations
 

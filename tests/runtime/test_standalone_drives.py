@@ -30,7 +30,7 @@ SCRIPT = textwrap.dedent('''
     from digfuzz.cli.run_cmds import prepare_scenario
     from digfuzz.runtime.kernels import load_export, load_module
     from digfuzz.runtime.loop import run_episode
-    from digfuzz.runtime.verdicts import judge
+    from digfuzz.experiments.verdicts import judge
     from digfuzz.sim.env import Command
     from digfuzz.sim.scenarios import load_scenario
 

@@ -11,7 +11,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pytest
 
-from digfuzz.runtime import cycle, loop, verdicts
+from digfuzz.runtime import cycle, loop
+from digfuzz.experiments import verdicts
 from digfuzz.runtime import safety as sf
 from digfuzz.runtime import watchdogs as wd
 from digfuzz.runtime.controller import Commands

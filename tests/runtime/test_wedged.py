@@ -14,7 +14,7 @@ import pytest
 from digfuzz.cli.run_cmds import prepare_scenario
 from digfuzz.runtime import watchdogs as wd
 from digfuzz.runtime.loop import run_episode
-from digfuzz.runtime.verdicts import WATCHDOG_KINDS, judge
+from digfuzz.experiments.verdicts import WATCHDOG_KINDS, judge
 from digfuzz.sim.config import get_machine
 from digfuzz.sim.env import Command
 from digfuzz.sim.scenarios import load_scenario

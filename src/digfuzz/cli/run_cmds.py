@@ -58,7 +58,7 @@ def compiled(path: str, machine: str = "lab"):
 def context(scenario, ctl):
     """The verdict's view of a scenario: plans, the true geometry of rocks/obstacles, and
     what the ruleset's roles are (its obstacle fact, its give-up count)."""
-    from ..runtime.verdicts import Context
+    from ..experiments.verdicts import Context
 
     from ..sim.config import Scale
 
@@ -125,7 +125,7 @@ def prepare_scenario(scenario, ruleset: str | None = None, law: str = "impedance
 def run_one(name: str, seed: int = 0, ruleset: str | None = None, law: str = "impedance",
             gui: bool = False) -> Run:
     from ..runtime.loop import run_episode
-    from ..runtime.verdicts import judge
+    from ..experiments.verdicts import judge
     from ..sim.env import Command
 
     env, ctl, loop_cfg, ctx, scenario = prepare(name, seed, ruleset, law, gui)
@@ -155,7 +155,7 @@ def trace_names(run: Run) -> dict[str, list[str]]:
 
 def save(run: Run, out_dir, stem: str | None = None) -> dict[str, Path]:
     """Trajectory files and the plot of one run; returns every path written."""
-    from ..runtime import log, plots
+    from ..experiments import log, plots
 
     stem = stem or f"{run.ctx.name}_seed{run.seed}"
     meta = {"scenario": run.ctx.name, "label": run.ctx.label, "verdict": run.verdict.line(),
@@ -215,7 +215,7 @@ def results_markdown(results, seeds, law: str, seconds: float, title: str = "# C
               f"swing law `{law}`, ruleset `{rs}`), {seconds:.0f} s wall time with "
               f"{workers} worker{'s' if workers != 1 else ''} on this machine."),
              "Each seed draws the scenario's jitter ranges (docs/sim-api.md); criteria are in",
-             "docs/runtime.md and `digfuzz.runtime.verdicts`.", "",
+             "docs/runtime.md and `digfuzz.experiments.verdicts`.", "",
              "| scenario | label | passed | success rate (95 % interval) | mean of key metrics | "
              "failures (seed: reason) |",
              "|---|---|---|---|---|---|"]

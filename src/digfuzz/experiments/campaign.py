@@ -112,7 +112,7 @@ class EpisodeResult:
 
     def verdict(self):
         """The runtime's Verdict (what results_markdown and ``line()`` read)."""
-        from ..runtime.verdicts import Verdict
+        from .verdicts import Verdict
 
         return Verdict(self.scenario, self.ok, self.reason, self.metrics_dict)
 
@@ -277,7 +277,7 @@ def run_episode(name: str, seed: int, ruleset: str | None = None, law: str = "im
     raise_worker_error()
     from ..cli.run_cmds import prepare
     from ..runtime.loop import run_episode as loop
-    from ..runtime.verdicts import judge
+    from .verdicts import judge
     from ..sim.env import Command
 
     start = time.perf_counter()

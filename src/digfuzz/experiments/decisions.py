@@ -5,7 +5,7 @@ A varied case need not call for the scenario's own decision: a stone moved below
 never met (the right outcome is to follow the path), and one moved later along the path is
 met "after a long dug path", where the paper's rules lift over it rather than dig it out. So
 an episode is judged twice: which decision it took (the first of ``DECISIONS`` whose
-criterion holds, `runtime.verdicts`), and whether that is a decision the case allows: the
+criterion holds, `experiments.verdicts`), and whether that is a decision the case allows: the
 scenario's own, "follow" alone for a stone off the cut, and the alternatives a variation
 names (`Variation.also_allowed`: a stone moved along the path may be met where the rules
 choose the neighbouring decision).
@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..runtime.verdicts import JUDGES, Context, with_faults
+from .verdicts import JUDGES, Context, with_faults
 
 # checked in this order: a return or a dug-out stone is what happened even if the path was
 # also followed for a while; "follow" last, it only holds when nothing was avoided

@@ -30,10 +30,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..contract import TRIES
-from . import cycle
-from . import safety as sf
-from . import transport as tr
-from .digging import FINISHED, RETURNED, distance_to_path
+from ..runtime import cycle
+from ..runtime import safety as sf
+from ..runtime import transport as tr
+from ..runtime.digging import FINISHED, RETURNED, distance_to_path
 
 # lengths and forces are the lab rig's; a context on another machine scales them
 # (Context.length_scale, force_scale)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cycle
+from ..runtime import cycle
 
 
 def _pyplot():
