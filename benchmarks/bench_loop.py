@@ -152,7 +152,7 @@ def old_kernel_call(kernel, stream, cfg):
 
 def sim_steps(name: str, seed: int, episode):
     """Seconds per ExcavatorEnv.step, replaying the episode's commands."""
-    from digfuzz.cli.run_cmds import prepare
+    from digfuzz.experiments.episode import prepare
     from digfuzz.sim.env import Command
 
     env, *_ = prepare(name, seed)
@@ -215,7 +215,7 @@ def episode(name: str, seed: int, old: bool):
     """(wall s, cpu s, simulated s, episode, per-tick seconds of the controller and the
     safety layer inside the loop, of the new path's kernel call there) of one closed-loop
     run, old or new path."""
-    from digfuzz.cli.run_cmds import prepare
+    from digfuzz.experiments.episode import prepare
     from digfuzz.compiler.kernel import Tick
     from digfuzz.runtime import safety as sf
     from digfuzz.runtime.loop import run_episode
@@ -271,7 +271,7 @@ def main() -> None:
 
     if args.sync_dispatch:
         jax.config.update("jax_cpu_enable_async_dispatch", False)
-    from digfuzz.cli.run_cmds import prepare
+    from digfuzz.experiments.episode import prepare
     from digfuzz.sim.__main__ import import_pybullet_quietly
     from tests.runtime.baseline import convert
 

@@ -22,7 +22,7 @@ import sys
 
 CHILD = r"""
 import cProfile, hashlib, json, pstats, sys, time
-from digfuzz.cli.run_cmds import prepare
+from digfuzz.experiments.episode import prepare
 from digfuzz.runtime.loop import run_episode
 from digfuzz.sim.env import Command
 name, seed = sys.argv[1], int(sys.argv[2])

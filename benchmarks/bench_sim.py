@@ -104,11 +104,11 @@ def run_closed_loop(name: str, seed: int, mode: str) -> dict:
     """One `digfuzz run NAME --seed SEED` episode in `mode`; verdict and peak loads."""
     import numpy as np
 
-    from digfuzz.cli import run_cmds
+    from digfuzz.experiments import episode
     from digfuzz.runtime.loop import run_episode
     from digfuzz.experiments.verdicts import judge
 
-    env, ctl, loop_cfg, ctx, scenario = run_cmds.prepare(name, seed)
+    env, ctl, loop_cfg, ctx, scenario = episode.prepare(name, seed)
     env.close()
     env = ExcavatorEnv(replace(scenario.env_config, **mode_overrides(mode)))
     peak = {"contact": 0.0, "reference_ticks": 0, "step_cpu": 0.0}

@@ -8,7 +8,7 @@ from __future__ import annotations
 import pytest
 
 from digfuzz.cli import main as digfuzz_main
-from digfuzz.cli.run_cmds import results_markdown
+from digfuzz.experiments.markdown import results_markdown
 from digfuzz.experiments import (
     EpisodeResult,
     Plan,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from digfuzz.cli.run_cmds import prepare
+from digfuzz.experiments.episode import prepare
 from digfuzz.runtime.loop import run_episode
 from digfuzz.sim.env import Command
 

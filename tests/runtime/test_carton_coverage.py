@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import pytest
 
-from digfuzz.cli.run_cmds import context
+from digfuzz.experiments.episode import context
 from digfuzz.runtime import setup
 from digfuzz.runtime.loop import run_episode
 from digfuzz.experiments.verdicts import judge

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import pytest
 
-from digfuzz.cli.run_cmds import prepare_scenario
+from digfuzz.experiments.episode import prepare_scenario
 from digfuzz.experiments.decisions import judge_decision
 from digfuzz.experiments.variations import get_variation
 from digfuzz.runtime.loop import run_episode

@@ -13,7 +13,7 @@ import pytest
 
 import digfuzz
 from digfuzz import rulesets
-from digfuzz.cli.run_cmds import prepare
+from digfuzz.experiments.episode import prepare
 from digfuzz.runtime import digging as dg
 from digfuzz.runtime import loop
 from digfuzz.runtime.controller import Obs, stack

@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from digfuzz.cli.run_cmds import prepare
+from digfuzz.experiments.episode import prepare
 from digfuzz.runtime import safety as sf
 from digfuzz.runtime.loop import run_episode
 from digfuzz.sim.env import Command

@@ -130,7 +130,7 @@ def test_the_20t_ruleset_reads_a_machines_pressures_as_the_lab_one_reads_the_lab
 
 
 def test_setup_builds_the_20t_controller_in_its_own_units():
-    from digfuzz.cli.run_cmds import prepare
+    from digfuzz.experiments.episode import prepare
 
     env, ctl, loop, _, scenario = prepare("S-b@20t", 0)
     env.close()
@@ -149,7 +149,7 @@ def test_setup_builds_the_20t_controller_in_its_own_units():
 
 
 def test_the_20t_swing_is_planned_no_faster_than_it_stops_within_dd():
-    from digfuzz.cli.run_cmds import prepare
+    from digfuzz.experiments.episode import prepare
 
     env, ctl, loop, _, scenario = prepare("T-2@20t", 0)
     env.close()

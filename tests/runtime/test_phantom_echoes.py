@@ -4,7 +4,7 @@ within the gate) and the bucket swung on into the board (docs/runtime.md, Transp
 
 from __future__ import annotations
 
-from digfuzz.cli.run_cmds import run_one
+from digfuzz.experiments.episode import run_one
 
 
 import pytest

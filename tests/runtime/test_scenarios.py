@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from digfuzz.cli.run_cmds import run_one
+from digfuzz.experiments.episode import run_one
 
 FAST_SEEDS = (0, 1, 2)
 FULL_SEEDS = tuple(range(10))

@@ -27,7 +27,7 @@ SCRIPT = textwrap.dedent('''
             return None
 
     sys.meta_path.insert(0, Block())
-    from digfuzz.cli.run_cmds import prepare_scenario
+    from digfuzz.experiments.episode import prepare_scenario
     from digfuzz.runtime.kernels import load_export, load_module
     from digfuzz.runtime.loop import run_episode
     from digfuzz.experiments.verdicts import judge

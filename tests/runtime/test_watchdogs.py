@@ -401,7 +401,7 @@ def test_every_watchdog_kind_is_in_the_one_taxonomy():
 def test_a_blind_swing_into_the_board_is_stopped_and_backed_off():
     """Closed loop, T-2 with the sonar blinded: the bucket meets the board unseen and the
     swing law pushes on; the swing-torque watchdog stops it and turns it back."""
-    from digfuzz.cli.run_cmds import prepare
+    from digfuzz.experiments.episode import prepare
     from digfuzz.sim.env import Command
 
     env, ctl, loop_cfg, ctx, _ = prepare("T-2", 0)

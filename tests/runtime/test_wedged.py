@@ -11,7 +11,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from digfuzz.cli.run_cmds import prepare_scenario
+from digfuzz.experiments.episode import prepare_scenario
 from digfuzz.runtime import watchdogs as wd
 from digfuzz.runtime.loop import run_episode
 from digfuzz.experiments.verdicts import WATCHDOG_KINDS, judge

@@ -223,7 +223,7 @@ def closed_loop_params():
 
 @pytest.mark.parametrize("name", closed_loop_params())
 def test_closed_loop_verdict_on_the_20t_machine(name):
-    from digfuzz.cli.run_cmds import run_one
+    from digfuzz.experiments.episode import run_one
 
     run = run_one(name, SEED)
     a = run.episode.arrays()

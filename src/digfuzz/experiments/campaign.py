@@ -210,8 +210,8 @@ def kernels_needed(scenarios, ruleset: str | None, load: bool) -> tuple[tuple[st
     """(rule file, machine) of every digging scenario, failing early in this process on an
     unknown scenario or (``load``: before a pool starts) a rule file that does not check
     against its machine's profile (DslError with positioned diagnostics)."""
-    from ..cli.run_cmds import ruleset_path
     from ..sim.scenarios import load_scenario
+    from .episode import ruleset_path
 
     out: list[tuple[str, str]] = []
     for name in scenarios:
@@ -261,11 +261,11 @@ def _pool_init(*args) -> None:
 
 
 def warm_kernel(ruleset: str, machine: str = "lab"):
-    """Compile the ruleset (cached per process by run_cmds.compiled) and its one-row tick,
+    """Compile the ruleset (cached per process by episode.compiled) and its one-row tick,
     the path the digging controller steps (with the rule trace the loop records), so the
     jit compile (or its read from the disk cache) happens here rather than in the first
     episode."""
-    from ..cli.run_cmds import compiled
+    from .episode import compiled
 
     _, kernel = compiled(ruleset, machine)
     kernel.tick(1, rules=True).warm()
@@ -275,10 +275,10 @@ def warm_kernel(ruleset: str, machine: str = "lab"):
 def run_episode(name: str, seed: int, ruleset: str | None = None, law: str = "impedance") -> EpisodeResult:
     """One closed-loop episode in this process (what a worker runs)."""
     raise_worker_error()
-    from ..cli.run_cmds import prepare
     from ..runtime.loop import run_episode as loop
-    from .verdicts import judge
     from ..sim.env import Command
+    from .episode import prepare
+    from .verdicts import judge
 
     start = time.perf_counter()
     env, ctl, loop_cfg, ctx, _ = prepare(name, seed, ruleset, law)

@@ -71,11 +71,11 @@ def varied_episode(variation: str, name: str, seed: int, ruleset: str | None = N
                    law: str = "impedance"):
     """One episode of ``name`` at ``seed`` with ``variation`` applied (what a worker runs)."""
     cp.raise_worker_error()
-    from ..cli.run_cmds import prepare_scenario
     from ..runtime.loop import run_episode as loop
     from ..sim.env import Command
     from ..sim.scenarios import load_scenario
     from .decisions import judge_decision
+    from .episode import prepare_scenario
     from .variations import get_variation
 
     varied = get_variation(variation)
