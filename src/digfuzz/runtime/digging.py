@@ -20,7 +20,7 @@ knows about rocks: lifting over, digging deeper and giving up are the rules' doi
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -50,10 +50,24 @@ class DigPlan:
     surface: float = 0.0  # m, ground height
 
     def waypoints(self) -> np.ndarray:
-        r0, z0 = self.start
-        bottom = self.surface - self.depth
-        return np.array([[r0, z0], [r0 - self.entry, bottom],
-                         [r0 - self.entry - self.length, bottom]])
+        """(P, 2) points; (N, P, 2) for a plan of rows (``start`` (N, 2))."""
+        start = np.asarray(self.start, float)
+        r0, z0 = start[..., 0], start[..., 1]
+        bottom = np.broadcast_to(np.asarray(self.surface - self.depth, float), r0.shape)
+        corner = lambda r, z: np.stack([r, z], axis=-1)  # noqa: E731
+        return np.stack([corner(r0, z0), corner(r0 - self.entry, bottom),
+                         corner(r0 - self.entry - self.length, bottom)], axis=-2)
+
+    @classmethod
+    def of_rows(cls, plans) -> DigPlan:
+        """One plan whose start is per row ((N, 2)), for a batch of episodes whose jitter
+        moved the start only; every other field must agree (ValueError naming it)."""
+        plans = tuple(plans)
+        first = plans[0]
+        for name in ("depth", "length", "speed", "pitch", "entry", "surface"):
+            if any(getattr(p, name) != getattr(first, name) for p in plans):
+                raise ValueError(f"the rows' dig plans differ in {name}: one batch needs one")
+        return replace(first, start=np.array([p.start for p in plans], float))
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,7 +86,14 @@ class PathGeometry:
 
     @classmethod
     def of(cls, points: np.ndarray) -> PathGeometry:
+        """The geometry of one polyline (P, 2), or of one per row (N, P, 2): then every
+        field gains a leading row axis and ``total`` is (N,)."""
         points = np.asarray(points, float)
+        if points.ndim == 3:
+            rows = [cls.of(p) for p in points]  # each row's numbers exactly as alone
+            stacked = {f.name: np.stack([getattr(r, f.name) for r in rows])
+                       for f in fields(cls)}
+            return cls(**stacked)
         seg = np.diff(points, axis=0)
         seg_len = np.linalg.norm(seg, axis=1)
         cum = np.concatenate([[0.0], np.cumsum(seg_len)])
@@ -81,13 +102,36 @@ class PathGeometry:
         return cls(points, seg, seg_len, tangent, cum,
                    float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1))), table)
 
+    @property
+    def start(self) -> np.ndarray:
+        """The first point: (2,), or (N, 2) per row."""
+        return self.points[..., 0, :]
+
+    @property
+    def last_tangent(self) -> np.ndarray:
+        """The last segment's unit tangent: (2,), or (N, 2) per row."""
+        return self.tangent[..., -1, :]
+
     def at(self, s: np.ndarray):
         """(N, 2) points and (N, 2) unit tangents at arc lengths s (s clipped onto the path;
         min/max where np.clip would give +0 for a -0 at the start: the same point)."""
+        if self.table.ndim == 3:
+            return self._at_rows(s)
         s = np.minimum(np.maximum(s, 0.0), self.cum[-1])
         # 0 <= s <= cum[-1] (or NaN, sorted last): the segment index is in [0, P-1]
         k = np.minimum(self.cum.searchsorted(s, "right") - 1, len(self.table) - 1)
         row = self.table.take(k, axis=0)
+        frac = (s - row[:, 0]) / row[:, 1]
+        return row[:, 2:4] + frac[:, None] * row[:, 4:6], row[:, 6:8]
+
+    def _at_rows(self, s: np.ndarray):
+        """``at`` where each row has its own polyline: the same segment choice and numbers
+        (searchsorted "right" counts the breakpoints <= s; NaN sorts last)."""
+        s = np.minimum(np.maximum(s, 0.0), self.cum[:, -1])
+        last = self.table.shape[1] - 1
+        k = np.count_nonzero(self.cum <= s[:, None], axis=1) - 1
+        k = np.where(np.isnan(s), last, np.minimum(k, last))
+        row = self.table[np.arange(len(s)), k]
         frac = (s - row[:, 0]) / row[:, 1]
         return row[:, 2:4] + frac[:, None] * row[:, 4:6], row[:, 6:8]
 
@@ -176,10 +220,10 @@ class DigState:
 
 def init_dig(cfg: DiggingConfig, obs: Obs) -> DigState:
     n = obs.batch
-    start = np.asarray(cfg.plan.waypoints()[0], float)
+    start = cfg.path.start
     return DigState(
         mode=np.zeros(n, int), s=np.zeros(n), dz=np.zeros(n), dx=np.zeros(n),
-        speed=np.full(n, cfg.plan.speed), target=np.tile(start, (n, 1)),
+        speed=np.full(n, cfg.plan.speed), target=np.array(np.broadcast_to(start, (n, 2))),
         joints=np.array(obs.theta[:, 1:], float),
         p_prev=np.repeat(np.asarray(obs.p_head, float)[:, None, :],
                          cfg.dp_window * (2 if cfg.dp_mean else 1), axis=1),
@@ -253,7 +297,7 @@ def path_progress(cfg: DiggingConfig, state: DigState, obs: Obs, digging, speed,
     # Δx is the paper's tooth increment in x, the horizontal dig direction (the drag's), not the
     # local path tangent: on the vertical entry a back-off along the tangent went up, cancelled
     # rule 4's push down, and left a lip that had landed on a stone's top resting there
-    dig_target = base + path.tangent[-1] * dx[:, None]
+    dig_target = base + path.last_tangent * dx[:, None]
     dig_target[:, 1] += dz  # (r + 0.0 before: the same number, r is never -0)
     return s, dig_target
 
@@ -309,14 +353,14 @@ def _way_back(cfg: DiggingConfig, state: DigState, obs: Obs, start_return, retur
     depth (straight up could be under the stone), then up to the dig start, at
     return_speed. Computed for every row (the others' values are not used)."""
     dt = cfg.dt
-    start = cfg.path.points[0]
+    start = cfg.path.start
     # the way back starts from the tip, not from a dig target the stalled tip never reached
     # (from there the wait below could hold it for good)
     origin = np.where(start_return[:, None], obs.tip_rz, state.target)
-    back_out = np.abs(start[0] - origin[:, 0]) > 1e-3
+    back_out = np.abs(start[..., 0] - origin[:, 0]) > 1e-3
     to_via = np.empty_like(origin)  # to (start r, own z) when backing out, else to the start
-    to_via[:, 0] = start[0] - origin[:, 0]
-    to_via[:, 1] = np.where(back_out, origin[:, 1], start[1]) - origin[:, 1]
+    to_via[:, 0] = start[..., 0] - origin[:, 0]
+    to_via[:, 1] = np.where(back_out, origin[:, 1], start[..., 1]) - origin[:, 1]
     dist = _norm(to_via)
     keeping_up = _norm(origin - obs.tip_rz) < cfg.return_lead
     reach = np.where(keeping_up, np.minimum(dist, cfg.return_speed * dt), 0.0)

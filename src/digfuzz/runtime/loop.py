@@ -139,35 +139,83 @@ def run_episode(envs, controller: Controller, command_cls: Callable[..., Any], *
 
     ``command_cls``: the simulator's Command (built with keyword arguments per row);
     ``observe``: optional hook (row, Observation) -> Observation, e.g. to inject faults."""
+    return _run(envs, controller, command_cls, cfg, seeds, observe, record_truth, rows=False)[0]
+
+
+def run_rows(envs, controller: Controller, command_cls: Callable[..., Any], *,
+             cfg: LoopConfig = LoopConfig(), seeds=None, observe=None,
+             record_truth: bool = True) -> list[Episode]:
+    """One episode per row, each what ``run_episode`` gives for that row alone (one env,
+    its seed, the row's plan: setup.build_rows): a row leaves the batch at the tick it is
+    done or stopped (its env is not stepped again, its record ends there), and the batch
+    runs until every row has left. Every controller step is per row, and the kernel gives
+    a row the same bits in any batch (docs/runtime.md, "Batches of episodes")."""
+    episode, ends, fault_ticks = _run(envs, controller, command_cls, cfg, seeds, observe,
+                                      record_truth, rows=True)
+    return [_row_episode(episode, fault_ticks, i, end) for i, end in enumerate(ends)]
+
+
+def _run(envs, controller, command_cls, cfg: LoopConfig, seeds, observe, record_truth: bool,
+         rows: bool):
+    """The loop of ``run_episode`` (rows False: every row runs to the batch's end) and of
+    ``run_rows`` (rows True: a row that is done or stopped is no longer stepped). Returns
+    (episode, the tick each row ended at, the tick of each fault record)."""
     envs = list(envs)
-    seeds = list(seeds) if seeds is not None else list(range(len(envs)))
-    raw = [env.reset(seed=s) for env, s in zip(envs, seeds)]
+    n = len(envs)
+    seeds = list(seeds) if seeds is not None else list(range(n))
     hook = observe or (lambda i, o: o)
-    obs = stack(hook(i, o) for i, o in enumerate(raw))
+    seen = [hook(i, env.reset(seed=s)) for i, (env, s) in enumerate(zip(envs, seeds))]
+    obs = stack(seen)
     state = controller.init(obs)
     scfg, wcfg = cfg.safety(), cfg.watchdog
-    first, _ = _channels(Commands.hold(len(envs)))
-    sstate = sf.init_safety(first, watch=wd.init_watchdogs(len(envs)) if wcfg else None)
+    first, _ = _channels(Commands.hold(n))
+    sstate = sf.init_safety(first, watch=wd.init_watchdogs(n) if wcfg else None)
     episode = Episode()
+    fault_ticks: list[int] = []
+    active = np.ones(n, bool)  # rows still stepped (all of them unless ``rows``)
+    ends = np.full(n, -1)
+    truth = [None] * n
     t0 = obs.t.copy()
     for k in range(int(round(cfg.max_time / cfg.dt))):
         now = t0 + k * cfg.dt
         state, sstate, out, trace, bits, faults = control_tick(
             controller, state, sstate, obs, float(np.max(now)), scfg, wcfg)
-        phase = trace.get("phase", np.zeros(len(envs), int))
+        phase = trace.get("phase", np.zeros(n, int))
         episode.faults.extend(faults)
+        fault_ticks.extend([k] * len(faults))
         episode.ticks.append(_record(now, obs, out, trace, bits, sstate.stopped))
-        raw = [env.step(command_cls(**out.row(i))) for i, env in enumerate(envs)]
-        obs = stack(hook(i, o) for i, o in enumerate(raw))
+        for i in np.flatnonzero(active):
+            seen[i] = hook(i, envs[i].step(command_cls(**out.row(i))))
+            if record_truth:
+                truth[i] = envs[i].info()
+        obs = stack(seen)
         if record_truth:
-            episode.truth.append([env.info() for env in envs])
-        if np.all(cycle.among(phase, cycle.TERMINAL) | sstate.stopped):
+            episode.truth.append(list(truth))
+        ended = cycle.among(phase, cycle.TERMINAL) | sstate.stopped
+        if rows:
+            ends[ended & active] = k
+            active &= ~ended
+        if np.all(ended) or not active.any():
             break
     else:
         if episode.ticks:
+            ends[active] = k
             episode.faults.extend(time_limit_records(
-                phase, sstate.stopped, float(np.max(now)) + cfg.dt, cfg.max_time))
-    return episode
+                phase, sstate.stopped | ~active, float(np.max(now)) + cfg.dt, cfg.max_time))
+            fault_ticks.extend([k] * (len(episode.faults) - len(fault_ticks)))
+    ends[ends < 0] = len(episode.ticks) - 1
+    return episode, ends, fault_ticks
+
+
+def _row_episode(episode: Episode, fault_ticks, row: int, end: int) -> Episode:
+    """Row ``row`` of a batch's record, up to and with tick ``end``, as a one-row Episode
+    (its fault records renumbered to row 0)."""
+    ticks = [{key: (v[row:row + 1] if isinstance(v, np.ndarray) and v.ndim else v)
+              for key, v in tick.items()} for tick in episode.ticks[:end + 1]]
+    truth = [[per_row[row]] for per_row in episode.truth[:end + 1]]
+    faults = [dict(f, row=0) for f, k in zip(episode.faults, fault_ticks)
+              if f.get("row") == row and k <= end]
+    return Episode(ticks=ticks, truth=truth, faults=faults)
 
 
 def time_limit_records(phase, stopped, now: float, max_time: float) -> list[dict]:

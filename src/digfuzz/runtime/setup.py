@@ -78,3 +78,27 @@ def build(scenario, kernel=None, *, sonar_offset, law: str = "impedance",
                                      sonar_min=lead + 0.4 * cfg.swing.dd,
                                      watchdog=wd.WatchdogConfig.for_machine(machine)), scale)
     return WorkCycleController(cfg), loop
+
+
+def build_rows(scenarios, kernel=None, *, sonar_offsets, law: str = "impedance",
+               swing: tr.TransportConfig | None = None, dig_overrides: dict | None = None):
+    """(controller, loop config, each row's own controller) that steps one row per scenario
+    in one batch: the jittered copies of one scenario (``load_scenario(name,
+    jitter_seed=seed)`` per row). Each row's controller is ``build``'s for its scenario (what
+    a verdict reads the row's plan from); the rows may differ only in what the jitter moves
+    on the controller's side (the dig start, the dump angle), else ValueError names the
+    field. ``sonar_offsets``: one per row, as ``build``'s ``sonar_offset``."""
+    built = [build(s, kernel, sonar_offset=o, law=law, swing=swing, dig_overrides=dig_overrides)
+             for s, o in zip(scenarios, sonar_offsets, strict=True)]
+    cfgs = [ctl.cfg for ctl, _ in built]
+    if any(loop != built[0][1] for _, loop in built):
+        raise ValueError("the rows' loop configurations differ: one batch needs one")
+    first = cfgs[0]
+    planless = [replace(c, dig=c.dig and replace(c.dig, plan=first.dig.plan),
+                        transport=c.transport and first.transport) for c in cfgs]
+    if any(c != planless[0] for c in planless):
+        raise ValueError("the rows' controllers differ beyond their plans: one batch needs one")
+    cfg = replace(first,
+                  dig=first.dig and replace(first.dig, plan=DigPlan.of_rows(c.dig.plan for c in cfgs)),
+                  transport=first.transport and TransportPlan.of_rows(c.transport for c in cfgs))
+    return WorkCycleController(cfg), built[0][1], tuple(ctl for ctl, _ in built)

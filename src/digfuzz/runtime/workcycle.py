@@ -8,7 +8,7 @@ A dig-only scenario ends after the lift (``finish``); a transport-only one start
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -37,6 +37,17 @@ class TransportPlan:
     pitch: float = -3.0  # rad, carry pitch (curled, mouth up)
     dump_pitch: float = -1.3  # rad, bucket opened (mouth down)
     dump_time: float = 1.0  # s held open
+
+    @classmethod
+    def of_rows(cls, plans) -> TransportPlan:
+        """One plan whose dump angle is per row ((N,)), for a batch of episodes whose jitter
+        moved the dump point only; every other field must agree (ValueError naming it)."""
+        plans = tuple(plans)
+        first = plans[0]
+        for f in fields(cls):
+            if f.name != "theta_goal" and any(getattr(p, f.name) != getattr(first, f.name) for p in plans):
+                raise ValueError(f"the rows' transport plans differ in {f.name}: one batch needs one")
+        return replace(first, theta_goal=np.array([p.theta_goal for p in plans], float))
 
 
 @dataclass(frozen=True)
@@ -139,7 +150,7 @@ def _swing(cfg: CycleConfig, state: CycleState, obs: Obs, tip: np.ndarray, back:
     direction = np.where(back, -1.0, 1.0)
     machine = cfg.arm.machine
     # the planned height rises with swing progress; the controller may raise it further
-    span = max(abs(plan.theta_goal - plan.theta_home), 1e-6)
+    span = np.maximum(np.abs(plan.theta_goal - plan.theta_home), 1e-6)  # per row in a batch of plans
     progress = np.clip(np.abs(theta - plan.theta_home) / (span * plan.rise_fraction), 0.0, 1.0)
     # heights below are of the scoop's lowest point; the tip keeps its offset above it
     bottom = bucket_bottom(obs.theta, machine)
