@@ -1,6 +1,8 @@
 """`digfuzz demo --out DIR` (what `make demo` runs): the paper's digging cases S-a...S-d and
 the transport cases T-1...T-3 in closed loop with the shipped ruleset; each writes its plot,
-trajectory files and a one-line verdict, and ``index.md`` lists what was written.
+trajectory files and a one-line verdict, and ``index.md`` lists what was written. The runs
+also go into a results file (``--report``/demo_results.parquet, the campaign's schema) and
+the report page is built from it as ``digfuzz report`` builds one (docs/report.md).
 """
 
 from __future__ import annotations
@@ -11,11 +13,13 @@ from pathlib import Path
 from ..sim.__main__ import import_pybullet_quietly, scenario_name
 
 DEMO_SCENARIOS = ("S-a", "S-b", "S-c", "S-d", "T-1", "T-2", "T-3")
+DEMO_EXPERIMENT = "demo"
+DEMO_RESULTS = "demo_results.parquet"
 
 
 def cmd_demo(args) -> int:
     from ..experiments.cache import enable_compile_cache
-    from .run_cmds import run_one, save
+    from ..experiments.episode import run_one, save
 
     enable_compile_cache()
     import_pybullet_quietly()
@@ -40,12 +44,30 @@ def cmd_demo(args) -> int:
     index = out / "index.md"
     index.write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"{passed}/{len(rows)} passed; wrote {index}")
+    report = write_report([run for _, run, _ in rows], args.ruleset, Path(args.report))
+    print(f"wrote {report}")
     return 0  # the demo ran; the verdicts are its findings, not an error
+
+
+def write_report(runs, ruleset: str | None, out: Path) -> Path:
+    """The demo's runs as a results file in ``out``, and the report page built from it."""
+    from ..experiments.episode import DEFAULT_RULESET, compiled, ruleset_path
+    from ..experiments.report import build_report
+    from ..experiments.report.results_file import write_runs
+
+    machine = "lab"
+    rs = compiled(str(ruleset_path(ruleset, machine)), machine)[0]
+    results = write_runs(runs, out / DEMO_RESULTS, experiment=DEMO_EXPERIMENT,
+                         ruleset_name=ruleset or DEFAULT_RULESET, ruleset_sha256=rs.source_sha256 or "",
+                         machine=machine)
+    return build_report(results, out, ruleset=ruleset, runs=runs)
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("demo", help="run the paper's scenarios in closed loop; plots and verdicts")
     p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    p.add_argument("--report", default="out/report", metavar="DIR",
+                   help="folder of the results file and report page (default out/report)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--ruleset", help="rule file or shipped name (default arm_digging)")
     p.add_argument("--scenarios", nargs="*", type=scenario_name, help=f"default: {' '.join(DEMO_SCENARIOS)}")

@@ -1,0 +1,203 @@
+"""The results file a report reads: one Parquet row per run (``digfuzz campaign``'s schema),
+read with pyarrow into typed summaries: provenance, success rates with Wilson intervals per
+scenario and per variation, metric means, and the seed each scenario's representative
+episode is re-run at.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..stats import wilson_interval
+
+BASELINE = "none"  # the variation column's value for a run of the scenario as it is
+METRIC_PREFIX = "metric_"
+REQUIRED_COLUMNS = ("run_key", "experiment", "scenario", "machine", "seed", "variation", "ruleset",
+                    "law", "ok", "reason", "sim_seconds", "wall_seconds", "ruleset_sha256",
+                    "digfuzz_version", "git_revision", "config_hash", "finished_at")
+
+
+class ReportError(Exception):
+    """A results file the report cannot read: missing, not Parquet, or without the schema."""
+
+
+@dataclass(frozen=True)
+class RunRow:
+    """The columns of one run the report uses (metrics by name without the prefix)."""
+
+    scenario: str
+    machine: str
+    seed: int
+    variation: str
+    ruleset: str
+    law: str
+    ok: bool
+    reason: str
+    sim_seconds: float
+    metrics: tuple[tuple[str, object], ...]
+
+
+@dataclass(frozen=True)
+class Provenance:
+    """Where the runs came from; every field lists the distinct values in the file."""
+
+    path: str
+    n_runs: int
+    experiments: tuple[str, ...]
+    digfuzz_versions: tuple[str, ...]
+    git_revisions: tuple[str, ...]  # "unknown" where a run had none
+    ruleset_sha256: tuple[str, ...]
+    rulesets: tuple[str, ...]
+    laws: tuple[str, ...]
+    first_finished: str
+    last_finished: str
+
+
+@dataclass(frozen=True)
+class Rate:
+    """passed of n runs of ``scenario`` under ``variation``, with the 95 % Wilson interval."""
+
+    scenario: str
+    variation: str
+    passed: int
+    n: int
+    lo: float
+    hi: float
+
+    @property
+    def rate(self) -> float:
+        return self.passed / self.n if self.n else math.nan
+
+
+@dataclass(frozen=True)
+class MetricMean:
+    """A metric over the baseline runs of a scenario that report it: the mean of its finite
+    values (a bool: the share true), and how many runs gave one."""
+
+    scenario: str
+    name: str
+    mean: float
+    count: int
+
+
+@dataclass(frozen=True)
+class Results:
+    rows: tuple[RunRow, ...]
+    provenance: Provenance
+    metric_names: tuple[str, ...]
+
+    @property
+    def scenarios(self) -> tuple[str, ...]:
+        """Scenario names in the order they first appear in the file."""
+        return tuple(dict.fromkeys(r.scenario for r in self.rows))
+
+    @property
+    def variations(self) -> tuple[str, ...]:
+        """Variation names, the baseline first, the others in file order."""
+        names = dict.fromkeys(r.variation for r in self.rows)
+        return tuple(sorted(names, key=lambda v: v != BASELINE))
+
+
+def read_results(path) -> Results:
+    """Read and check a results file; raises ReportError with the cause."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    if not path.is_file():
+        raise ReportError(f"{path}: no such file")
+    try:
+        table = pq.read_table(path)
+    except (pa.ArrowException, OSError) as err:
+        raise ReportError(f"{path}: not a readable Parquet file ({err})") from None
+    missing = [c for c in REQUIRED_COLUMNS if c not in table.column_names]
+    if missing:
+        raise ReportError(f"{path}: not a digfuzz results file: missing column(s) {', '.join(missing)}")
+    if table.num_rows == 0:
+        raise ReportError(f"{path}: holds no runs")
+    cols = table.to_pydict()
+    nulls = [c for c in ("scenario", "seed", "variation", "ok") if any(v is None for v in cols[c])]
+    if nulls:
+        raise ReportError(f"{path}: null values in column(s) {', '.join(nulls)}")
+    metric_names = tuple(c[len(METRIC_PREFIX):] for c in table.column_names if c.startswith(METRIC_PREFIX))
+    rows = tuple(_row(cols, i, metric_names) for i in range(table.num_rows))
+    return Results(rows, _provenance(path, cols), metric_names)
+
+
+def _row(cols: dict, i: int, metric_names) -> RunRow:
+    metrics = tuple((m, cols[METRIC_PREFIX + m][i]) for m in metric_names
+                    if cols[METRIC_PREFIX + m][i] is not None)
+    return RunRow(cols["scenario"][i], cols["machine"][i] or "", int(cols["seed"][i]),
+                  cols["variation"][i], cols["ruleset"][i] or "", cols["law"][i] or "",
+                  bool(cols["ok"][i]), cols["reason"][i] or "", float(cols["sim_seconds"][i] or 0.0),
+                  metrics)
+
+
+def _distinct(values, missing: str = "unknown") -> tuple[str, ...]:
+    return tuple(dict.fromkeys(missing if v is None or v == "" else str(v) for v in values))
+
+
+def _provenance(path: Path, cols: dict) -> Provenance:
+    finished = sorted(t for t in cols["finished_at"] if t is not None)
+    stamp = (lambda t: t.strftime("%Y-%m-%d %H:%M:%S UTC"))
+    return Provenance(path.name, len(cols["scenario"]), _distinct(cols["experiment"]),
+                      _distinct(cols["digfuzz_version"]), _distinct(cols["git_revision"]),
+                      _distinct(cols["ruleset_sha256"]), _distinct(cols["ruleset"], "default"),
+                      _distinct(cols["law"]),
+                      stamp(finished[0]) if finished else "unknown",
+                      stamp(finished[-1]) if finished else "unknown")
+
+
+def success_rates(results: Results, variation: str = BASELINE) -> tuple[Rate, ...]:
+    """One Rate per scenario (file order) over its runs under ``variation``."""
+    return tuple(rate for rate in all_rates(results) if rate.variation == variation)
+
+
+def all_rates(results: Results) -> tuple[Rate, ...]:
+    """One Rate per (scenario, variation) present in the file."""
+    counts: dict[tuple[str, str], list[int]] = defaultdict(lambda: [0, 0])
+    for r in results.rows:
+        c = counts[(r.scenario, r.variation)]
+        c[0] += r.ok
+        c[1] += 1
+    order = {v: k for k, v in enumerate(results.variations)}
+    keys = sorted(counts, key=lambda k: (results.scenarios.index(k[0]), order[k[1]]))
+    return tuple(Rate(s, v, counts[(s, v)][0], counts[(s, v)][1],
+                      *wilson_interval(counts[(s, v)][0], counts[(s, v)][1])) for s, v in keys)
+
+
+def metric_means(results: Results) -> tuple[MetricMean, ...]:
+    """The numeric and bool metrics of each scenario's baseline runs (strings are skipped)."""
+    values: dict[tuple[str, str], list[float]] = defaultdict(list)
+    for r in results.rows:
+        if r.variation != BASELINE:
+            continue
+        for name, v in r.metrics:
+            if isinstance(v, (bool, int, float)) and math.isfinite(float(v)):
+                values[(r.scenario, name)].append(float(v))
+    return tuple(MetricMean(s, m, sum(values[(s, m)]) / len(values[(s, m)]), len(values[(s, m)]))
+                 for s in results.scenarios for m in results.metric_names if values.get((s, m)))
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """The episode re-run to show a scenario: its first seed in the file (a baseline run's
+    where there is one), with that run's law and ruleset."""
+
+    scenario: str
+    seed: int
+    law: str
+    ruleset: str
+
+
+def representative_specs(results: Results) -> tuple[EpisodeSpec, ...]:
+    specs = []
+    for name in results.scenarios:
+        mine = [r for r in results.rows if r.scenario == name]
+        pool = [r for r in mine if r.variation == BASELINE] or mine
+        first = min(pool, key=lambda r: r.seed)
+        specs.append(EpisodeSpec(name, first.seed, first.law or "impedance", first.ruleset))
+    return tuple(specs)
