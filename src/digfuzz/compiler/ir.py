@@ -17,6 +17,7 @@ static layout:
   outputs       [{"kind": exact|grid|sugeno, "defuzzifier", "hold", "resolution",
                   "n_terms", "conclusions": [[rule, term]...], "combine", "pairs",
                   "outer", "groups": [[shape, [term ids]]...],
+                  "aggregation" (sugeno outputs: the S-norm over rules sharing a term),
                   "cells" (exact max outputs): {"lo", "hi": bound sources, "terms", "lines",
                   "monotone" when every cell has one falling (slot 0) and one rising line}}]
 params: in_lo, in_hi, in_p{g}, weights, event_thr, counter_thr,
@@ -210,6 +211,8 @@ def _output_problems(o, out, params, n_rules, n_inputs):
                 yield f"{where}: crossing pair ({a}, {b}) out of range"
     elif out["kind"] == "sugeno":
         yield from _shape(params, f"o{o}_coef", (n_t, 1 + n_inputs))
+        if out.get("aggregation") not in voc.S_NORMS:
+            yield f"{where}: aggregation {out.get('aggregation')!r} is not in the vocabulary"
     elif out["kind"] == "grid":
         if out["resolution"] < 2:
             yield f"{where}: grid resolution {out['resolution']} < 2"

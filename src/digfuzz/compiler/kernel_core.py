@@ -248,7 +248,7 @@ def eval_output(out, o, params, alpha, xc, ops, trace_sets):
     zero = jnp.zeros_like(lo)
     method = out["defuzzifier"]
     if out["kind"] == "sugeno":
-        w = term_strengths(out, alpha, ops["aggregation"]).T
+        w = term_strengths(out, alpha, out["aggregation"]).T
         value, fires = sugeno(w, params[f"o{o}_coef"], xc, method, lo, hi)
         return value, fires, None
     dtype = alpha.dtype

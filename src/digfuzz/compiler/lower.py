@@ -23,8 +23,9 @@ def _fail(message, span=NO_SPAN, code="compile-error"):
 
 def operators(ruleset: ast.RuleSet) -> dict:
     ops = voc.operator_defaults()
-    for setting in ruleset.operators:
-        ops[setting.key] = setting.value
+    written = {setting.key: setting.value for setting in ruleset.operators}
+    ops.update(written)
+    ops["sugeno_aggregation"] = voc.sugeno_aggregation(written)
     return ops
 
 
@@ -365,6 +366,7 @@ def lower_output(o, out, ops, conclusions, params, n_inputs):
             "combine": {"bounded_sum": "bounded_sum", "max": "max"}.get(ops["aggregation"], "sum"),
             "pairs": [], "outer": False, "groups": []}
     if kind == "sugeno":
+        spec["aggregation"] = ops["sugeno_aggregation"]
         params[f"o{o}_coef"] = np.asarray([sugeno_coef(t, n_inputs) for t in out.terms])
     elif kind == "exact":
         xs, ys, yl, yr = exact_tables(out.terms)

@@ -213,7 +213,9 @@ def _output_value(plan: Plan, op: OutputPlan, alphas: Sequence[float], x: Mappin
     hits = [(alphas[i], c.term) for i, r in enumerate(rules) for c in r.conclusions
             if c.target == op.var.name]
     if op.sugeno:
-        agg = rm.S_NORMS[plan.ops["aggregation"]]
+        # §5.2: rules sharing a Sugeno term add up unless the ruleset writes an aggregation.
+        written = [str(s.value) for s in plan.ruleset.operators if s.key == "aggregation"]
+        agg = rm.S_NORMS[written[0] if written else vocabulary.SUGENO_AGGREGATION]
         weights, values = [], []
         for t in op.var.terms:
             weights.append(rm.fold(agg, [a for a, term in hits if term == t.name], 0.0))

@@ -26,8 +26,8 @@ from .check_numbers import check_float32, check_output_range, check_subnormal
 from .check_props import check_expects
 from .check_rules import check_blocks, check_cycles, check_usage
 from .check_terms import (
-    check_finite, check_operators, check_output, check_termsets, check_universe,
-    declare_names, output_kind, variable_terms,
+    check_finite, check_operators, check_output, check_sugeno_aggregation, check_termsets,
+    check_universe, declare_names, output_kind, variable_terms,
 )
 from .limits import MAX_DEPTH
 
@@ -84,6 +84,7 @@ def check_all(ruleset: ast.RuleSet, machine=None) -> list[Diagnostic]:
         scope.kinds[var.name] = kind
         check_output(var, kind, settings.get("defuzzifier"), sink)
         check_output_range(var, kind, sink)
+    check_sugeno_aggregation(ruleset, scope.kinds, sink)
     check_float32(ruleset, sink, scope.kinds)
     used: set = set()
     check_blocks(ruleset, scope, sink, used)

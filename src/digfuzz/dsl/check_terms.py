@@ -13,7 +13,8 @@ from .check_numbers import ruleset_numbers, zero_term_problem
 from .expand import termset_terms
 from .names import check_names, did_you_mean
 from .vocabulary import (
-    DEFUZZIFIERS, MAMDANI_DEFUZZIFIERS, OPERATOR_KEYS, SHAPES, SUGENO_DEFUZZIFIERS,
+    DEFUZZIFIERS, MAMDANI_DEFUZZIFIERS, OPERATOR_KEYS, S_NORMS, SHAPES, SUGENO_AGGREGATION,
+    SUGENO_DEFUZZIFIERS,
 )
 
 
@@ -268,3 +269,21 @@ def check_output(var: ast.OutputVar, kind: str, ruleset_defuzz: str | None,
         sink.error("defuzzifier-mismatch", f"{where} defuzzifier '{chosen}' does not fit the "
                    f"{'Sugeno' if kind == 'sugeno' else 'Mamdani'} output '{var.name}'", var.span,
                    f"use one of {', '.join(fits)}")
+
+
+def check_sugeno_aggregation(ruleset: ast.RuleSet, kinds: dict[str, str],
+                             sink: DiagnosticSink) -> None:
+    """A written aggregation other than the sum also merges the rules that share a term of a
+    Sugeno output, where Takagi-Sugeno adds them (semantics.md §5.2): say what it does."""
+    sugeno = [name for name, kind in kinds.items() if kind == "sugeno"]
+    for s in ruleset.operators:
+        if s.key != "aggregation" or s.value not in S_NORMS or s.value == SUGENO_AGGREGATION \
+                or not sugeno:
+            continue
+        names = ", ".join(f"'{n}'" for n in sugeno)
+        sink.warning("sugeno-aggregation",
+                     f"aggregation = {s.value} also applies to the Sugeno output(s) {names}: rules "
+                     f"that share one of its terms are combined by {s.value} instead of adding up "
+                     "(the Takagi-Sugeno weighted average over rules, sum of w z / sum of w)",
+                     s.span, f"leave 'aggregation' out to add them (Mamdani outputs, facts and "
+                     f"events then use max), or write 'aggregation = {SUGENO_AGGREGATION}'")

@@ -84,5 +84,16 @@ RESET_THRESHOLD = 0.5  # a counter resets in a tick where its reset degree is >=
 MAX_GAP_TICKS = 10_000_000
 
 
+# A Sugeno output whose ruleset writes no `aggregation` adds the strengths of the rules that
+# share one of its terms: Σ_r α_r z_r / Σ_r α_r, the Takagi-Sugeno weighted average over rules
+# (MATLAB's and fuzzylite's `aggregation: none`). Mamdani outputs, facts and events keep max.
+SUGENO_AGGREGATION = "unbounded_sum"
+
+
 def operator_defaults() -> dict[str, str | int]:
     return {k: default for k, (_, default) in OPERATOR_KEYS.items()}
+
+
+def sugeno_aggregation(written: dict[str, str | int]) -> str:
+    """The aggregation of a Sugeno output, given the operator settings a ruleset writes."""
+    return str(written.get("aggregation", SUGENO_AGGREGATION))

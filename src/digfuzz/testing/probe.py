@@ -7,8 +7,9 @@ of the rules concluding it, and 0 (the default) where none fires (docs/semantics
 
 - a premise P: a new rule `if P then READ is one` (so P is evaluated by the kernel itself,
   with the ruleset's operators, facts and counters, as a rule premise would be);
-- an event E: a conclusion `READ is one` added to every rule concluding E, so READ is E's
-  level (the kernel raises E where the level reaches its threshold; thresholds are <= 1);
+- an event E: a fact concluded by every rule concluding E (so it is E's level: facts and
+  events fold alike) and a rule `if LEVEL then READ is one` (the kernel raises E where the
+  level reaches its threshold; thresholds are <= 1);
 - a counted rule R: a conclusion `READ is one` added to R, so READ is R's strength.
 
 Adding conclusions changes no strength, and new outputs are read by no premise, so the
@@ -63,6 +64,7 @@ def augment(ruleset: ast.RuleSet) -> ProbePlan:
     one = (ast.Term("one", "constant", (1.0,)),)
     extra_outputs: list[ast.OutputVar] = []
     extra_rules: list[ast.Rule] = []
+    extra_facts: list[ast.FactDecl] = []
     add_to_rule: dict[int, list[ast.Conclusion]] = {}
     reads: list[Reads] = []
     n_out = len(ruleset.outputs)
@@ -79,10 +81,15 @@ def augment(ruleset: ast.RuleSet) -> ProbePlan:
             name, r.premise = new_output("when", k)
             extra_rules.append(ast.Rule(e.premise, (ast.Conclusion(name, "one"),)))
         if e.kind in ("never", "after"):
+            # A fact folds like the event (S_agg); READ reads it through one rule, since rules
+            # sharing a Sugeno term add up (semantics.md §5.2).
             name, r.event = new_output("event", k)
+            level = _fresh(f"expect_{k}_level", taken)
+            extra_facts.append(ast.FactDecl(level))
+            extra_rules.append(ast.Rule(ast.FactRef(level), (ast.Conclusion(name, "one"),)))
             for i, rule in enumerate(ruleset.rules):
                 if any(c.target == e.target for c in rule.conclusions):
-                    add_to_rule.setdefault(i, []).append(ast.Conclusion(name, "one"))
+                    add_to_rule.setdefault(i, []).append(ast.Conclusion(level))
         if e.kind == "after":
             counter = next(c for c in ruleset.counters if c.name == e.counter)
             name, r.rule = new_output("rule", k)
@@ -103,6 +110,7 @@ def augment(ruleset: ast.RuleSet) -> ProbePlan:
         blocks.append(ast.Block(_fresh("expect_premises", {b.name for b in blocks}),
                                 tuple(extra_rules)))
     augmented = dataclasses.replace(ruleset, outputs=ruleset.outputs + tuple(extra_outputs),
+                                    facts=ruleset.facts + tuple(extra_facts),
                                     blocks=tuple(blocks), expects=())
     return ProbePlan(augmented, reads, n_out)
 
