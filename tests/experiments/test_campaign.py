@@ -1,31 +1,45 @@
-"""Campaigns in worker processes: the same verdicts whatever the worker count and the order
-episodes run in, results in plan order, nothing carried from one episode to the next in a
-process, and the CLI's --workers. Two short scenarios (T-1 transport, S-b digging with the
-kernel) on two seeds; about 30 s on a 2-core machine."""
+"""Campaigns in worker processes: the same rows whatever the backend (1 and 2 local workers,
+Ray), the worker count and the order runs finish in, rows in the experiment's order, nothing
+carried from one episode to the next in a process, a campaign killed with SIGKILL resumed to
+the same rows, and the CLI's --workers. Two short scenarios (T-1 transport, S-b digging with
+the kernel) on two seeds; about 45 s on a 2-core machine."""
 
 from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from dataclasses import dataclass
 
 import pytest
 
 from digfuzz.cli import main as digfuzz_main
-from digfuzz.experiments.markdown import results_markdown
 from digfuzz.experiments import (
     EpisodeResult,
     Plan,
     cache_dir,
     enable_compile_cache,
-    run_campaign,
 )
-from digfuzz.experiments.campaign import run_episode
+from digfuzz.experiments import results as res
+from digfuzz.experiments.backends import Local, Ray
+from digfuzz.experiments.markdown import results_markdown
+from digfuzz.experiments.runner import run_experiment, run_spec
+from digfuzz.experiments.spec import Experiment
 
 SCENARIOS = ("T-1", "S-b")
 SEEDS = (0, 1)
+NAME = "campaign"  # the experiment name the CLI gives a campaign from flags
+EXPERIMENT = Experiment(NAME, SCENARIOS, SEEDS)
+CLI_ARGS = ["campaign", "--scenarios", *SCENARIOS, "--seeds", str(len(SEEDS)), "--workers", "1",
+            "--quiet", "--flush-seconds", "0"]
+MACHINE_COLUMNS = ("wall_seconds", "finished_at")  # what may differ between two runs of a spec
 
 
 @pytest.fixture(scope="module")
 def compile_cache(tmp_path_factory):
     """The workers' persistent compilation cache, in a temporary folder (inherited by the
-    spawned workers through the environment)."""
+    spawned workers, the Ray workers and the CLI subprocesses through the environment)."""
     path = tmp_path_factory.mktemp("jax-cache")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("DIGFUZZ_CACHE_DIR", str(path))
@@ -33,67 +47,148 @@ def compile_cache(tmp_path_factory):
         yield path
 
 
-@pytest.fixture(scope="module")
-def serial(compile_cache):
-    # in this process; without the disk cache, so the test process's jax is left as it was
-    return run_campaign(Plan(SCENARIOS, SEEDS, workers=1, compile_cache=False))
+def campaign(experiment, backend, path):
+    done = run_experiment(experiment, res.ResultsStore(path), backend)
+    return done, res.read_table(path)
+
+
+@dataclass(frozen=True)
+class Resumed:
+    table: object  # the results file after the resumed run
+    returncode: int  # of the killed process
+    parts_before: int  # part files the killed run left
+    file_before: bool  # whether it left the results file
+    done_before: frozenset  # run keys in its parts
+    ran_after: int  # runs the second run ran
+    second: subprocess.CompletedProcess
 
 
 @pytest.fixture(scope="module")
-def parallel(compile_cache):
-    # two spawned workers, and the plan in the other order: scenarios and seeds reversed
-    return run_campaign(Plan(SCENARIOS[::-1], SEEDS[::-1], workers=2))
+def serial(compile_cache, tmp_path_factory):
+    """One worker (the CLI's process itself), killed with SIGKILL once its first run is on
+    disk, then the same command again, which runs the rest."""
+    tmp = tmp_path_factory.mktemp("serial")
+    out = tmp / "r.parquet"
+    parts = out.with_name(out.name + ".parts")
+    cmd = [sys.executable, "-c", "import sys; from digfuzz.cli import main; sys.exit(main())",
+           *CLI_ARGS, "--out", str(out)]
+    first = subprocess.Popen(cmd, cwd=tmp, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+    try:
+        for line in first.stderr:
+            if " seed " in line:  # a finished run's line: its part is written before it
+                break
+        os.kill(first.pid, signal.SIGKILL)
+    finally:
+        first.wait(timeout=60)
+    found = sorted(parts.glob("part-*.parquet"))
+    done_before = frozenset(r.run_key for p in found for r in res.read_results(p))
+    file_before = out.exists()
+    second = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0, second.stderr
+    ran = sum(" seed " in line for line in second.stderr.splitlines())
+    return Resumed(res.read_table(out), first.returncode, len(found), file_before, done_before,
+                   ran, second)
 
 
-def outcome(r: EpisodeResult):
-    """Everything an episode decided, exactly (repr keeps NaN == NaN and every float bit)."""
-    return (r.scenario, r.seed, r.ok, r.reason, repr(r.metrics), repr(r.sim_seconds))
+@pytest.fixture(scope="module")
+def parallel(compile_cache, tmp_path_factory):
+    # two spawned workers, and the experiment in the other order: scenarios and seeds reversed
+    path = tmp_path_factory.mktemp("parallel") / "r.parquet"
+    return campaign(Experiment(NAME, SCENARIOS[::-1], SEEDS[::-1]), Local(2), path)
 
 
-def test_results_come_in_plan_order(serial, parallel):
-    for done in (serial, parallel):
-        assert [(r.scenario, r.seed) for r in done.episodes] == list(done.plan.episodes())
-    assert serial.workers == 1 and parallel.workers == 2
+def outcome(table):
+    """{run_key: every column but the machine's}, exactly (repr keeps NaN == NaN and every
+    float bit); a metric the row does not report (null) left out, since a file's columns are
+    the metrics any of its rows report."""
+    keep = [c for c in table.column_names if c not in MACHINE_COLUMNS]
+    return {row["run_key"]: repr(sorted((k, v) for k, v in row.items()
+                                        if not (k.startswith("metric_") and v is None)))
+            for row in table.select(keep).to_pylist()}
 
 
-def test_one_and_two_workers_give_identical_verdicts(serial, parallel):
-    by_key = {(r.scenario, r.seed): r for r in parallel.episodes}
-    assert len(by_key) == len(serial.episodes) == len(SCENARIOS) * len(SEEDS)
-    for r in serial.episodes:
-        other = by_key[(r.scenario, r.seed)]
-        assert outcome(other) == outcome(r)
-        assert other == r  # the record's equality: everything but the wall time
-    assert all(r.ok for r in serial.episodes), [r.line() for r in serial.episodes if not r.ok]
-    assert all(r.sim_seconds > 1.0 and r.wall_seconds > 0.0 for r in serial.episodes)
+def test_rows_come_in_the_experiments_order(serial, parallel):
+    done, table = parallel
+    assert table.column("run_key").to_pylist() == [r.run_key for r in done.experiment.runs()]
+    assert serial.table.column("run_key").to_pylist() == [r.run_key for r in EXPERIMENT.runs()]
+    assert done.workers == 2
+
+
+def test_one_and_two_workers_give_identical_rows(serial, parallel):
+    one, two = outcome(serial.table), outcome(parallel[1])
+    assert len(one) == len(SCENARIOS) * len(SEEDS)
+    assert two == one
+    assert set(serial.table.schema) == set(parallel[1].schema)  # the column order follows the runs'
+    assert all(serial.table.column("ok").to_pylist()), serial.table.column("reason").to_pylist()
+    assert all(s > 1.0 for s in serial.table.column("sim_seconds").to_pylist())
+    assert all(w > 0.0 for w in serial.table.column("wall_seconds").to_pylist())
+
+
+def test_the_ray_backend_gives_the_same_rows(serial, tmp_path):
+    pytest.importorskip("ray")
+    exp = Experiment(NAME, SCENARIOS[:1], SEEDS)  # two transport runs (no compile) in two Ray workers
+    done, table = campaign(exp, Ray(workers=2), tmp_path / "r.parquet")
+    assert done.ran == 2
+    expected = {k: v for k, v in outcome(serial.table).items() if k in {r.run_key for r in exp.runs()}}
+    assert outcome(table) == expected and len(expected) == 2
 
 
 def test_an_episode_run_again_in_the_same_process_is_identical(serial):
     """The serial campaign ran T-1 0, T-1 1, S-b 0, S-b 1 in this process (kernel compiled
     once, lru-cached); running the first of each again after all of them must give the same
     numbers: no RNG, env, kernel or controller state carried between episodes."""
-    first = {(r.scenario, r.seed): r for r in serial.episodes}
-    for name in ("S-b", "T-1"):
-        again = run_episode(name, 0)
-        assert outcome(again) == outcome(first[(name, 0)])
+    first = {(r["scenario"], r["seed"]): r for r in serial.table.to_pylist()}
+    for spec in EXPERIMENT.runs():
+        if spec.seed == 0:
+            again = res.table_of([res.row_of(run_spec(spec))]).to_pylist()[0]
+            old = first[(spec.scenario, 0)]
+            assert {k: repr(v) for k, v in again.items() if k not in MACHINE_COLUMNS + ("git_revision",)} == \
+                   {k: repr(v) for k, v in old.items() if k in again and k not in MACHINE_COLUMNS + ("git_revision",)}
 
 
 def test_workers_used_the_disk_cache(parallel, compile_cache):
     assert any(compile_cache.iterdir()), "no compilation cache entries were written"
 
 
+def test_a_campaign_killed_mid_run_resumes_to_the_same_rows(serial, parallel):
+    """Every run exactly once after the resume, the rows equal to the uninterrupted (two
+    worker) campaign's, and only the missing runs run again."""
+    assert serial.returncode == -signal.SIGKILL
+    assert serial.parts_before >= 1 and not serial.file_before
+    assert 1 <= len(serial.done_before) < len(EXPERIMENT.runs())
+    assert serial.ran_after == len(EXPERIMENT.runs()) - len(serial.done_before)
+    assert f"{len(serial.done_before)} already in" in serial.second.stderr
+    keys = serial.table.column("run_key").to_pylist()
+    assert sorted(keys) == sorted(r.run_key for r in EXPERIMENT.runs()) and len(set(keys)) == len(keys)
+    assert outcome(serial.table) == outcome(parallel[1])
+
+
 def test_results_markdown_header_has_wall_time_and_workers(serial):
-    text = results_markdown(serial.verdicts(), list(SEEDS), "impedance", 12.3, workers=2)
+    from digfuzz.experiments.verdicts import Verdict
+
+    verdicts = {}
+    for r in res.rows_of(serial.table):
+        verdicts.setdefault(r.scenario, []).append(Verdict(r.scenario, r.ok, r.reason, r.metrics_dict))
+    text = results_markdown(verdicts, list(SEEDS), "impedance", 12.3, workers=2)
     header = text.splitlines()[2]
     assert "12 s wall time with 2 workers" in header
     assert "| T-1 | free | 2/2 | 100 % (34.2-100.0 %) |" in text  # Wilson interval of 2/2
-    assert "1 worker on" in results_markdown(serial.verdicts(), list(SEEDS), "impedance", 1.0)
+    assert "1 worker on" in results_markdown(verdicts, list(SEEDS), "impedance", 1.0)
 
 
-def test_cli_campaign_in_process(capsys, monkeypatch):
+def test_cli_campaign_in_process(capsys, monkeypatch, tmp_path):
     monkeypatch.setenv("DIGFUZZ_NO_COMPILE_CACHE", "1")  # leave this process's jax config alone
-    assert digfuzz_main(["campaign", "--seeds", "1", "--scenarios", "T-1", "--workers", "1"]) == 0
-    out = capsys.readouterr().out
-    assert "T-1: PASS" in out and "1 worker on" in out
+    md, out = tmp_path / "results.md", tmp_path / "r.parquet"
+    args = ["campaign", "--seeds", "1", "--scenarios", "T-1", "--workers", "1", "--out", str(out)]
+    assert digfuzz_main([*args, "--write", str(md)]) == 0
+    captured = capsys.readouterr()
+    assert "T-1 seed 0: PASS" in captured.err  # not a terminal: one line per finished run
+    assert "1/1" in captured.out and f"wrote {out}" in captured.out
+    text = md.read_text(encoding="utf-8")
+    assert "| T-1 | free | 1/1 | 100 % (" in text and "1 worker on" in text
+    assert digfuzz_main(args) == 0  # again: nothing left to run
+    assert "0 run now, 1 from before" in capsys.readouterr().out
+    assert len(res.read_results(out)) == 1
 
 
 @pytest.mark.parametrize("bad", ["0", "-2", "two", "1.5"])

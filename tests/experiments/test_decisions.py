@@ -80,7 +80,8 @@ def test_cli_vary_writes_the_decision_table(tmp_path, capsys):
 
     out = tmp_path / "wider.md"
     code = digfuzz_main(["campaign", "--seeds", "1", "--first-seed", "3000", "--scenarios", "S-a",
-                         "--vary", "noise-x2", "--workers", "1", "--write", str(out)])
+                         "--vary", "noise-x2", "--workers", "1", "--write", str(out),
+                         "--out", str(tmp_path / "wider.parquet")])
     assert code == 0
     text = out.read_text(encoding="utf-8")
     assert text.startswith("## Beyond the scenarios' ranges")

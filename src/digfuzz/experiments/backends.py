@@ -1,0 +1,99 @@
+"""Where runs execute. ``Local``: campaign.run_jobs, this machine's worker processes (1: in
+this process). ``Ray``: tasks on a Ray cluster (``address``) or a local Ray instance started
+for the campaign. Both call runner.run_spec in a process set up once by
+campaign.init_worker, and hand each result back as it finishes; a run's result depends on its
+RunSpec alone, so every backend gives the same rows.
+
+Ray is an optional extra (``pip install 'digfuzz[ray]'``); on a cluster every node needs
+digfuzz installed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from . import campaign as cp
+from .runner import RunResult, run_spec, worker_init
+from .spec import SpecError
+
+BACKENDS = ("local", "ray")
+RAY_EXTRA = "ray"
+
+
+@dataclass(frozen=True)
+class Local:
+    """``workers`` processes on this machine (1: in this process); ``compile_cache``: enable
+    jax's persistent compilation cache in them (DIGFUZZ_NO_COMPILE_CACHE=1 still turns it off)."""
+
+    workers: int
+    compile_cache: bool = True
+
+    def run(self, runs, finished: Callable[[RunResult], None]) -> int:
+        workers = min(self.workers, len(runs))
+        init = worker_init(runs, load=workers > 1, compile_cache=self.compile_cache)
+        cp.run_jobs(run_spec, [(r,) for r in runs], init, workers, finished)
+        return workers
+
+
+@dataclass(frozen=True)
+class Ray:
+    """Ray tasks, at most ``workers`` in flight (None: one per CPU Ray reports);
+    ``address``: a running cluster ("auto", "ray://host:10001"), None: start a local
+    instance for this campaign and stop it after."""
+
+    workers: int | None = None
+    address: str | None = None
+
+    def run(self, runs, finished: Callable[[RunResult], None]) -> int:
+        ray = import_ray()
+        init = worker_init(runs, load=True)
+        started = not ray.is_initialized()
+        if started:
+            ray.init(address=self.address, include_dashboard=False, log_to_driver=False,
+                     **({} if self.address or not self.workers else {"num_cpus": self.workers}))
+        try:
+            task = ray.remote(num_cpus=1, max_retries=0)(_ray_run)
+            limit = self.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+            return _drain(ray, task, init, list(runs), limit, finished)
+        finally:
+            if started:
+                ray.shutdown()
+
+
+def _drain(ray, task, init, runs, limit: int, finished) -> int:
+    """Keep ``limit`` tasks in flight; results handed back in completion order."""
+    pending, queue = [], list(reversed(runs))
+    while queue or pending:
+        while queue and len(pending) < limit:
+            pending.append(task.remote(init, queue.pop()))
+        done, pending = ray.wait(pending, num_returns=1)
+        finished(ray.get(done[0]))
+    return limit
+
+
+def _ray_run(init: tuple, spec) -> RunResult:
+    """A Ray task: set its worker process up once (as a pool's initializer would), then run."""
+    if not cp._WORKER.get("ready"):
+        cp._pool_init(*init)
+        cp._WORKER["ready"] = True
+    return run_spec(spec)
+
+
+def import_ray():
+    try:
+        import ray
+    except ImportError:
+        raise SpecError(f"--backend ray needs ray: pip install 'digfuzz[{RAY_EXTRA}]'") from None
+    return ray
+
+
+def backend(name: str, workers: int, address: str | None = None):
+    if name == "local":
+        if address is not None:
+            raise SpecError("--address is for --backend ray")
+        return Local(workers)
+    if name == "ray":
+        import_ray()
+        return Ray(workers, address)
+    raise SpecError(f"unknown backend {name!r}; known: {', '.join(BACKENDS)}")
