@@ -60,7 +60,7 @@ def write_report(runs, ruleset: str | None, out: Path) -> Path:
     results = write_runs(runs, out / DEMO_RESULTS, experiment=DEMO_EXPERIMENT,
                          ruleset_name=ruleset or DEFAULT_RULESET, ruleset_sha256=rs.source_sha256 or "",
                          machine=machine)
-    return build_report(results, out, ruleset=ruleset, runs=runs)
+    return build_report(results, out, ruleset=ruleset, runs=runs).path
 
 
 def register(subparsers) -> None:

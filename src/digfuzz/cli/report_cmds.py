@@ -94,12 +94,12 @@ def cmd_report(args) -> int:
         print(f"  re-ran {run.verdict.line()}  [{run.seconds:.1f} s]", flush=True)
 
     try:
-        path = build_report(args.results, args.out, ruleset=args.ruleset, surfaces_at=tuple(args.at),
+        built = build_report(args.results, args.out, ruleset=args.ruleset, surfaces_at=tuple(args.at),
                             progress=progress)
     except ReportError as err:
         print(f"digfuzz: error: {err}", file=sys.stderr)
         return 1
-    print(f"wrote {path}")
+    print(f"wrote {built.path}")
     return 0
 
 

@@ -4,7 +4,7 @@ figure to PNG bytes, render the page and write it."""
 from __future__ import annotations
 
 import io
-from dataclasses import fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 from ... import __version__
@@ -88,9 +88,17 @@ def ruleset_view(path: Path, rs) -> page.RulesetView:
                             tuple(r.label for r in rs.rules))
 
 
+@dataclass(frozen=True)
+class Built:
+    """The page written and the representative episodes it shows."""
+
+    path: Path
+    shown: tuple[episodes.Shown, ...]
+
+
 def build_report(results_path, out_dir, *, ruleset: str | None = None, runs=(),
-                 surfaces_at=(), progress=None) -> Path:
-    """Write ``out_dir/index.html``; returns its path. ``runs``: episodes already run
+                 surfaces_at=(), progress=None) -> Built:
+    """Write ``out_dir/index.html`` (``Built.path``). ``runs``: episodes already run
     (``experiments.episode.Run``); a scenario's representative episode is taken from them
     where one has its (scenario, seed), else re-run; ``surfaces_at``: (input, value) pairs
     to hold the control surfaces' other inputs at."""
@@ -148,4 +156,4 @@ def build_report(results_path, out_dir, *, ruleset: str | None = None, runs=(),
     out.mkdir(parents=True, exist_ok=True)
     target = out / REPORT_FILE
     target.write_text(page.render(content), encoding="utf-8")
-    return target
+    return Built(target, shown)

@@ -69,7 +69,7 @@ def plot_membership(var, path):
             peak = xs[int(np.argmax(ys))]
             side = "left" if peak <= lo + 0.05 * (hi - lo) else "right" if peak >= hi - 0.05 * (hi - lo) else "center"
             ax.annotate(term.name, (peak, float(ys.max())), textcoords="offset points",
-                        xytext=(0, 2), ha=side, fontsize=7, color=colour)
+                        xytext=(0, 2), ha=side, fontsize=8, color=colour)
     kind = "input" if isinstance(var, ast.InputVar) else "output"
     ax.set_xlim(lo, hi)
     ax.set_ylim(0.0, 1.12)
@@ -162,12 +162,16 @@ def plot_surface(kernel, ruleset, spec: SurfaceSpec, path):
     fig, ax = plt.subplots(figsize=(5.6, 4.4))
     shown = ax.pcolormesh(xs, ys, z, shading="auto", cmap="coolwarm",
                           vmin=out.universe.lo, vmax=out.universe.hi)
-    ax.contour(xs, ys, z, levels=9, colors="k", linewidths=0.4)
+    lo, hi = out.universe.lo, out.universe.hi
+    # levels at odd sixteenths of the universe: off the term peaks and 0, where flat plateaus
+    # sit and float noise would draw contours around nothing
+    ax.contour(xs, ys, z, levels=lo + (hi - lo) * np.arange(1, 16, 2) / 16, colors="k", linewidths=0.4)
     ax.set_xlabel(f"{spec.x} (universe)")
     ax.set_ylabel(f"{spec.y} (universe)")
     held = ", ".join(f"{name} {value:.3g}" for name, value in spec.held(ruleset))
-    ax.set_title(f"{spec.output} against {spec.x}, {spec.y}\n" + textwrap.fill(
-        f"held (universe): {held}; counters at 0", 70), fontsize=8)
+    notes = ([f"held (universe): {held}"] if held else []) + (["counters at 0"] if ruleset.counters else [])
+    ax.set_title(f"{spec.output} against {spec.x}, {spec.y}" + (
+        "\n" + textwrap.fill("; ".join(notes), 70) if notes else ""), fontsize=8)
     fig.colorbar(shown, ax=ax, label=f"{spec.output} (universe)")
     return _save(plt, fig, path)
 
