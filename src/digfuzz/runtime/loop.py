@@ -55,9 +55,13 @@ class Episode:
     ticks: list[dict[str, Any]] = field(default_factory=list)
     truth: list[list[dict]] = field(default_factory=list)  # per tick, per row: env.info()
     faults: list[dict] = field(default_factory=list)
+    # the stacked ticks when they are known already (a batch's row: sliced from the batch's)
+    stacked: dict[str, np.ndarray] | None = field(default=None, repr=False, compare=False)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """name -> (T, N, ...) array for every numeric per-tick entry."""
+        if self.stacked is not None and all(len(v) == len(self.ticks) for v in self.stacked.values()):
+            return dict(self.stacked)
         out = {}
         for key in self.ticks[0]:
             try:
@@ -152,7 +156,8 @@ def run_rows(envs, controller: Controller, command_cls: Callable[..., Any], *,
     a row the same bits in any batch (docs/runtime.md, "Batches of episodes")."""
     episode, ends, fault_ticks = _run(envs, controller, command_cls, cfg, seeds, observe,
                                       record_truth, rows=True)
-    return [_row_episode(episode, fault_ticks, i, end) for i, end in enumerate(ends)]
+    stacked = episode.arrays()  # once for the batch; each row's arrays are slices of it
+    return [_row_episode(episode, stacked, fault_ticks, i, end) for i, end in enumerate(ends)]
 
 
 def _run(envs, controller, command_cls, cfg: LoopConfig, seeds, observe, record_truth: bool,
@@ -207,15 +212,16 @@ def _run(envs, controller, command_cls, cfg: LoopConfig, seeds, observe, record_
     return episode, ends, fault_ticks
 
 
-def _row_episode(episode: Episode, fault_ticks, row: int, end: int) -> Episode:
+def _row_episode(episode: Episode, stacked, fault_ticks, row: int, end: int) -> Episode:
     """Row ``row`` of a batch's record, up to and with tick ``end``, as a one-row Episode
-    (its fault records renumbered to row 0)."""
+    (its fault records renumbered to row 0); ``stacked``: the batch's ``arrays()``."""
     ticks = [{key: (v[row:row + 1] if isinstance(v, np.ndarray) and v.ndim else v)
               for key, v in tick.items()} for tick in episode.ticks[:end + 1]]
     truth = [[per_row[row]] for per_row in episode.truth[:end + 1]]
     faults = [dict(f, row=0) for f, k in zip(episode.faults, fault_ticks)
               if f.get("row") == row and k <= end]
-    return Episode(ticks=ticks, truth=truth, faults=faults)
+    mine = {key: v[:end + 1, row:row + 1] for key, v in stacked.items()}
+    return Episode(ticks=ticks, truth=truth, faults=faults, stacked=mine)
 
 
 def time_limit_records(phase, stopped, now: float, max_time: float) -> list[dict]:
