@@ -223,9 +223,9 @@ def test_rule_statistics_are_the_episodes(built):
 
 
 @pytest.mark.parametrize("make, message", [
-    (lambda p: p, "no such file"),
-    (lambda p: p.write_bytes(b"not parquet at all") and p, "not a readable Parquet file"),
-    (lambda p: write_results(p, drop=("ok", "seed")), "missing column(s) seed, ok"),
+    (lambda p: p, "no such results file"),
+    (lambda p: p.write_bytes(b"not parquet at all") and p, "not a Parquet results file"),
+    (lambda p: write_results(p, drop=("ok", "seed")), "not a digfuzz results file (no column 'seed')"),
     (lambda p: write_results(p, runs=()), "holds no runs"),
 ])
 def test_a_bad_results_file_exits_1_with_the_cause(tmp_path, capsys, make, message):

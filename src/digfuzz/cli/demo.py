@@ -8,6 +8,7 @@ the report page is built from it as ``digfuzz report`` builds one (docs/report.m
 from __future__ import annotations
 
 import time
+from datetime import UTC, datetime
 from pathlib import Path
 
 from ..sim.__main__ import import_pybullet_quietly, scenario_name
@@ -15,6 +16,7 @@ from ..sim.__main__ import import_pybullet_quietly, scenario_name
 DEMO_SCENARIOS = ("S-a", "S-b", "S-c", "S-d", "T-1", "T-2", "T-3")
 DEMO_EXPERIMENT = "demo"
 DEMO_RESULTS = "demo_results.parquet"
+DEMO_LAW = "impedance"  # run_one's default swing law
 
 
 def cmd_demo(args) -> int:
@@ -49,18 +51,36 @@ def cmd_demo(args) -> int:
     return 0  # the demo ran; the verdicts are its findings, not an error
 
 
+def result_rows(runs, ruleset: str, sha256: str):
+    """The demo's runs as rows of a results file (experiments.results), one per run."""
+    from ..experiments.results import RunRow, provenance
+    from ..experiments.runner import config_hash
+    from ..experiments.spec import BASELINE, RunSpec
+
+    prov = provenance()
+    rows = []
+    for run in runs:
+        spec = RunSpec(DEMO_EXPERIMENT, run.ctx.name, run.seed, ruleset, DEMO_LAW, BASELINE, sha256)
+        t = run.episode.arrays()["t"][:, 0]
+        rows.append(RunRow(spec.run_key, spec.experiment, spec.scenario, spec.machine, spec.seed,
+                           spec.variation, spec.ruleset, spec.law, bool(run.verdict.ok), run.verdict.reason,
+                           float(len(t) * (t[1] - t[0])), float(run.seconds),
+                           tuple((k, v.item() if hasattr(v, "item") else v) for k, v in run.verdict.metrics.items()),
+                           sha256, prov.digfuzz_version, prov.git_revision, config_hash(spec, run.scenario),
+                           datetime.now(UTC)))
+    return rows
+
+
 def write_report(runs, ruleset: str | None, out: Path) -> Path:
     """The demo's runs as a results file in ``out``, and the report page built from it."""
+    from ..experiments import results
     from ..experiments.episode import DEFAULT_RULESET, compiled, ruleset_path
     from ..experiments.report import build_report
-    from ..experiments.report.results_file import write_runs
 
     machine = "lab"
     rs = compiled(str(ruleset_path(ruleset, machine)), machine)[0]
-    results = write_runs(runs, out / DEMO_RESULTS, experiment=DEMO_EXPERIMENT,
-                         ruleset_name=ruleset or DEFAULT_RULESET, ruleset_sha256=rs.source_sha256 or "",
-                         machine=machine)
-    return build_report(results, out, ruleset=ruleset, runs=runs).path
+    path = results.write(out / DEMO_RESULTS, result_rows(runs, ruleset or DEFAULT_RULESET, rs.source_sha256 or ""))
+    return build_report(path, out, ruleset=ruleset, runs=runs).path
 
 
 def register(subparsers) -> None:

@@ -1,5 +1,5 @@
-"""The results file a report reads: one Parquet row per run (``digfuzz campaign``'s schema),
-read with pyarrow into typed summaries: provenance, success rates with Wilson intervals per
+"""The results file a report reads: one Parquet row per run (``digfuzz campaign``'s schema,
+``experiments.results``), read into typed summaries: provenance, success rates with Wilson intervals per
 scenario and per variation, metric means, and the seed each scenario's representative
 episode is re-run at.
 """
@@ -11,13 +11,9 @@ from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..results import METRIC_PREFIX, ResultsError, read_table
+from ..spec import BASELINE as BASELINE
 from ..stats import wilson_interval
-
-BASELINE = "none"  # the variation column's value for a run of the scenario as it is
-METRIC_PREFIX = "metric_"
-REQUIRED_COLUMNS = ("run_key", "experiment", "scenario", "machine", "seed", "variation", "ruleset",
-                    "law", "ok", "reason", "sim_seconds", "wall_seconds", "ruleset_sha256",
-                    "digfuzz_version", "git_revision", "config_hash", "finished_at")
 
 
 class ReportError(Exception):
@@ -102,20 +98,13 @@ class Results:
 
 
 def read_results(path) -> Results:
-    """Read and check a results file; raises ReportError with the cause."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
+    """Read and check a results file (experiments.results.read_table: the columns of the
+    schema); raises ReportError with the cause."""
     path = Path(path)
-    if not path.is_file():
-        raise ReportError(f"{path}: no such file")
     try:
-        table = pq.read_table(path)
-    except (pa.ArrowException, OSError) as err:
-        raise ReportError(f"{path}: not a readable Parquet file ({err})") from None
-    missing = [c for c in REQUIRED_COLUMNS if c not in table.column_names]
-    if missing:
-        raise ReportError(f"{path}: not a digfuzz results file: missing column(s) {', '.join(missing)}")
+        table = read_table(path)
+    except ResultsError as err:
+        raise ReportError(str(err)) from None
     if table.num_rows == 0:
         raise ReportError(f"{path}: holds no runs")
     cols = table.to_pydict()
