@@ -157,3 +157,14 @@ def test_cli_ray_backend_without_ray_names_the_extra(monkeypatch, capsys, tmp_pa
     assert code == 1
     assert "pip install 'digfuzz[ray]'" in capsys.readouterr().err
     assert not (tmp_path / "r.parquet").exists()
+
+
+def test_the_spec_file_example_in_the_docs_loads():
+    import re
+    import tomllib
+
+    doc = (Path(__file__).parents[2] / "docs" / "experiments.md").read_text(encoding="utf-8")
+    block = re.search(r"```text\n(\[experiment\].*?)```", doc, re.S).group(1)
+    exp = experiment_from_dict(tomllib.loads(block), "docs/experiments.md")
+    assert exp.machines == ("lab", "20t") and exp.variations == ("none", "noise-x2")
+    assert {r.scenario for r in exp.runs()} == {"S-a", "S-b", "T-1", "S-a@20t", "S-b@20t", "T-1@20t"}
