@@ -16,6 +16,7 @@ to find its job function.
 from __future__ import annotations
 
 import time
+from typing import NamedTuple
 
 from .campaign import EpisodeResult, raise_worker_error
 
@@ -37,18 +38,41 @@ def run_batch(name: str, seeds, ruleset: str | None = None,
     """Scenario ``name`` on each of ``seeds`` in one batch (what a worker runs): results in
     seed order, each equal to ``campaign.run_episode(name, seed, ruleset, law)``."""
     raise_worker_error()
-    from ..runtime import setup
-    from ..runtime.loop import run_rows
-    from ..sim.config import get_machine
-    from ..sim.env import Command, ExcavatorEnv
     from ..sim.scenarios import load_scenario
-    from ..sim.sonar import default_offset
-    from .episode import compiled, context, ruleset_path
     from .verdicts import judge
 
     start = time.perf_counter()
     seeds = tuple(int(s) for s in seeds)
-    scenarios = [load_scenario(name, jitter_seed=seed) for seed in seeds]
+    rows = run_scenarios([load_scenario(name, jitter_seed=seed) for seed in seeds], seeds,
+                         ruleset, law)
+    share = (time.perf_counter() - start) / len(seeds)  # each row's part of the batch's wall time
+    out = []
+    for seed, row in zip(seeds, rows):
+        judged = time.perf_counter()
+        v = judge(row.episode, row.ctx)
+        wall = share + time.perf_counter() - judged
+        out.append(EpisodeResult(name, seed, v.ok, v.reason, v.metrics, row.sim_seconds, wall))
+    return tuple(out)
+
+
+class Row(NamedTuple):
+    """One row of a batch: its episode, its verdict context, the simulated seconds it ran."""
+
+    episode: object  # runtime.loop.Episode
+    ctx: object  # verdicts.Context
+    sim_seconds: float
+
+
+def run_scenarios(scenarios, seeds, ruleset: str | None = None, law: str = "impedance") -> list[Row]:
+    """Loaded (jittered, perhaps varied) copies of one scenario, one per seed, in one batch;
+    each row's episode is the one ``run_episode`` gives that scenario and seed alone."""
+    from ..runtime import setup
+    from ..runtime.loop import run_rows
+    from ..sim.config import get_machine
+    from ..sim.env import Command, ExcavatorEnv
+    from ..sim.sonar import default_offset
+    from .episode import compiled, context, ruleset_path
+
     env_cfg = scenarios[0].env_config
     machine = get_machine(env_cfg.machine)
     offsets = [s.env_config.sonar.mount_offset or default_offset(s.env_config.sonar, machine)
@@ -59,16 +83,9 @@ def run_batch(name: str, seeds, ruleset: str | None = None,
     ctl, loop_cfg, own = setup.build_rows(scenarios, kernel, sonar_offsets=offsets, law=law)
     envs = [ExcavatorEnv(s.env_config) for s in scenarios]
     try:
-        episodes = run_rows(envs, ctl, Command, cfg=loop_cfg, seeds=seeds)
+        episodes = run_rows(envs, ctl, Command, cfg=loop_cfg, seeds=list(seeds))
     finally:
         for env in envs:
             env.close()
-    share = (time.perf_counter() - start) / len(seeds)  # each row's part of the batch's wall time
-    out = []
-    for seed, scenario, row_ctl, episode in zip(seeds, scenarios, own, episodes):
-        judged = time.perf_counter()
-        v = judge(episode, context(scenario, row_ctl))
-        sim_seconds = round(len(episode.ticks) * loop_cfg.dt, 9)  # ticks x control period
-        wall = share + time.perf_counter() - judged
-        out.append(EpisodeResult(name, seed, v.ok, v.reason, v.metrics, sim_seconds, wall))
-    return tuple(out)
+    return [Row(ep, context(s, c), round(len(ep.ticks) * loop_cfg.dt, 9))  # ticks x period
+            for s, c, ep in zip(scenarios, own, episodes)]
