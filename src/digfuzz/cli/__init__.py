@@ -13,7 +13,7 @@ from .. import __version__
 from ..errors import DslError
 
 # module name -> it defines register(subparsers); the order is the help order.
-COMMAND_MODULES = ("dsl_cmds", "explain", "compile_cmds", "test_cmds", "sim_cmds", "run_cmds", "report_cmds", "demo")
+COMMAND_MODULES = ("dsl_cmds", "explain", "compile_cmds", "interchange_cmds", "test_cmds", "sim_cmds", "run_cmds", "report_cmds", "demo")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -356,6 +356,9 @@ def sugeno_coef(term, n_inputs):
     return row
 
 
+COMBINE = {"bounded_sum": "bounded_sum", "max": "max"}  # how an aggregation combines; else "sum"
+
+
 def lower_output(o, out, ops, conclusions, params, n_inputs):
     if out.default is None:
         _fail(f"output {out.name!r} has no default", out.span, "missing-default")
@@ -363,10 +366,11 @@ def lower_output(o, out, ops, conclusions, params, n_inputs):
     spec = {"kind": kind, "defuzzifier": output_defuzzifier(out, kind, ops),
             "hold": out.default == ast.HOLD, "resolution": int(ops["resolution"]),
             "n_terms": len(out.terms), "conclusions": conclusions,
-            "combine": {"bounded_sum": "bounded_sum", "max": "max"}.get(ops["aggregation"], "sum"),
+            "combine": COMBINE.get(ops["aggregation"], "sum"),
             "pairs": [], "outer": False, "groups": []}
     if kind == "sugeno":
         spec["aggregation"] = ops["sugeno_aggregation"]
+        spec["combine"] = COMBINE.get(ops["sugeno_aggregation"], "sum")
         params[f"o{o}_coef"] = np.asarray([sugeno_coef(t, n_inputs) for t in out.terms])
     elif kind == "exact":
         xs, ys, yl, yr = exact_tables(out.terms)

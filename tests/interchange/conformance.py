@@ -1,0 +1,115 @@
+"""fuzzylite's example engines and their recorded outputs (the .fld files installed with
+pyfuzzylite, read where pip put them, never copied here) against digfuzz's import of the
+same engine. `python -m tests.interchange.conformance` prints the table of
+docs/interchange.md."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+NO_RULE_FIRED = 1
+
+# |digfuzz - fuzzylite| allowed on one output value, as a fraction of the output's range:
+# fuzzylite integrates on 1000 midpoints, digfuzz in closed form (piecewise-linear sets);
+# the midpoint rule errs only in the cells holding a kink of the set, by at most
+# h^2 |slope jump| / 8 each (h = range / 1000), which moves a centroid far less than 1e-4 of
+# the range; the maxima defuzzifiers may be half a cell (5e-4 of the range) apart; the
+# recorded values have 9 decimals. Sugeno outputs are closed form on both sides.
+MAMDANI_BOUND = 5e-4
+SUGENO_BOUND = 1e-8  # of max(1, |value|): the 9 printed decimals and float rounding
+
+
+@dataclass(frozen=True)
+class Outcome:
+    example: str  # path under fuzzylite/examples, without .fll
+    rows: int
+    max_diff: float | None  # over every compared value (None: not imported)
+    verdict: str  # "match", "unsupported: ...", "mismatch: ..."
+
+
+def examples_dir() -> Path | None:
+    try:
+        import fuzzylite
+    except ImportError:
+        return None
+    return Path(fuzzylite.__file__).parent / "examples"
+
+
+def read_fld(path: Path) -> tuple[list[str], np.ndarray]:
+    lines = [ln for ln in path.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
+    names = lines[0].split()
+    rows = np.array([[float(v) for v in ln.split()] for ln in lines[1:]], dtype=np.float64)
+    return names, rows.reshape(-1, len(names))
+
+
+def evaluate(example: Path):
+    """(imported ruleset, fld names, rows, digfuzz outputs (N, n_out), status (N, n_out))."""
+    from digfuzz.compiler import compile_ruleset
+    from digfuzz.interchange import ImportOptions, import_file
+
+    imported = import_file(example, options=ImportOptions(nan_default="midpoint"))
+    rs = imported.ruleset
+    names, rows = read_fld(example.with_suffix(".fld"))
+    n_in = len(rs.inputs)
+    kernel = compile_ruleset(rs, dtype="float64")
+    x = np.ascontiguousarray(rows[:, :n_in])
+    _, y, trace = kernel.step(kernel.init_state(len(x)), x)
+    out = np.stack([np.asarray(y[v.name]) for v in rs.outputs], axis=1)
+    return rs, names, rows, out, np.asarray(trace["status"])
+
+
+def compare(example: Path, root: Path) -> Outcome:
+    from digfuzz.errors import DslError
+    from digfuzz.interchange.build import is_sugeno
+
+    label = str(example.relative_to(root).with_suffix(""))
+    try:
+        rs, names, rows, out, status = evaluate(example)
+    except DslError as err:
+        d = err.first
+        return Outcome(label, 0, None, f"unsupported: {d.message} ({d.code}, line {d.span.line})")
+    n_in = len(rs.inputs)
+    worst, why = 0.0, []
+    for k, var in enumerate(rs.outputs):
+        want = rows[:, n_in + k]
+        nan = np.isnan(want)
+        fired = (status[:, k] & NO_RULE_FIRED) == 0
+        if np.any(nan != ~fired):
+            why.append(f"{var.name}: fuzzylite's nan and digfuzz's no_rule_fired disagree on "
+                       f"{int(np.sum(nan != ~fired))} rows")
+        both = ~nan & fired
+        if not np.any(both):
+            continue
+        diff = np.abs(out[both, k] - want[both])
+        if is_sugeno(var.terms):
+            allowed = SUGENO_BOUND * np.maximum(1.0, np.abs(want[both]))
+        else:
+            allowed = MAMDANI_BOUND * (var.universe.hi - var.universe.lo)
+        worst = max(worst, float(np.max(diff)))
+        if np.any(diff > allowed):
+            why.append(f"{var.name}: {int(np.sum(diff > allowed))} rows past the bound")
+    return Outcome(label, len(rows), worst, "match" if not why else "mismatch: " + "; ".join(why))
+
+
+def outcomes() -> list[Outcome]:
+    root = examples_dir()
+    assert root is not None, "pyfuzzylite is not installed"
+    return [compare(p, root) for p in sorted(root.rglob("*.fll"))]
+
+
+def markdown(results: list[Outcome]) -> str:
+    lines = ["| example | rows | max difference | verdict |", "|---|---|---|---|"]
+    for o in results:
+        diff = "—" if o.max_diff is None else f"{o.max_diff:.2e}"
+        lines.append(f"| {o.example} | {o.rows} | {diff} | {o.verdict} |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    print(markdown(outcomes()))
