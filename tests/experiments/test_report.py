@@ -26,7 +26,6 @@ from digfuzz.cli import main as digfuzz_main
 from digfuzz.experiments.episode import compiled, ruleset_path
 from digfuzz.experiments.report import build_report, read_results
 from digfuzz.experiments.report.data import (
-    ReportError,
     all_rates,
     metric_means,
     representative_specs,
@@ -227,6 +226,7 @@ def test_rule_statistics_are_the_episodes(built):
     (lambda p: p.write_bytes(b"not parquet at all") and p, "not a Parquet results file"),
     (lambda p: write_results(p, drop=("ok", "seed")), "not a digfuzz results file (no column 'seed')"),
     (lambda p: write_results(p, runs=()), "holds no runs"),
+    (lambda p: write_results(p, runs=(("X-9", 0, "none", True, None),)), "scenario 'X-9': unknown scenario"),
 ])
 def test_a_bad_results_file_exits_1_with_the_cause(tmp_path, capsys, make, message):
     path = make(tmp_path / "results.parquet")
@@ -234,8 +234,12 @@ def test_a_bad_results_file_exits_1_with_the_cause(tmp_path, capsys, make, messa
     err = capsys.readouterr().err
     assert err.startswith("digfuzz: error: ") and message in err and "Traceback" not in err
     assert not (tmp_path / "out" / "index.html").exists()
-    with pytest.raises(ReportError):
-        read_results(path)
+
+
+def test_an_unknown_input_to_hold_exits_1(built, tmp_path, capsys):
+    results = write_results(tmp_path / "r.parquet")
+    assert digfuzz_main(["report", str(results), "--out", str(tmp_path / "out"), "--at", "p9=0.5"]) == 1
+    assert "--at: arm_digging.fz has no input 'p9'; its inputs: p2, p3" in capsys.readouterr().err
 
 
 @pytest.mark.skipif(not shutil.which(CHROMIUM), reason="Chromium is not installed (apt-get install chromium)")

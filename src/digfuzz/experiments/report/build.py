@@ -80,6 +80,19 @@ def _ruleset_choice(results: data.Results, ruleset: str | None) -> tuple[str | N
     return (named.pop() or None), machine
 
 
+def _check_scenarios(results_path, specs) -> None:
+    """ReportError for a scenario name this digfuzz does not know (it could not be re-run)."""
+    import argparse
+
+    from ...sim.__main__ import scenario_name
+
+    for spec in specs:
+        try:
+            scenario_name(spec.scenario)
+        except argparse.ArgumentTypeError as err:
+            raise data.ReportError(f"{results_path}: scenario {spec.scenario!r}: {err}") from None
+
+
 def ruleset_view(path: Path, rs) -> page.RulesetView:
     text = normalise(path.read_text(encoding="utf-8"))
     lines = tuple((k, r.span.line, r.span.end_line) for k, r in enumerate(rs.rules)
@@ -110,8 +123,13 @@ def build_report(results_path, out_dir, *, ruleset: str | None = None, runs=(),
         raise data.ReportError(f"{err}; name the ruleset with --ruleset") from None
     if not path.is_file():
         raise data.ReportError(f"ruleset {path} of the results file not found; name it with --ruleset")
-    rs, kernel = compiled(str(path), machine)
     specs = data.representative_specs(results)
+    _check_scenarios(results_path, specs)
+    rs, kernel = compiled(str(path), machine)
+    unknown = [n for n, _ in surfaces_at if n not in kernel.input_names]
+    if unknown:
+        raise data.ReportError(f"--at: {path.name} has no input {', '.join(map(repr, unknown))}; "
+                               f"its inputs: {', '.join(kernel.input_names)}")
     shown = episodes.representatives(specs, runs, str(path), progress)
     dig_shown = [s for s in shown if s.run.ctx.planned is not None]
     notes = []

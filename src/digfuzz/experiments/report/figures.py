@@ -26,9 +26,9 @@ def plot_success_rates(rates: tuple[Rate, ...], path, title: str = "success rate
     y = np.arange(len(rates))
     ax.errorbar([100 * r.rate for r in rates], y, xerr=_errors(rates), fmt="o", color="C0",
                 ecolor="C0", capsize=3)
+    beside = ax.get_yaxis_transform()  # x in axes fractions: the counts right of the frame
     for k, r in enumerate(rates):
-        ax.annotate(f"{r.passed}/{r.n}", (100.0, k), xytext=(6, 0), textcoords="offset points",
-                    va="center", fontsize=8, annotation_clip=False)
+        ax.text(1.01, k, f"{r.passed}/{r.n}", transform=beside, va="center", fontsize=8)
     ax.set_yticks(y)
     ax.set_yticklabels([r.scenario for r in rates])
     ax.invert_yaxis()
@@ -55,7 +55,7 @@ def plot_sensitivity(rates: tuple[Rate, ...], scenarios, variations, path):
                     capsize=2)
         ax.scatter([100 * r.rate for r in shown], y, c=colours, zorder=3, s=18)
         ax.set_yticks(range(len(variations)))
-        ax.set_yticklabels(variations, fontsize=7)
+        ax.set_yticklabels(variations, fontsize=8)
         ax.set_ylim(len(variations) - 0.5, -0.5)
         ax.set_xlim(-2, 102)
         ax.grid(axis="x", color="0.9")

@@ -215,6 +215,9 @@ def _ruleset_text(view: RulesetView) -> str:
 
 
 def _rule_stats(page: Page) -> str:
+    if not any(s.ticks for s in page.rule_stats):
+        return ('<h2 id="rule-stats">Rule firing statistics</h2><p>No digging scenario in the results '
+                "file: the rules did not run in any episode shown.</p>")
     head = ("<tr><th>rule</th><th>fired (degree &gt; 0)</th>"
             f"<th>fired at &ge; {STRONG_DEGREE:g}</th><th>peak degree</th><th>fired in</th></tr>")
     body = "".join(
