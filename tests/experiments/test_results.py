@@ -148,3 +148,24 @@ def test_span_reads_wall_time_and_concurrency():
     rs = rows(RUNS[:2])
     seconds, in_flight = summary.span(rs)  # both finished at the same instant after 1.25 s
     assert seconds == pytest.approx(1.25) and in_flight == 2
+
+
+def test_progress_bar_counts_passes_and_failures_per_scenario(capsys):
+    from digfuzz.experiments.progress import Bar, Lines, reporter
+
+    with Bar(len(RUNS), skipped=1) as bar:
+        bar(result(RUNS[0]))
+        bar(result(RUNS[3], ok=False))
+    assert bar._counts == {"T-1": (1, 0), "S-b": (0, 1)}
+    assert bar._progress.tasks[0].completed == 3  # the skipped run counts as done
+    assert isinstance(reporter(3, 0, quiet=True), Lines)
+    assert isinstance(reporter(3, 0, quiet=False), Lines)  # stderr is not a terminal here
+    with Lines() as lines:
+        lines(result(RUNS[3], ok=False))
+    assert "S-b seed 0: FAIL - bad  [1.2 s]" in capsys.readouterr().err
+
+
+def test_a_varied_runs_line_says_the_decision():
+    varied = Experiment("unit", ("S-b",), (4,), variations=("stone-deeper-5cm",)).runs()[0]
+    r = result(varied, decision="follow", allowed_decisions="follow", stone_on_cut=False)
+    assert r.line().startswith("S-b [stone-deeper-5cm] seed 4: PASS - took follow (allowed: follow); fine")

@@ -50,8 +50,10 @@ class RunResult:
     def line(self) -> str:
         s = self.spec
         varied = "" if s.variation == BASELINE else f" [{s.variation}]"
+        m = dict(self.metrics)
+        took = f"took {m['decision']} (allowed: {m['allowed_decisions']}); " if "decision" in m else ""
         return (f"{s.scenario}{varied} seed {s.seed}: {'PASS' if self.ok else 'FAIL'} - "
-                f"{self.reason}  [{self.wall_seconds:.1f} s]")
+                f"{took}{self.reason}  [{self.wall_seconds:.1f} s]")
 
 
 def config_hash(spec: RunSpec, scenario) -> str:
