@@ -102,8 +102,7 @@ def _campaign(args) -> int:
     from ..experiments.runner import run_experiment
 
     experiment = experiment_of(args)
-    workers = args.workers or default_workers()
-    backend = backends.backend(args.backend, workers, args.address)
+    backend = backends.backend(args.backend, args.workers, args.address)
     out = Path(args.out) if args.out else DEFAULT_OUT_DIR / f"{experiment.name}.parquet"
     store = ResultsStore(out, flush_seconds=args.flush_seconds)
     runs = experiment.runs()
@@ -122,7 +121,7 @@ def _campaign(args) -> int:
     if args.write:
         fresh = outcome.skipped == 0 and outcome.ran > 0
         _write_markdown(rows, args, experiment.law, outcome.wall_seconds if fresh else None,
-                        outcome.workers if fresh else None, experiment.rulesets)
+                        outcome.workers if fresh else None)
     varied_failed = args.vary is not None and not all(r.ok for r in rows)
     return 1 if varied_failed else 0
 
@@ -130,13 +129,14 @@ def _campaign(args) -> int:
 def _summary(args) -> int:
     from ..experiments.results import read_results
 
-    if args.spec is not None:
-        usage("--summary reads a results file; give it no spec file")
+    given = [f"--{f.replace('_', '-')}" for f in SPEC_FLAGS if getattr(args, f) is not None]
+    if args.spec is not None or given:
+        usage(f"--summary reads a results file; it takes no spec file or {', '.join(given) or 'spec flags'}")
     rows = read_results(args.summary)
     _print_summary(rows, str(args.summary))
     if args.write:
         laws = sorted({r.law for r in rows}) or ["impedance"]
-        _write_markdown(rows, args, ", ".join(laws), None, None, tuple(sorted({r.ruleset for r in rows})))
+        _write_markdown(rows, args, ", ".join(laws), None, None)
     return 0
 
 
@@ -148,7 +148,7 @@ def _print_summary(rows, title: str) -> None:
     Console(highlight=False).print(summary_table(rows, title))
 
 
-def _write_markdown(rows, args, law: str, wall: float | None, workers: int | None, rulesets) -> None:
+def _write_markdown(rows, args, law: str, wall: float | None, workers: int | None) -> None:
     """docs/results.md text from ``rows``; the wall time and workers from the rows where this
     command did not run them all itself."""
     from ..experiments.summary import results_markdown_of, span
@@ -157,8 +157,7 @@ def _write_markdown(rows, args, law: str, wall: float | None, workers: int | Non
     if wall is None or workers is None:
         wall, workers = span(rows)
     title = f"## Swing law `{law}`" if args.append else "# Closed-loop results"
-    ruleset = rulesets[0] if len(rulesets) == 1 else None
-    text = results_markdown_of(rows, law, wall, workers, title, ruleset)
+    text = results_markdown_of(rows, law, wall, workers, title)
     target = Path(args.write)
     if args.append and target.exists():
         text = target.read_text(encoding="utf-8") + "\n" + text
@@ -195,7 +194,8 @@ def register(subparsers, machine_names) -> None:
                                      "start a local Ray instance)")
     c.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="runs at once (default: the CPUs this process may use, "
-                        f"{default_workers()} here); 1 runs in this process")
+                        f"{default_workers()} here, or with --backend ray the cluster's); 1 runs "
+                        "in this process")
     c.add_argument("--flush-seconds", type=seconds, default=10.0, metavar="S",
                    help="write finished runs to the results file's parts at least this often "
                         "(default 10 s): what a killed campaign can lose and run again")

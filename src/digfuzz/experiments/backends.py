@@ -88,11 +88,13 @@ def import_ray():
     return ray
 
 
-def backend(name: str, workers: int, address: str | None = None):
+def backend(name: str, workers: int | None = None, address: str | None = None):
+    """The backend ``name`` with ``workers`` runs at once (None: one per CPU of this machine,
+    or of the Ray cluster)."""
     if name == "local":
         if address is not None:
             raise SpecError("--address is for --backend ray")
-        return Local(workers)
+        return Local(workers or cp.default_workers())
     if name == "ray":
         import_ray()
         return Ray(workers, address)

@@ -65,10 +65,9 @@ def _cell_text(c: Cell) -> tuple[str, ...]:
             f"{100 * lo:.1f}-{100 * hi:.1f} %")
 
 
-def results_markdown_of(rows, law: str, seconds: float, workers: int, title: str = "# Closed-loop results",
-                        ruleset: str | None = None) -> str:
-    """The docs/results.md text of ``rows``: the baseline's table (markdown.results_markdown),
-    then the varied runs' decision table (decisions.markdown) where there are any."""
+def results_markdown_of(rows, law: str, seconds: float, workers: int, title: str = "# Closed-loop results") -> str:
+    """The docs/results.md text of ``rows``: the baseline's table per ruleset
+    (markdown.results_markdown), then the varied runs' decision table where there are any."""
     from .markdown import results_markdown
     from .verdicts import Verdict
 
@@ -76,14 +75,15 @@ def results_markdown_of(rows, law: str, seconds: float, workers: int, title: str
     base = [r for r in rows if r.variation == BASELINE]
     varied = [r for r in rows if r.variation != BASELINE]
     parts = []
-    if base:
+    rulesets = list(dict.fromkeys(r.ruleset for r in base))
+    for name in rulesets:  # a table per ruleset: its own header line names it
         by_scenario: dict[str, list] = {}
         for r in base:
-            by_scenario.setdefault(r.scenario, []).append(r)
+            if r.ruleset == name:
+                by_scenario.setdefault(r.scenario, []).append(r)
         seeds = [r.seed for r in next(iter(by_scenario.values()))]
-        verdicts = {name: [Verdict(name, r.ok, r.reason, r.metrics_dict) for r in rs]
-                    for name, rs in by_scenario.items()}
-        parts.append(results_markdown(verdicts, seeds, law, seconds, title, workers, ruleset))
+        verdicts = {s: [Verdict(s, r.ok, r.reason, r.metrics_dict) for r in rs] for s, rs in by_scenario.items()}
+        parts.append(results_markdown(verdicts, seeds, law, seconds, title, workers, name))
     if varied:
         parts.append(varied_markdown(varied, seconds, workers))
     return "\n".join(parts)
