@@ -10,7 +10,11 @@ import pytest
 import digfuzz
 from digfuzz.cli import main as digfuzz_main
 from digfuzz.compiler.reference import evaluate
-from digfuzz.experiments.report.ruleset_figures import SurfaceSpec, default_surfaces, surface_values
+from digfuzz.experiments.report.ruleset_figures import (
+    SurfaceSpec,
+    default_surfaces,
+    surface_values,
+)
 
 TINY = """ruleset tiny "two inputs, one output"
 

@@ -13,7 +13,7 @@ import io
 import re
 import shutil
 import subprocess
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from html.parser import HTMLParser
 from types import SimpleNamespace
 
@@ -48,7 +48,7 @@ MORE_RUNS = RUNS + (("T-1", 5, "none", True, None), ("T-1", 4, "none", True, Non
 def write_results(path, runs=RUNS, sha: str = "", drop: tuple[str, ...] = ()):
     """A results file in the campaign's schema (one row per run)."""
     n = len(runs)
-    now = datetime(2026, 12, 1, 12, 0, tzinfo=timezone.utc)
+    now = datetime(2026, 12, 1, 12, 0, tzinfo=UTC)
     cols = {
         "run_key": pa.array([f"t|{s}|{seed}|{v}" for s, seed, v, _, _ in runs]),
         "experiment": pa.array(["report-test"] * n), "scenario": pa.array([r[0] for r in runs]),
@@ -71,7 +71,7 @@ class Page(HTMLParser):
     """Tags, ids, in-page links, images and the rows of the rates tables, checking that
     every non-void element is closed in order."""
 
-    VOID = {"meta", "img", "br", "hr", "link", "input"}
+    VOID = frozenset({"meta", "img", "br", "hr", "link", "input"})
 
     def __init__(self, text: str):
         super().__init__(convert_charrefs=True)
@@ -202,7 +202,7 @@ def test_episodes_handed_in_are_not_run_again(tmp_path, monkeypatch):
 
 
 def test_rule_text_and_statistics_link_both_ways(page, built):
-    text, _, run, ruleset = built
+    text, _, _, ruleset = built
     for k in range(len(ruleset.rules)):
         assert f'id="rule-{k + 1}" href="#rule-stats-{k + 1}"' in text
         assert f'<tr id="rule-stats-{k + 1}"><td><a href="#rule-{k + 1}">' in text

@@ -36,8 +36,8 @@ def cmd_demo(args) -> int:
         rows.append((name, run, paths))
     passed = sum(r.verdict.ok for _, r, _ in rows)
     lines = ["# digfuzz demo", "",
-             f"Seed {args.seed}, shipped ruleset, {time.perf_counter() - start:.0f} s; "
-             f"{passed}/{len(rows)} scenarios passed.", "",
+             (f"Seed {args.seed}, shipped ruleset, {time.perf_counter() - start:.0f} s; "
+              f"{passed}/{len(rows)} scenarios passed."), "",
              "| scenario | verdict | plot | trajectory |", "|---|---|---|---|"]
     for name, run, paths in rows:
         verdict = run.verdict.line().split(": ", 1)[1]
@@ -46,8 +46,9 @@ def cmd_demo(args) -> int:
     index = out / "index.md"
     index.write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"{passed}/{len(rows)} passed; wrote {index}")
+    begun = time.perf_counter()
     report = write_report([run for _, run, _ in rows], args.ruleset, Path(args.report))
-    print(f"wrote {report}")
+    print(f"wrote {report}  [{time.perf_counter() - begun:.1f} s]")
     return 0  # the demo ran; the verdicts are its findings, not an error
 
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..results import METRIC_PREFIX, ResultsError, read_table
-from ..spec import BASELINE as BASELINE
+from ..spec import BASELINE
 from ..stats import wilson_interval
 
 
