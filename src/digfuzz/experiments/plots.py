@@ -25,7 +25,7 @@ DPI = 110
 PA_PER_MPA = 1e6
 
 
-def _pyplot():
+def agg_pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -34,10 +34,9 @@ def _pyplot():
     return plt
 
 
-def _save(plt, fig, path, layout: bool = True):
+def save_figure(plt, fig, path):
     """Lay out, write and close a figure (closing frees it: campaigns draw hundreds)."""
-    if layout:
-        fig.tight_layout()
+    fig.tight_layout()
     if isinstance(path, (str, os.PathLike)):
         path = Path(path)
     fig.savefig(path, dpi=DPI, format="png")
@@ -46,7 +45,7 @@ def _save(plt, fig, path, layout: bool = True):
 
 
 def plot_dig(episode, ctx, path, title: str | None = None, row: int = 0) -> Path:
-    plt = _pyplot()
+    plt = agg_pyplot()
     a = episode.arrays()
     phase = a["phase"][:, row]
     tip = a["tip_rz"][:, row]
@@ -70,11 +69,11 @@ def plot_dig(episode, ctx, path, title: str | None = None, row: int = 0) -> Path
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title(title or ctx.name)
-    return _save(plt, fig, path)
+    return save_figure(plt, fig, path)
 
 
 def plot_transport(episode, ctx, path, title: str | None = None, row: int = 0) -> Path:
-    plt = _pyplot()
+    plt = agg_pyplot()
     a = episode.arrays()
     phase = a["phase"][:, row]
     out = phase == cycle.SWING
@@ -107,7 +106,7 @@ def plot_transport(episode, ctx, path, title: str | None = None, row: int = 0) -
     ax3.set_ylabel("clearance (m)")
     ax3.legend(fontsize=8)
     fig.suptitle(title or ctx.name)
-    return _save(plt, fig, path)
+    return save_figure(plt, fig, path)
 
 
 def _dig_spans(t, phase):
@@ -139,7 +138,7 @@ def pressure_change(p: np.ndarray, window: int, mean: bool) -> np.ndarray:
 def plot_pressures(episode, path, title: str, window: int, mean: bool, row: int = 0,
                    names=("boom", "arm", "bucket")):
     """Head pressures (MPa) and Δp (MPa per sample, ``pressure_change``) against time."""
-    plt = _pyplot()
+    plt = agg_pyplot()
     a = episode.arrays()
     t = a["t"][:, row]
     p = a["p_head"][:, row, :] / PA_PER_MPA
@@ -158,14 +157,14 @@ def plot_pressures(episode, path, title: str, window: int, mean: bool, row: int 
     for ax in (ax1, ax2):  # beside the axes: inside, a legend hides a stretch of the traces
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax1.set_title(title)
-    return _save(plt, fig, path)
+    return save_figure(plt, fig, path)
 
 
 def plot_rule_timeline(episode, rule_labels, path, title: str, row: int = 0,
                        fact_names=(), event_names=()):
     """Rules x time image of firing degrees (0 white, 1 dark), facts and events below a
     line; the digging phase marked along the top."""
-    plt = _pyplot()
+    plt = agg_pyplot()
     a = episode.arrays()
     t = a["t"][:, row]
     degrees = [a["dig_rules"][:, row, :].astype(float)]
@@ -189,4 +188,4 @@ def plot_rule_timeline(episode, rule_labels, path, title: str, row: int = 0,
     ax.set_xlabel("time (s); green bar on top: digging phase")
     ax.set_title(title)
     fig.colorbar(shown, ax=ax, label="degree", fraction=0.03, pad=0.01)
-    return _save(plt, fig, path)
+    return save_figure(plt, fig, path)

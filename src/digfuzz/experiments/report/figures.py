@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ..plots import _pyplot, _save
+from ..plots import agg_pyplot, save_figure
 from .data import BASELINE, Rate
 
 PANEL_COLUMNS = 3  # sensitivity panels per row
@@ -21,7 +21,7 @@ def _errors(rates) -> np.ndarray:
 
 def plot_success_rates(rates: tuple[Rate, ...], path, title: str = "success rate per scenario"):
     """A dot per scenario at its rate, whiskers over its Wilson interval, n beside it."""
-    plt = _pyplot()
+    plt = agg_pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 0.9 + 0.38 * len(rates)))
     y = np.arange(len(rates))
     ax.errorbar([100 * r.rate for r in rates], y, xerr=_errors(rates), fmt="o", color="C0",
@@ -36,12 +36,12 @@ def plot_success_rates(rates: tuple[Rate, ...], path, title: str = "success rate
     ax.set_xlabel("runs passed (%), whiskers: 95 % Wilson interval")
     ax.grid(axis="x", color="0.9")
     ax.set_title(title, fontsize=10)
-    return _save(plt, fig, path)
+    return save_figure(plt, fig, path)
 
 
 def plot_sensitivity(rates: tuple[Rate, ...], scenarios, variations, path):
     """One panel per scenario: its success rate under each variation, the baseline first."""
-    plt = _pyplot()
+    plt = agg_pyplot()
     cols = min(PANEL_COLUMNS, len(scenarios))
     nrows = math.ceil(len(scenarios) / cols)
     fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 0.8 + (0.9 + 0.3 * len(variations)) * nrows),
@@ -66,4 +66,4 @@ def plot_sensitivity(rates: tuple[Rate, ...], scenarios, variations, path):
         ax.set_xlabel("passed (%)", fontsize=8)
     fig.suptitle("success rate per variation (orange: the scenario as it is); whiskers: 95 % Wilson",
                  fontsize=9)
-    return _save(plt, fig, path)
+    return save_figure(plt, fig, path)

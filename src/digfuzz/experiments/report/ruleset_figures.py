@@ -16,7 +16,7 @@ import numpy as np
 from ...compiler.reference_math import SUGENO_SHAPES, membership
 from ...dsl import ast
 from ...dsl.expand import expand
-from ..plots import _pyplot, _save
+from ..plots import agg_pyplot, save_figure
 
 CURVE_POINTS = 401  # samples of a membership function across its universe
 SURFACE_GRID = 41  # samples per swept input of a control surface
@@ -52,7 +52,7 @@ def variables(ruleset) -> tuple[ast.InputVar | ast.OutputVar, ...]:
 
 def plot_membership(var, path):
     """One variable's terms over its universe; the sensor scale as a second x axis."""
-    plt = _pyplot()
+    plt = agg_pyplot()
     lo, hi = var.universe.lo, var.universe.hi
     xs = np.linspace(lo, hi, CURVE_POINTS)
     fig, ax = plt.subplots(figsize=(6.4, 2.8))
@@ -83,7 +83,7 @@ def plot_membership(var, path):
                                                    lambda s: lo + (s - s0) * (hi - lo) / (s1 - s0)))
         top.set_xlabel(f"sensor ({var.unit or 'units'})", fontsize=8)
         top.tick_params(labelsize=7)
-    return _save(plt, fig, path)
+    return save_figure(plt, fig, path)
 
 
 def _inputs_read(expr, facts_from: dict[str, set[str]]) -> list[str]:
@@ -156,7 +156,7 @@ def surface_values(kernel, ruleset, spec: SurfaceSpec):
 
 
 def plot_surface(kernel, ruleset, spec: SurfaceSpec, path):
-    plt = _pyplot()
+    plt = agg_pyplot()
     xs, ys, z = surface_values(kernel, ruleset, spec)
     out = next(v for v in ruleset.outputs if v.name == spec.output)
     fig, ax = plt.subplots(figsize=(5.6, 4.4))
@@ -173,7 +173,7 @@ def plot_surface(kernel, ruleset, spec: SurfaceSpec, path):
     ax.set_title(f"{spec.output} against {spec.x}, {spec.y}" + (
         "\n" + textwrap.fill("; ".join(notes), 70) if notes else ""), fontsize=8)
     fig.colorbar(shown, ax=ax, label=f"{spec.output} (universe)")
-    return _save(plt, fig, path)
+    return save_figure(plt, fig, path)
 
 
 def safe_stem(name: str) -> str:
