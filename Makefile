@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 PYTEST_ARGS ?=
 
-.PHONY: demo test test-long setup bench clean
+.PHONY: demo test test-long setup bench conformance clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -28,6 +28,12 @@ test-long: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[bench]'
 	$(PY) benchmarks/run_all.py
+
+# fuzzylite's example engines against digfuzz's import (docs/interchange.md). pyfuzzylite's
+# metadata pins numpy<2, hence --no-deps (it needs only numpy, which digfuzz has).
+conformance: $(STAMP)
+	$(PY) -m pip install --quiet --no-deps 'pyfuzzylite>=8,<9'
+	$(PY) -m pytest -m slow tests/interchange/test_conformance.py $(PYTEST_ARGS)
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .hypothesis

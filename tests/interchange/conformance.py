@@ -30,6 +30,22 @@ class Outcome:
     verdict: str  # "match", "unsupported: ...", "mismatch: ..."
 
 
+# What a refusal of the checker means in the table (the importer's own name the construct).
+CHECKER_REFUSALS = {
+    "output-in-premise": "an output read by a rule (a chained engine)",
+    "term-outside-universe": "a term wholly outside its variable's range",
+    "empty-universe": "an empty range",
+}
+
+
+def construct(d) -> str:
+    if d.hint and d.hint.startswith("unsupported: "):
+        what = d.hint[len("unsupported: "):]
+    else:
+        what = CHECKER_REFUSALS.get(d.code, d.message)
+    return f"{what} (line {d.span.line})"
+
+
 def examples_dir() -> Path | None:
     try:
         import fuzzylite
@@ -69,8 +85,7 @@ def compare(example: Path, root: Path) -> Outcome:
     try:
         rs, names, rows, out, status = evaluate(example)
     except DslError as err:
-        d = err.first
-        return Outcome(label, 0, None, f"unsupported: {d.message} ({d.code}, line {d.span.line})")
+        return Outcome(label, 0, None, "unsupported: " + construct(err.first))
     n_in = len(rs.inputs)
     worst, why = 0.0, []
     for k, var in enumerate(rs.outputs):
@@ -104,7 +119,8 @@ def markdown(results: list[Outcome]) -> str:
     lines = ["| example | rows | max difference | verdict |", "|---|---|---|---|"]
     for o in results:
         diff = "—" if o.max_diff is None else f"{o.max_diff:.2e}"
-        lines.append(f"| {o.example} | {o.rows} | {diff} | {o.verdict} |")
+        rows = "—" if o.max_diff is None else str(o.rows)
+        lines.append(f"| {o.example} | {rows} | {diff} | {o.verdict} |")
     return "\n".join(lines)
 
 

@@ -112,7 +112,7 @@ class FllReader:
         name = self.name(name, "term", name_span)
         if kind in vocab.FLL_UNSUPPORTED_SHAPES:
             raise self.err("unsupported-term", f"term '{name}': digfuzz has no {kind} shape",
-                           kind_span, "unsupported: " + kind)
+                           kind_span, f"unsupported: {kind} term")
         values = tuple(number(a, f"term '{name}'", ln.span, self.text) for a in args)
         if kind == "Linear":  # fuzzylite: one coefficient per input, then the constant
             if not values:

@@ -149,5 +149,5 @@ class RuleReader:
         if hedges or term is None:
             raise fail("unsupported-hedge", f"a hedge on a conclusion ('{var.text} is "
                        f"{' '.join(hedges) or 'any'} ...'): digfuzz concludes plain terms", var.span,
-                       "hedged conclusions are not supported", source=self.source)
+                       "unsupported: hedge on a conclusion", source=self.source)
         return var, term
