@@ -23,15 +23,18 @@ import pyarrow.parquet as pq
 import pytest
 
 from digfuzz.cli import main as digfuzz_main
+from digfuzz.dsl import ast
 from digfuzz.experiments.episode import compiled, ruleset_path
 from digfuzz.experiments.report import build_report, read_results
+from digfuzz.experiments.report.build import _dp_settings
 from digfuzz.experiments.report.data import (
     all_rates,
     metric_means,
     representative_specs,
     success_rates,
 )
-from digfuzz.experiments.report.episodes import STRONG_DEGREE
+from digfuzz.experiments.report.episodes import STRONG_DEGREE, kernel_inputs
+from digfuzz.experiments.report.ruleset_figures import SURFACE_GRID
 from digfuzz.experiments.stats import wilson_interval
 from digfuzz.runtime import cycle
 
@@ -113,7 +116,7 @@ class Page(HTMLParser):
 def built(tmp_path_factory):
     """(page text, results path, the S-a run the report re-ran, the ruleset): one report."""
     tmp = tmp_path_factory.mktemp("report")
-    ruleset = compiled(str(ruleset_path("arm_digging")))[0]
+    ruleset = compiled(str(ruleset_path("arm_digging")), "lab")[0]
     results = write_results(tmp / "results.parquet", sha=ruleset.source_sha256)
     report = build_report(results, tmp / "out")
     (shown,) = report.shown
@@ -219,6 +222,32 @@ def test_rule_statistics_are_the_episodes(built):
         assert cells == [f"{100 * np.mean(col > 0):.1f} %", f"{100 * np.mean(col >= STRONG_DEGREE):.1f} %",
                          f"{col.max():.3f}"]
         assert row.endswith("<td>S-a</td>" if np.any(col > 0) else "<td>–</td>")
+
+
+def _reads_a_counter(expr) -> bool:
+    if isinstance(expr, ast.CounterCmp):
+        return True
+    inner = getattr(expr, "operands", None) or ([expr.operand] if isinstance(expr, ast.Not) else [])
+    return any(_reads_a_counter(e) for e in inner)
+
+
+def test_rebuilt_kernel_inputs_are_what_the_rules_read(built):
+    """The inputs the surfaces are held at come from the episode through the runtime's
+    binding: run from them, the kernel gives the recorded degrees of every rule that reads
+    no counter (those need the counters' history)."""
+    _, _, run, ruleset = built
+    kernel = compiled(str(ruleset_path("arm_digging")), "lab")[1]
+    window, mean = _dp_settings()
+    x = kernel_inputs(run, kernel, window, mean)
+    rows = SURFACE_GRID**2  # a batch shape the surfaces compiled already
+    assert len(x) <= rows
+    padded = np.vstack([x, np.full((rows - len(x), x.shape[1]), 0.5)])
+    degrees = np.asarray(kernel.step(kernel.init_state(rows), padded)[2]["rules"])[: len(x)]
+    recorded = run.episode.arrays()["dig_rules"][:, 0, :]
+    free = [k for k, r in enumerate(ruleset.rules) if not _reads_a_counter(r.premise)]
+    assert len(free) == len(ruleset.rules) - 1  # rule 5 counts the tries
+    np.testing.assert_allclose(degrees[:, free], recorded[:, free], atol=1e-6)
+    assert np.ptp(recorded[:, free]) > 0.5  # the rules did move
 
 
 @pytest.mark.parametrize("make, message", [
