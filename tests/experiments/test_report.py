@@ -34,6 +34,7 @@ from digfuzz.experiments.report.data import (
     success_rates,
 )
 from digfuzz.experiments.report.episodes import STRONG_DEGREE, kernel_inputs
+from digfuzz.experiments.report.page import MARK_BROKEN
 from digfuzz.experiments.report.ruleset_figures import SURFACE_GRID
 from digfuzz.experiments.stats import wilson_interval
 from digfuzz.runtime import cycle
@@ -280,6 +281,14 @@ def test_rendered_page_has_no_broken_images_and_the_files_rates(built, tmp_path)
     rendered = Page(done.stdout)
     assert re.search(r'<body data-broken-images="0"', done.stdout)
     assert len(rendered.images) == len(Page(built[0]).images)
+    # the marker counts a broken image: a page with one good and one corrupt PNG reads 1
+    good = Page(built[0]).images[0]
+    probe = tmp_path / "probe.html"
+    probe.write_text(f'<html><body><img src="{good}"><img src="{good[:60]}AAAA">'
+                     f"<script>{MARK_BROKEN}</script></body></html>", encoding="utf-8")
+    done = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom",
+                           probe.as_uri()], capture_output=True, text=True, timeout=60, check=True)
+    assert re.search(r'<body data-broken-images="1"', done.stdout)
     table = pq.read_table(built[1]).to_pylist()
     for row in rendered.rows:
         mine = [r for r in table if (r["scenario"], r["variation"]) == (row["scenario"], row["variation"])]
