@@ -28,7 +28,7 @@ AGGREGATIONS = {"fll": ("max", "probabilistic_sum", "bounded_sum", "einstein_sum
 MAMDANI_DEFUZZ = ("centroid", "bisector", "mean_of_maximum", "smallest_of_maximum",
                   "largest_of_maximum")
 SUGENO_DEFUZZ = {"fll": ("weighted_average", "weighted_sum"),
-                 "fis": ("weighted_average", "weighted_sum"), "fcl": ("weighted_average",)}
+                 "fis": ("weighted_average",), "fcl": ("weighted_average",)}
 HEDGES = {"fll": ((), ("not",), ("very",), ("somewhat",), ("extremely",), ("seldom",),
                   ("not", "very")),
           "fis": ((), ("not",)), "fcl": ((), ("not",))}

@@ -175,6 +175,7 @@ def test_fis_maps_matlab_parameter_orders_and_the_midpoint_default():
     ("-2, 2 (0.5) : 1", "-2, -2 (0.5) : 1", "unsupported", 29),
     ("-2, 2 (0.5) : 1", "-2 1, 2 (0.5) : 1", "fis-syntax", 29),
     ("AndMethod='min'", "AndMethod='custom'", "unsupported-operators", 7),
+    ("DefuzzMethod='bisector'", "DefuzzMethod='wtsum'", "unsupported", 11),
 ])
 def test_fis_refusals_are_positioned(old, new, code, line):
     with pytest.raises(DslError) as e:

@@ -99,6 +99,10 @@ class FisReader:
         if e is None:
             return Choice(None)
         value = unquote(e, self.text)
+        if key == "DefuzzMethod" and value == "wtsum":
+            raise self.err("unsupported", "DefuzzMethod 'wtsum': MATLAB's weighted sum is not "
+                           "clamped to the output range, digfuzz's weighted_sum is", e.span,
+                           "unsupported: wtsum")
         if value not in table:
             raise self.err("unsupported-operators", f"{what} '{value}': digfuzz's counterparts "
                            f"are {', '.join(table)}", e.span, f"unsupported: {key} {value}")

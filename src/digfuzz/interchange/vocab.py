@@ -59,7 +59,7 @@ FIS_IMP = {"min": "min", "prod": "product"}
 FIS_AGG = {"max": "max", "sum": "unbounded_sum", "probor": "probabilistic_sum"}
 FIS_DEFUZZ = {"centroid": "centroid", "bisector": "bisector", "mom": "mean_of_maximum",
               "som": "smallest_of_maximum", "lom": "largest_of_maximum",
-              "wtaver": "weighted_average", "wtsum": "weighted_sum"}
+              "wtaver": "weighted_average"}  # wtsum: MATLAB does not clamp it, digfuzz does
 FIS_SHAPES = {
     "trimf": ShapeMap("triangle", (0, 1, 2)),
     "trapmf": ShapeMap("trapezoid", (0, 1, 2, 3)),
