@@ -77,9 +77,9 @@ def write_report(runs, ruleset: str | None, out: Path) -> Path:
     from ..experiments import results
     from ..experiments.episode import DEFAULT_RULESET, compiled, ruleset_path
     from ..experiments.report import build_report
+    from ..experiments.spec import DEFAULT_MACHINE
 
-    machine = "lab"
-    rs = compiled(str(ruleset_path(ruleset, machine)), machine)[0]
+    rs = compiled(str(ruleset_path(ruleset, DEFAULT_MACHINE)), DEFAULT_MACHINE)[0]
     path = results.write(out / DEMO_RESULTS, result_rows(runs, ruleset or DEFAULT_RULESET, rs.source_sha256 or ""))
     return build_report(path, out, ruleset=ruleset, runs=runs).path
 

@@ -12,6 +12,7 @@ from ...runtime.digging import DiggingConfig
 from ...span import normalise
 from .. import plots
 from ..episode import compiled, ruleset_path
+from ..spec import DEFAULT_MACHINE
 from . import data, episodes, figures, page, ruleset_figures
 
 REPORT_FILE = "index.html"
@@ -69,7 +70,7 @@ def _variable_caption(var) -> str:
 
 def _ruleset_choice(results: data.Results, ruleset: str | None) -> tuple[str | None, str]:
     """(the ruleset to re-run and show, the machine it is loaded for)."""
-    machine = results.rows[0].machine or "lab"
+    machine = results.rows[0].machine or DEFAULT_MACHINE
     if ruleset:
         return ruleset, machine
     named = {r.ruleset for r in results.rows}
