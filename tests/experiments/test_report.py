@@ -225,6 +225,21 @@ def test_rule_statistics_are_the_episodes(built):
         assert row.endswith("<td>S-a</td>" if np.any(col > 0) else "<td>–</td>")
 
 
+def test_the_demos_results_file_reads_back(built, tmp_path):
+    """`digfuzz demo` writes its runs through experiments.results; the report reads them."""
+    from digfuzz.cli.demo import result_rows
+    from digfuzz.experiments import results as results_file
+
+    _, _, run, ruleset = built
+    path = results_file.write(tmp_path / "demo.parquet", result_rows([run], "arm_digging", ruleset.source_sha256))
+    back = read_results(path)
+    (row,) = back.rows
+    assert (row.scenario, row.seed, row.variation, row.ok) == ("S-a", 0, "none", bool(run.verdict.ok))
+    assert dict(row.metrics)["rms_m"] == pytest.approx(run.verdict.metrics["rms_m"])
+    assert back.provenance.ruleset_sha256 == (ruleset.source_sha256,)
+    assert row.sim_seconds == pytest.approx(len(run.episode.arrays()["t"]) * 0.01)
+
+
 def _reads_a_counter(expr) -> bool:
     if isinstance(expr, ast.CounterCmp):
         return True
