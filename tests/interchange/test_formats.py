@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from digfuzz.dsl import format_source
 from digfuzz.dsl.parser import parse
 from digfuzz.errors import DslError
 from digfuzz.interchange import ImportOptions, export_ruleset, import_text
 from digfuzz.interchange.common import InterchangeError
+from tests.profile import examples
 
 FLL = """Engine: dimmer
 InputVariable: ambient
@@ -238,3 +241,19 @@ def test_fcl_syntax_errors_are_positioned():
     with pytest.raises(DslError) as e:
         import_text(FCL.replace("trian 0.25 1 1", "cosine 1 0.5"), "p.fcl", "fcl")
     assert (e.value.first.code, e.value.first.span.line) == ("unsupported-term", 11)
+
+
+@settings(max_examples=examples(60), deadline=None)
+@given(fmt=st.sampled_from(["fll", "fis", "fcl"]), data=st.data())
+def test_a_damaged_file_is_a_positioned_error_never_a_crash(fmt, data):
+    text = {"fll": FLL, "fis": FIS, "fcl": FCL}[fmt]
+    for _ in range(data.draw(st.integers(1, 3))):
+        k = data.draw(st.integers(0, len(text) - 1))
+        if data.draw(st.booleans()):
+            text = text[:k] + text[k + 1:]
+        else:
+            text = text[:k] + data.draw(st.sampled_from("()[],:;.'=-\n0x#%*")) + text[k:]
+    try:
+        import_text(text, f"f.{fmt}", fmt, ImportOptions(nan_default="midpoint"))
+    except DslError as err:
+        assert all(d.span.file == f"f.{fmt}" for d in err.diagnostics if d.span.line > 0)

@@ -116,8 +116,7 @@ class FclReader:
         if node.data == "negation":
             return ast.Not(self.condition(node.children[1], depth + 1), span)
         parts = tuple(self.condition(c, depth + 1) for c in node.children
-                      if not isinstance(c, str) or hasattr(c, "data"))
-        parts = tuple(p for p in parts if p is not None)
+                      if hasattr(c, "data"))  # the trees, not the AND / OR tokens
         return (ast.And if node.data == "conjunction" else ast.Or)(parts, span)
 
     def rule(self, node) -> ast.Rule:

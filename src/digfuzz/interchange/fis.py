@@ -147,6 +147,12 @@ class FisReader:
         return ast.OutputVar(name, universe, default=(universe.lo + universe.hi) / 2,
                              terms=terms, span=sec.span)
 
+    def index(self, text: str, span: Span) -> int:
+        value = number(text, "a rule's term index", span, self.text)
+        if value != int(value):
+            raise self.err("fis-syntax", f"a rule's term index is a whole number, not {text}", span)
+        return int(value)
+
     def rule(self, e: Entry, inputs, outputs) -> ast.Rule:
         m = _RULE.match(e.value)
         if m is None:
@@ -158,7 +164,7 @@ class FisReader:
                            f"output columns, got {len(ins)} and {len(outs)}", e.span)
         atoms = []
         for var, col in zip(inputs, ins):
-            k = int(number(col, "rule", e.span, self.text))
+            k = self.index(col, e.span)
             if k == 0:
                 continue
             if abs(k) > len(var.terms):
@@ -169,7 +175,7 @@ class FisReader:
             raise self.err("unsupported", "a rule without a premise", e.span)
         conclusions = []
         for var, col in zip(outputs, outs):
-            k = int(number(col, "rule", e.span, self.text))
+            k = self.index(col, e.span)
             if k == 0:
                 continue
             if k < 0:

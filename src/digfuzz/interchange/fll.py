@@ -223,7 +223,7 @@ class FllReader:
         span = ln.span if ln is not None else sec.span
         midpoint = (universe.lo + universe.hi) / 2
         if held:
-            if text == "nan" or (text not in ("inf", "-inf") and float(text) == midpoint):
+            if text == "nan" or number(text, "default", span, self.text) == midpoint:
                 return ast.HOLD
             raise self.err("unsupported", f"lock-previous with default {text}: digfuzz's "
                            f"'default hold' starts at the midpoint {spell(midpoint)}", span)
