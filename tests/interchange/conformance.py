@@ -83,7 +83,7 @@ def compare(example: Path, root: Path) -> Outcome:
 
     label = str(example.relative_to(root).with_suffix(""))
     try:
-        rs, names, rows, out, status = evaluate(example)
+        rs, _, rows, out, status = evaluate(example)
     except DslError as err:
         return Outcome(label, 0, None, "unsupported: " + construct(err.first))
     n_in = len(rs.inputs)

@@ -43,14 +43,14 @@ def _reader(fmt: str):
 
 
 def import_text(text: str, filename: str, fmt: str,
-                options: ImportOptions = ImportOptions()) -> Imported:
+                options: ImportOptions | None = None) -> Imported:
     """Read `text` (a file of format `fmt`) into a checked ruleset and its .fz text; every
     problem is a DslError at the source file's line and column."""
     from ..dsl import check
     from ..dsl.format import format_ruleset
 
     renames: dict[str, str] = {}
-    rs = _reader(fmt)(text, filename, options, renames)
+    rs = _reader(fmt)(text, filename, options or ImportOptions(), renames)
     diagnostics = check(rs)
     errors = [d for d in diagnostics if d.severity == "error"]
     if errors:
@@ -66,7 +66,7 @@ def import_text(text: str, filename: str, fmt: str,
 
 
 def import_file(path: str | Path, fmt: str | None = None,
-                options: ImportOptions = ImportOptions()) -> Imported:
+                options: ImportOptions | None = None) -> Imported:
     from ..dsl.loader import read_text
 
     fmt = format_of(path, fmt)

@@ -86,20 +86,6 @@ def spell(value: float) -> str:
     return repr(value)
 
 
-def premise_atoms(expr: ast.Expr) -> list[ast.Is]:
-    """The `x is T` leaves of a premise, left to right (iteratively: deep premises)."""
-    out, stack = [], [expr]
-    while stack:
-        node = stack.pop()
-        if isinstance(node, ast.Is):
-            out.append(node)
-        elif isinstance(node, ast.Not):
-            stack.append(node.operand)
-        elif isinstance(node, (ast.And, ast.Or)):
-            stack.extend(reversed(node.operands))
-    return out
-
-
 def effective_operators(rs: ast.RuleSet) -> dict[str, str | int]:
     """Every operator the ruleset computes with, written or default, and its Sugeno outputs'
     aggregation ("sugeno_aggregation"), as semantics.md §5 reads them."""

@@ -116,7 +116,7 @@ class FisReader:
         return ast.Range(number(parts[0], "Range", e.span, self.text),
                          number(parts[1], "Range", e.span, self.text), e.span)
 
-    def term(self, e: Entry, sugeno_output: bool) -> ast.Term:
+    def term(self, e: Entry) -> ast.Term:
         m = _MF.match(e.value)
         if m is None:
             raise self.err("fis-syntax", "expected MFk='name':'type',[parameters]", e.span)
@@ -133,7 +133,6 @@ class FisReader:
         if len(values) != len(shape.order):
             raise self.err("fis-syntax", f"term '{name}': {kind} takes {len(shape.order)} "
                            f"parameters, got {len(values)}", e.span)
-        del sugeno_output
         return ast.Term(name, shape.digfuzz, tuple(values[i] for i in shape.order), e.span)
 
     def variable(self, sec: Section, output: bool):
@@ -141,7 +140,7 @@ class FisReader:
         universe = self.universe(sec)
         mfs = sorted((e for e in sec.entries if re.fullmatch(r"MF\d+", e.key)),
                      key=lambda e: int(e.key[2:]))
-        terms = tuple(self.term(e, output) for e in mfs)
+        terms = tuple(self.term(e) for e in mfs)
         if not output:
             return ast.InputVar(name, universe, terms=terms, span=sec.span)
         return ast.OutputVar(name, universe, default=(universe.lo + universe.hi) / 2,

@@ -123,6 +123,12 @@ def inline_facts(rs: ast.RuleSet) -> dict[str, ast.Expr]:
     return defined
 
 
+def plain(v: ast.InputVar | ast.OutputVar):
+    """The variable without its binding and sensor scale (the kernel reads neither)."""
+    binding = {"sensor": None} if isinstance(v, ast.InputVar) else {"drives": None}
+    return dataclasses.replace(v, scale=None, unit=None, **binding)
+
+
 def strip_runtime(rs: ast.RuleSet) -> ast.RuleSet:
     facts = inline_facts(rs)
     drop = {f.name for f in rs.facts} | {e.name for e in rs.events}
@@ -140,8 +146,6 @@ def strip_runtime(rs: ast.RuleSet) -> ast.RuleSet:
             rules.append(dataclasses.replace(r, premise=_substitute(r.premise, facts),
                                              conclusions=kept))
         blocks.append(dataclasses.replace(b, rules=tuple(rules)))
-    plain = lambda v: dataclasses.replace(v, scale=None, unit=None, **(  # noqa: E731
-        {"sensor": None} if isinstance(v, ast.InputVar) else {"drives": None}))
     return dataclasses.replace(
         rs, machine=None, roles=(), facts=(), events=(), counters=(), expects=(),
         inputs=tuple(plain(v) for v in rs.inputs), outputs=tuple(plain(v) for v in rs.outputs),

@@ -81,10 +81,9 @@ class RuleReader:
             conclusions.append(self.conclusion())
         weight = None
         if self.at(w.with_):
-            tok = self.take()
-            nxt = self.take()
-            weight = number(nxt.text, "the rule's weight", nxt.span, self.source)
-            del tok
+            self.take()
+            value = self.take()
+            weight = number(value.text, "the rule's weight", value.span, self.source)
         extra = self.peek()
         if extra is not None:
             raise fail(f"{w.fmt.lower()}-syntax", f"unexpected '{extra.text}' after the rule",
