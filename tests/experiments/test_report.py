@@ -176,7 +176,7 @@ def test_provenance_in_the_header(built):
 
 
 def test_the_page_names_the_episodes_seed(built):
-    assert "Representative episode: seed 0, the first seed" in built[0]
+    assert "Representative episode: seed 0, the first seed of this scenario in the results file, re-run in closed loop for this page" in built[0]
 
 
 def test_readers_on_a_file_of_two_scenarios(tmp_path):
@@ -202,7 +202,7 @@ def test_episodes_handed_in_are_not_run_again(tmp_path, monkeypatch):
     specs = representative_specs(read_results(write_results(tmp_path / "r.parquet", runs=MORE_RUNS)))
     runs = [SimpleNamespace(ctx=SimpleNamespace(name=name), seed=seed) for name, seed in (("T-1", 4), ("S-a", 0))]
     shown = episodes.representatives(specs, runs)
-    assert [(s.spec.scenario, s.run) for s in shown] == [("S-a", runs[1]), ("T-1", runs[0])]
+    assert [(s.spec.scenario, s.run, s.rerun) for s in shown] == [("S-a", runs[1], False), ("T-1", runs[0], False)]
 
 
 def test_rule_text_and_statistics_link_both_ways(page, built):

@@ -144,7 +144,8 @@ def build_report(results_path, out_dir, *, ruleset: str | None = None, runs=(),
     varied = len(results.variations) > 1
     sections = tuple(page.ScenarioSection(
         s.spec.scenario, s.run.ctx.label, s.spec.seed, s.spec.law, path.name, bool(s.run.verdict.ok),
-        s.run.verdict.reason, _metric_text(s.run.verdict.metrics), episode_figures(s)) for s in shown)
+        s.run.verdict.reason, _metric_text(s.run.verdict.metrics), episode_figures(s), s.rerun)
+        for s in shown)
     window, mean = _dp_settings()
     typical = episodes.typical_inputs(shown, kernel, window, mean)
     held = tuple({**dict(typical), **dict(surfaces_at)}.items())

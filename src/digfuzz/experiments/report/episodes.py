@@ -22,6 +22,7 @@ class Shown:
 
     spec: EpisodeSpec
     run: Run
+    rerun: bool = True  # run for the report; False: the run that made the file's row
 
 
 def representatives(specs, runs=(), ruleset: str | None = None, progress=None) -> tuple[Shown, ...]:
@@ -31,10 +32,12 @@ def representatives(specs, runs=(), ruleset: str | None = None, progress=None) -
     shown = []
     for spec in specs:
         run = have.get((spec.scenario, spec.seed))
-        if run is None:
-            run = run_one(spec.scenario, spec.seed, ruleset or spec.ruleset or None, spec.law)
-            if progress:
-                progress(run)
+        if run is not None:
+            shown.append(Shown(spec, run, rerun=False))
+            continue
+        run = run_one(spec.scenario, spec.seed, ruleset or spec.ruleset or None, spec.law)
+        if progress:
+            progress(run)
         shown.append(Shown(spec, run))
     return tuple(shown)
 

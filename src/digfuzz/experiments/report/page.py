@@ -60,6 +60,7 @@ class ScenarioSection:
     reason: str
     metrics: str
     figures: tuple[Figure, ...]
+    rerun: bool = True  # the episode was run for the page (else: the run of the file's row)
 
 
 @dataclass(frozen=True)
@@ -190,7 +191,8 @@ def _scenario(s: ScenarioSection) -> str:
     figures = "".join(_img(f) for f in s.figures)
     return (f'<h2 id="scenario-{slug(s.name)}">Scenario {escape(s.name)} ({escape(s.label)})</h2>'
             f"<p>Representative episode: seed {s.seed}, the first seed of this scenario in the results "
-            f"file, re-run in closed loop for this page (swing law <code>{escape(s.law)}</code>, ruleset "
+            f"file, {'re-run in closed loop for this page' if s.rerun else 'the closed-loop run that made its row'}"
+            f" (swing law <code>{escape(s.law)}</code>, ruleset "
             f"<code>{escape(s.ruleset)}</code>).</p><p>Verdict: {verdict} {escape(s.reason)}<br>"
             f'<small>{escape(s.metrics)}</small></p>{figures}')
 
