@@ -33,7 +33,8 @@ NAME = "campaign"  # the experiment name the CLI gives a campaign from flags
 EXPERIMENT = Experiment(NAME, SCENARIOS, SEEDS)
 CLI_ARGS = ["campaign", "--scenarios", *SCENARIOS, "--seeds", str(len(SEEDS)), "--workers", "1",
             "--quiet", "--flush-seconds", "0"]
-MACHINE_COLUMNS = ("wall_seconds", "finished_at")  # what may differ between two runs of a spec
+# what may differ between two runs of a spec: the clock, and the commit checked out between them
+MACHINE_COLUMNS = ("wall_seconds", "finished_at", "git_revision")
 
 
 @pytest.fixture(scope="module")
@@ -142,8 +143,8 @@ def test_an_episode_run_again_in_the_same_process_is_identical(serial):
         if spec.seed == 0:
             again = res.table_of([res.row_of(run_spec(spec))]).to_pylist()[0]
             old = first[(spec.scenario, 0)]
-            assert {k: repr(v) for k, v in again.items() if k not in MACHINE_COLUMNS + ("git_revision",)} == \
-                   {k: repr(v) for k, v in old.items() if k in again and k not in MACHINE_COLUMNS + ("git_revision",)}
+            assert {k: repr(v) for k, v in again.items() if k not in MACHINE_COLUMNS} == \
+                   {k: repr(v) for k, v in old.items() if k in again and k not in MACHINE_COLUMNS}
 
 
 def test_workers_used_the_disk_cache(parallel, compile_cache):
