@@ -192,6 +192,27 @@ def test_readers_on_a_file_of_two_scenarios(tmp_path):
     assert {s.scenario: s.seed for s in representative_specs(results)} == {"S-a": 0, "T-1": 4}
 
 
+def test_a_file_of_varied_runs_only(tmp_path):
+    """No baseline run: no success-rate table or chart, the sensitivity instead, and the
+    scenario's section says its episode is the scenario without the variation."""
+    from digfuzz.experiments.report import page as html
+
+    results = read_results(write_results(tmp_path / "r.parquet", runs=(("T-1", 3, VARIATION, False, None),
+                                                                       ("T-1", 2, VARIATION, True, None))))
+    (spec,) = representative_specs(results)
+    assert (spec.seed, spec.baseline) == (2, False) and success_rates(results) == ()
+    section = html.ScenarioSection("T-1", "free", spec.seed, spec.law, "arm_digging.fz", True, "ok", "",
+                                   (), baseline=spec.baseline)
+    text = html.render(html.Page("t", results.provenance, (), None, all_rates(results), None, (),
+                                 (section,), None, (), (), ()))
+    parsed = Page(text)
+    assert parsed.errors == [] and parsed.images == [] and "rates-table" not in parsed.ids
+    assert "The file holds no such runs: see the variations below." in text
+    assert "only varied runs of this scenario; the episode is the scenario as it is" in text
+    assert [(r["scenario"], r["variation"], r["passed"], r["n"]) for r in parsed.rows] == [
+        ("T-1", VARIATION, 1, 2)]
+
+
 def test_episodes_handed_in_are_not_run_again(tmp_path, monkeypatch):
     from digfuzz.experiments.report import episodes
 

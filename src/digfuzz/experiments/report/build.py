@@ -141,11 +141,11 @@ def build_report(results_path, out_dir, *, ruleset: str | None = None, runs=(),
                      "and rule statistics may not match the rates.")
     all_rates = data.all_rates(results)
     rates = data.success_rates(results)
-    varied = len(results.variations) > 1
+    varied = any(v != data.BASELINE for v in results.variations)
     sections = tuple(page.ScenarioSection(
         s.spec.scenario, s.run.ctx.label, s.spec.seed, s.spec.law, path.name, bool(s.run.verdict.ok),
-        s.run.verdict.reason, _metric_text(s.run.verdict.metrics), episode_figures(s), s.rerun)
-        for s in shown)
+        s.run.verdict.reason, _metric_text(s.run.verdict.metrics), episode_figures(s), s.rerun,
+        s.spec.baseline) for s in shown)
     window, mean = _dp_settings()
     typical = episodes.typical_inputs(shown, kernel, window, mean)
     held = tuple({**dict(typical), **dict(surfaces_at)}.items())
@@ -158,7 +158,7 @@ def build_report(results_path, out_dir, *, ruleset: str | None = None, runs=(),
         title=f"digfuzz report: {', '.join(results.provenance.experiments)}",
         provenance=results.provenance, rates=rates,
         rate_chart=_figure("Success rate per scenario; whiskers: the 95 % Wilson interval.",
-                           figures.plot_success_rates, rates),
+                           figures.plot_success_rates, rates) if rates else None,
         sensitivity=all_rates if varied else (),
         sensitivity_chart=_figure("Success rate per variation.", figures.plot_sensitivity, all_rates,
                                   results.scenarios, list(results.variations)) if varied else None,

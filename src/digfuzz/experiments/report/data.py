@@ -11,6 +11,7 @@ from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..campaign import LAWS
 from ..results import METRIC_PREFIX, ResultsError, read_table
 from ..spec import BASELINE
 from ..stats import wilson_interval
@@ -174,19 +175,21 @@ def metric_means(results: Results) -> tuple[MetricMean, ...]:
 @dataclass(frozen=True)
 class EpisodeSpec:
     """The episode re-run to show a scenario: its first seed in the file (a baseline run's
-    where there is one), with that run's law and ruleset."""
+    where there is one), with that run's law and ruleset; ``baseline`` False where the file
+    holds only varied runs of the scenario (the episode is still run as the scenario is)."""
 
     scenario: str
     seed: int
     law: str
     ruleset: str
+    baseline: bool = True
 
 
 def representative_specs(results: Results) -> tuple[EpisodeSpec, ...]:
     specs = []
     for name in results.scenarios:
         mine = [r for r in results.rows if r.scenario == name]
-        pool = [r for r in mine if r.variation == BASELINE] or mine
-        first = min(pool, key=lambda r: r.seed)
-        specs.append(EpisodeSpec(name, first.seed, first.law or "impedance", first.ruleset))
+        baseline = [r for r in mine if r.variation == BASELINE]
+        first = min(baseline or mine, key=lambda r: r.seed)
+        specs.append(EpisodeSpec(name, first.seed, first.law or LAWS[0], first.ruleset, bool(baseline)))
     return tuple(specs)

@@ -61,6 +61,7 @@ class ScenarioSection:
     metrics: str
     figures: tuple[Figure, ...]
     rerun: bool = True  # the episode was run for the page (else: the run of the file's row)
+    baseline: bool = True  # the file has runs of the scenario as it is (else only varied ones)
 
 
 @dataclass(frozen=True)
@@ -80,7 +81,7 @@ class Page:
     title: str
     provenance: Provenance
     rates: tuple[Rate, ...]
-    rate_chart: Figure
+    rate_chart: Figure | None
     sensitivity: tuple[Rate, ...]
     sensitivity_chart: Figure | None
     metrics: tuple[MetricMean, ...]
@@ -155,9 +156,12 @@ def _rates(page: Page) -> str:
     head = "<tr><th>scenario</th><th>passed</th><th>rate</th><th>95 % Wilson interval</th></tr>"
     body = "".join(f'<tr data-scenario="{escape(r.scenario)}"><td>{escape(r.scenario)}</td>'
                    f"{_rate_cells(r)}</tr>" for r in page.rates)
-    return (f'<h2 id="rates">Success rates</h2><p>Runs of each scenario as it is (variation '
-            f'<code>{BASELINE}</code>), from the results file.</p>'
-            f'<table id="rates-table">{head}{body}</table>{_img(page.rate_chart)}')
+    intro = (f'<h2 id="rates">Success rates</h2><p>Runs of each scenario as it is (variation '
+             f'<code>{BASELINE}</code>), from the results file.</p>')
+    if not page.rates:
+        return intro + "<p>The file holds no such runs: see the variations below.</p>"
+    chart = _img(page.rate_chart) if page.rate_chart else ""
+    return f'{intro}<table id="rates-table">{head}{body}</table>{chart}'
 
 
 def _sensitivity(page: Page) -> str:
@@ -193,8 +197,11 @@ def _scenario(s: ScenarioSection) -> str:
             f"<p>Representative episode: seed {s.seed}, the first seed of this scenario in the results "
             f"file, {'re-run in closed loop for this page' if s.rerun else 'the closed-loop run that made its row'}"
             f" (swing law <code>{escape(s.law)}</code>, ruleset "
-            f"<code>{escape(s.ruleset)}</code>).</p><p>Verdict: {verdict} {escape(s.reason)}<br>"
-            f'<small>{escape(s.metrics)}</small></p>{figures}')
+            f"<code>{escape(s.ruleset)}</code>)."
+            + ("" if s.baseline else " The file holds only varied runs of this scenario; the episode "
+               "is the scenario as it is, without a variation.")
+            + f"</p><p>Verdict: {verdict} {escape(s.reason)}<br>"
+            f"<small>{escape(s.metrics)}</small></p>{figures}")
 
 
 def _ruleset_text(view: RulesetView) -> str:
