@@ -181,7 +181,7 @@ def plot_rule_timeline(episode, rule_labels, path, title: str, row: int = 0,
     shown = ax.imshow(image, aspect="auto", interpolation="nearest", cmap="Greys", vmin=0.0, vmax=1.0,
                       extent=(t[0], t[-1], len(labels) - 0.5, -0.5))
     ax.set_yticks(range(len(labels)))
-    ax.set_yticklabels(labels, fontsize=7)
+    ax.set_yticklabels(labels, fontsize=8)
     ax.axhline(n_rules - 0.5, color="C3", lw=0.8)
     for start, end in _dig_spans(t, a["phase"][:, row]):
         ax.plot([start, end], [-0.5, -0.5], color="C2", lw=4, solid_capstyle="butt", clip_on=False)

@@ -183,6 +183,8 @@ def safe_stem(name: str) -> str:
 
 @dataclass(frozen=True)
 class Written:
+    """The files ``write_ruleset_plots`` wrote."""
+
     membership: tuple[Path, ...]
     surfaces: tuple[Path, ...]
 
