@@ -2,7 +2,7 @@
 Ray), the worker count and the order runs finish in, rows in the experiment's order, nothing
 carried from one episode to the next in a process, a campaign killed with SIGKILL resumed to
 the same rows, and the CLI's --workers. Two short scenarios (T-1 transport, S-b digging with
-the kernel) on two seeds; about 45 s on a 2-core machine."""
+the kernel) on two seeds; about 25 s on a 2-core machine."""
 
 from __future__ import annotations
 
