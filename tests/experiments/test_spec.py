@@ -141,6 +141,12 @@ def test_cli_bad_spec_file_exits_1_with_its_message(tmp_path, capsys):
     assert not (tmp_path / "r.parquet").exists()
 
 
+def test_a_shipped_spec_by_name_and_a_missing_file(tmp_path):
+    assert load_experiment("robustness") == load_experiment(SPECS / "robustness.toml")
+    with pytest.raises(SpecError, match=r"no such spec file \(shipped specs: robustness"):
+        load_experiment(tmp_path / "absent.toml")
+
+
 def test_cli_spec_file_and_spec_flags_is_a_usage_error(capsys):
     with pytest.raises(SystemExit) as exc:
         digfuzz_main(["campaign", str(SPECS / "robustness.toml"), "--seeds", "2"])

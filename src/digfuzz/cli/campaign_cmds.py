@@ -171,11 +171,12 @@ def register(subparsers, machine_names) -> None:
     c = subparsers.add_parser("campaign", help="success rate of every scenario over jittered seeds, "
                                                "results in Parquet (docs/experiments.md)")
     c.add_argument("spec", nargs="?", metavar="FILE.toml",
-                   help="an experiment spec file (docs/experiments.md); otherwise the flags describe it")
+                   help="an experiment spec file, or a shipped one by name (robustness; "
+                        "docs/experiments.md); otherwise the flags describe it")
     c.add_argument("--name", help=f"the experiment's name (default {FLAG_NAME}, with --vary {VARY_NAME})")
-    c.add_argument("--seeds", type=positive_int, default=None,
+    c.add_argument("--seeds", type=positive_int, default=None, metavar="N",
                    help=f"seeds per scenario (default {DEFAULT_SEEDS})")
-    c.add_argument("--first-seed", type=int, default=None, help="the first seed (default 0)")
+    c.add_argument("--first-seed", type=int, default=None, metavar="SEED", help="the first seed (default 0)")
     c.add_argument("--scenarios", nargs="*", type=scenario_name, help="default: all")
     c.add_argument("--machine", choices=machine_names,
                    help="run every scenario on this machine (S-a -> S-a@20t; docs/sim-api.md)")

@@ -30,8 +30,26 @@ TABLES = {"experiment": EXPERIMENT_KEYS, "variations": VARIATION_KEYS}
 ALL_VARIATIONS = "all"
 
 
+SHIPPED = Path(__file__).with_name("specs")  # the spec files shipped with digfuzz
+SUFFIX = ".toml"
+
+
+def spec_path(name_or_path: str | Path) -> Path:
+    """A spec file, or a shipped spec by name ("robustness": specs/robustness.toml)."""
+    path = Path(name_or_path)
+    shipped = SHIPPED / f"{name_or_path}{SUFFIX}"
+    return shipped if path.suffix != SUFFIX and not path.exists() and shipped.is_file() else path
+
+
+def shipped_specs() -> list[str]:
+    return sorted(p.stem for p in SHIPPED.glob(f"*{SUFFIX}"))
+
+
 def load_experiment(path: str | Path) -> Experiment:
-    path = Path(path)
+    """The Experiment of a spec file (or a shipped spec's name); SpecError naming the file."""
+    path = spec_path(path)
+    if not path.is_file():
+        raise SpecError(f"{path}: no such spec file (shipped specs: {', '.join(shipped_specs())})")
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as err:
