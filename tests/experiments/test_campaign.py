@@ -204,7 +204,7 @@ def test_cli_workers_parses():
     from digfuzz.cli import build_parser
 
     assert build_parser().parse_args(["campaign", "--workers", "3"]).workers == 3
-    assert build_parser().parse_args(["campaign"]).workers is None  # run_cmds: default_workers()
+    assert build_parser().parse_args(["campaign"]).workers is None  # the backend picks: default_workers()
 
 
 @pytest.mark.parametrize("kw", [{"workers": 0}, {"workers": -1}, {"workers": True},
