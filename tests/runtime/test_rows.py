@@ -71,6 +71,7 @@ def test_rows_whose_plans_differ_beyond_the_jitter_are_refused_with_the_field_na
         TransportPlan.of_rows([t, replace(t, theta_goal=1.1, z_goal=0.6)])
 
 
+@pytest.mark.slow  # the campaign's path, run_specs, is held in tests/experiments/test_batches.py
 def test_a_batch_gives_each_seed_the_result_it_gets_alone():
     seeds = (0, 5)
     assert run_batch("T-1", seeds) == tuple(run_alone("T-1", s) for s in seeds)

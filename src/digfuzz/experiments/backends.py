@@ -1,8 +1,12 @@
 """Where runs execute. ``Local``: campaign.run_jobs, this machine's worker processes (1: in
 this process). ``Ray``: tasks on a Ray cluster (``address``) or a local Ray instance started
-for the campaign. Both call runner.run_spec in a process set up once by
+for the campaign. Both call runner.run_specs in a process set up once by
 campaign.init_worker, and hand each result back as it finishes; a run's result depends on its
 RunSpec alone, so every backend gives the same rows.
+
+Both run batches of runs (runner.batch_groups, runner.run_specs: the seeds of one scenario
+stepped together, each row its run alone), so a batch is the unit of work and of a result's
+arrival.
 
 Ray is an optional extra (``pip install 'digfuzz[ray]'``); on a cluster every node needs
 digfuzz installed.
@@ -14,7 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from . import campaign as cp
-from .runner import RunResult, run_spec, worker_init
+from .runner import RunResult, batch_groups, run_specs, worker_init
 from .spec import SpecError
 
 BACKENDS = ("local", "ray")
@@ -30,9 +34,11 @@ class Local:
     compile_cache: bool = True
 
     def run(self, runs, finished: Callable[[RunResult], None]) -> int:
-        workers = min(self.workers, len(runs))
+        groups = batch_groups(runs, rows_for(len(runs), self.workers))
+        workers = min(self.workers, len(groups))
         init = worker_init(runs, load=workers > 1, compile_cache=self.compile_cache)
-        cp.run_jobs(run_spec, [(r,) for r in runs], init, workers, finished)
+        cp.run_jobs(run_specs, [(g,) for g in groups], init, workers,
+                    lambda results: _each(results, finished))
         return workers
 
 
@@ -55,29 +61,43 @@ class Ray:
         try:
             task = ray.remote(num_cpus=1, max_retries=0)(_ray_run)
             limit = self.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
-            return _drain(ray, task, init, list(runs), limit, finished)
+            return _drain(ray, task, init, batch_groups(runs, rows_for(len(runs), limit)), limit,
+                          finished)
         finally:
             if started:
                 ray.shutdown()
 
 
-def _drain(ray, task, init, runs, limit: int, finished) -> int:
-    """Keep ``limit`` tasks in flight; results handed back in completion order."""
-    pending, queue = [], list(reversed(runs))
+def _drain(ray, task, init, groups, limit: int, finished) -> int:
+    """Keep ``limit`` tasks (one batch each) in flight; results handed back in completion order."""
+    pending, queue = [], list(reversed(groups))
     while queue or pending:
         while queue and len(pending) < limit:
             pending.append(task.remote(init, queue.pop()))
         done, pending = ray.wait(pending, num_returns=1)
-        finished(ray.get(done[0]))
+        _each(ray.get(done[0]), finished)
     return limit
 
 
-def _ray_run(init: tuple, spec) -> RunResult:
+def rows_for(runs: int, workers: int) -> int:
+    """Rows per batch: experiments.batch.BATCH_ROWS, fewer where that would leave a worker
+    idle (8 runs on 2 workers: two batches of 4)."""
+    from .batch import BATCH_ROWS
+
+    return max(1, min(BATCH_ROWS, -(-runs // max(1, workers))))
+
+
+def _each(results, finished: Callable[[RunResult], None]) -> None:
+    for result in results:
+        finished(result)
+
+
+def _ray_run(init: tuple, group) -> tuple[RunResult, ...]:
     """A Ray task: set its worker process up once (as a pool's initializer would), then run."""
     if not cp._WORKER.get("ready"):
         cp._pool_init(*init)
         cp._WORKER["ready"] = True
-    return run_spec(spec)
+    return run_specs(group)
 
 
 def import_ray():

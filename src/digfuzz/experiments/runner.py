@@ -63,37 +63,90 @@ def config_hash(spec: RunSpec, scenario) -> str:
 
 
 def run_spec(spec: RunSpec) -> RunResult:
-    """One closed-loop episode of ``spec`` in this process (what every backend's worker runs)."""
+    """One closed-loop episode of ``spec`` in this process."""
     cp.raise_worker_error()
     from ..runtime.loop import run_episode as loop
     from ..sim.env import Command
-    from ..sim.scenarios import load_scenario
     from .episode import prepare_scenario
-    from .variations import get_variation
-    from .verdicts import judge
 
     start = time.perf_counter()
-    scenario = load_scenario(spec.scenario, jitter_seed=spec.seed)
-    varied = None if spec.variation == BASELINE else get_variation(spec.variation)
-    if varied is not None:
-        scenario = varied.apply(scenario)
+    scenario = spec_scenario(spec)
     env, ctl, loop_cfg, ctx = prepare_scenario(scenario, spec.ruleset, spec.law)
     try:
         episode = loop([env], ctl, Command, cfg=loop_cfg, seeds=[spec.seed])
     finally:
         env.close()
+    sim_seconds = round(len(episode.ticks) * loop_cfg.dt, 9)  # ticks x control period
+    return judged(spec, scenario, episode, ctx, sim_seconds, time.perf_counter() - start)
+
+
+def run_specs(specs: tuple[RunSpec, ...]) -> tuple[RunResult, ...]:
+    """The runs of one batch (``batch_groups``: one scenario, variation, ruleset and law,
+    several seeds) stepped together in this process (experiments.batch), what every
+    backend's worker runs; each result equals ``run_spec``'s for its spec. A batch whose
+    rows' controllers differ beyond their plans (a variation that moves one) runs one
+    after another."""
+    cp.raise_worker_error()
+    from .batch import run_scenarios
+
+    start = time.perf_counter()
+    scenarios = [spec_scenario(s) for s in specs]
+    first = specs[0]
+    try:
+        rows = run_scenarios(scenarios, [s.seed for s in specs], first.ruleset, first.law)
+    except ValueError as exc:
+        if "one batch needs one" not in str(exc):
+            raise
+        return tuple(run_spec(s) for s in specs)
+    share = (time.perf_counter() - start) / len(specs)  # each row's part of the batch's wall time
+    return tuple(judged(spec, scenario, row.episode, row.ctx, row.sim_seconds, share)
+                 for spec, scenario, row in zip(specs, scenarios, rows))
+
+
+def spec_scenario(spec: RunSpec):
+    """The scenario ``spec`` runs: jittered by its seed, its variation applied."""
+    from ..sim.scenarios import load_scenario
+    from .variations import get_variation
+
+    scenario = load_scenario(spec.scenario, jitter_seed=spec.seed)
+    return scenario if spec.variation == BASELINE else get_variation(spec.variation).apply(scenario)
+
+
+def judged(spec: RunSpec, scenario, episode, ctx, sim_seconds: float, wall: float) -> RunResult:
+    """The result of ``spec``'s episode (module docstring: how each kind of run is judged)."""
+    from .verdicts import judge
+
+    start = time.perf_counter()
     verdict = judge(episode, ctx)
     ok, metrics = verdict.ok, dict(verdict.metrics)
-    if varied is not None and ctx.planned is not None:
+    if spec.variation != BASELINE and ctx.planned is not None:
         from .decisions import judge_decision
+        from .variations import get_variation
 
-        d = judge_decision(episode, ctx, spec.seed, varied)
+        d = judge_decision(episode, ctx, spec.seed, get_variation(spec.variation))
         ok = d.ok
         metrics.update(decision=d.taken or "none", allowed_decisions=", ".join(d.allowed),
                        stone_on_cut=d.stone_on_cut)
-    sim_seconds = round(len(episode.ticks) * loop_cfg.dt, 9)  # ticks x control period
     return RunResult(spec, ok, verdict.reason, metrics, sim_seconds, config_hash(spec, scenario),
-                     time.perf_counter() - start)
+                     wall + time.perf_counter() - start)
+
+
+def batch_groups(runs, rows: int | None = None) -> list[tuple[RunSpec, ...]]:
+    """``runs`` in order, cut into batches of at most ``rows`` (experiments.batch.BATCH_ROWS)
+    consecutive runs of one scenario, variation, ruleset and law."""
+    from .batch import BATCH_ROWS
+
+    rows = rows or BATCH_ROWS
+    def key(run: RunSpec):
+        return run.experiment, run.scenario, run.variation, run.ruleset, run.law
+
+    out: list[list[RunSpec]] = []
+    for run in runs:
+        if out and len(out[-1]) < rows and key(out[-1][0]) == key(run):
+            out[-1].append(run)
+        else:
+            out.append([run])
+    return [tuple(g) for g in out]
 
 
 def worker_init(runs: tuple[RunSpec, ...], load: bool, compile_cache: bool = True) -> tuple:
