@@ -14,7 +14,7 @@ def _spec(scenario="T-1", seed=0, variation="none"):
 
 def test_batches_hold_consecutive_runs_of_one_kind_at_most_rows_long():
     runs = [_spec(seed=s) for s in range(5)] + [_spec("T-2", 0), _spec("T-2", 1, "noise-x2")]
-    groups = batch_groups(runs, rows=2)
+    groups = batch_groups(runs, 2)
     assert [[(r.scenario, r.seed, r.variation) for r in g] for g in groups] == [
         [("T-1", 0, "none"), ("T-1", 1, "none")], [("T-1", 2, "none"), ("T-1", 3, "none")],
         [("T-1", 4, "none")], [("T-2", 0, "none")], [("T-2", 1, "noise-x2")]]

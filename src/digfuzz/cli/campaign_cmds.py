@@ -12,6 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..experiments.batch import BATCH_ROWS
 from ..experiments.campaign import default_workers
 from ..sim.__main__ import import_pybullet_quietly, scenario_name
 
@@ -102,7 +103,7 @@ def _campaign(args) -> int:
     from ..experiments.runner import run_experiment
 
     experiment = experiment_of(args)
-    backend = backends.backend(args.backend, args.workers, args.address)
+    backend = backends.backend(args.backend, args.workers, args.address, args.batch_rows)
     out = Path(args.out) if args.out else DEFAULT_OUT_DIR / f"{experiment.name}.parquet"
     store = ResultsStore(out, flush_seconds=args.flush_seconds)
     runs = experiment.runs()
@@ -197,6 +198,9 @@ def register(subparsers, machine_names) -> None:
                    help="runs at once (default: the CPUs this process may use, "
                         f"{default_workers()} here, or with --backend ray the cluster's); 1 runs "
                         "in this process")
+    c.add_argument("--batch-rows", type=positive_int, default=BATCH_ROWS, metavar="N",
+                   help=f"runs of one scenario stepped together in one process (default "
+                        f"{BATCH_ROWS}; 1: one run at a time; the rows do not depend on it)")
     c.add_argument("--flush-seconds", type=seconds, default=10.0, metavar="S",
                    help="write finished runs to the results file's parts at least this often "
                         "(default 10 s): what a killed campaign can lose and run again")

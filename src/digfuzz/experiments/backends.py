@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from . import campaign as cp
+from .batch import BATCH_ROWS
 from .runner import RunResult, batch_groups, run_specs, worker_init
 from .spec import SpecError
 
@@ -32,9 +33,10 @@ class Local:
 
     workers: int
     compile_cache: bool = True
+    batch_rows: int = BATCH_ROWS  # runs stepped together in one process (1: one run per job)
 
     def run(self, runs, finished: Callable[[RunResult], None]) -> int:
-        groups = batch_groups(runs, rows_for(len(runs), self.workers))
+        groups = batch_groups(runs, rows_for(len(runs), self.workers, self.batch_rows))
         workers = min(self.workers, len(groups))
         init = worker_init(runs, load=workers > 1, compile_cache=self.compile_cache)
         cp.run_jobs(run_specs, [(g,) for g in groups], init, workers,
@@ -50,6 +52,7 @@ class Ray:
 
     workers: int | None = None
     address: str | None = None
+    batch_rows: int = BATCH_ROWS  # runs stepped together in one task (1: one run per task)
 
     def run(self, runs, finished: Callable[[RunResult], None]) -> int:
         ray = import_ray()
@@ -61,7 +64,7 @@ class Ray:
         try:
             task = ray.remote(num_cpus=1, max_retries=0)(_ray_run)
             limit = self.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
-            return _drain(ray, task, init, batch_groups(runs, rows_for(len(runs), limit)), limit,
+            return _drain(ray, task, init, batch_groups(runs, rows_for(len(runs), limit, self.batch_rows)), limit,
                           finished)
         finally:
             if started:
@@ -79,12 +82,10 @@ def _drain(ray, task, init, groups, limit: int, finished) -> int:
     return limit
 
 
-def rows_for(runs: int, workers: int) -> int:
-    """Rows per batch: experiments.batch.BATCH_ROWS, fewer where that would leave a worker
-    idle (8 runs on 2 workers: two batches of 4)."""
-    from .batch import BATCH_ROWS
-
-    return max(1, min(BATCH_ROWS, -(-runs // max(1, workers))))
+def rows_for(runs: int, workers: int, batch_rows: int = BATCH_ROWS) -> int:
+    """Rows per batch: ``batch_rows``, fewer where that would leave a worker idle (8 runs on
+    2 workers: two batches of 4)."""
+    return max(1, min(batch_rows, -(-runs // max(1, workers))))
 
 
 def _each(results, finished: Callable[[RunResult], None]) -> None:
@@ -108,14 +109,17 @@ def import_ray():
     return ray
 
 
-def backend(name: str, workers: int | None = None, address: str | None = None):
+def backend(name: str, workers: int | None = None, address: str | None = None,
+            batch_rows: int = BATCH_ROWS):
     """The backend ``name`` with ``workers`` runs at once (None: one per CPU of this machine,
-    or of the Ray cluster)."""
+    or of the Ray cluster), stepping up to ``batch_rows`` runs together in one process."""
+    if batch_rows < 1:
+        raise SpecError(f"a batch needs at least one run, not {batch_rows}")
     if name == "local":
         if address is not None:
             raise SpecError("--address is for --backend ray")
-        return Local(workers or cp.default_workers())
+        return Local(workers or cp.default_workers(), batch_rows=batch_rows)
     if name == "ray":
         import_ray()
-        return Ray(workers, address)
+        return Ray(workers, address, batch_rows)
     raise SpecError(f"unknown backend {name!r}; known: {', '.join(BACKENDS)}")

@@ -131,12 +131,9 @@ def judged(spec: RunSpec, scenario, episode, ctx, sim_seconds: float, wall: floa
                      wall + time.perf_counter() - start)
 
 
-def batch_groups(runs, rows: int | None = None) -> list[tuple[RunSpec, ...]]:
-    """``runs`` in order, cut into batches of at most ``rows`` (experiments.batch.BATCH_ROWS)
-    consecutive runs of one scenario, variation, ruleset and law."""
-    from .batch import BATCH_ROWS
-
-    rows = rows or BATCH_ROWS
+def batch_groups(runs, rows: int) -> list[tuple[RunSpec, ...]]:
+    """``runs`` in order, cut into batches of at most ``rows`` consecutive runs of one
+    scenario, variation, ruleset and law."""
     def key(run: RunSpec):
         return run.experiment, run.scenario, run.variation, run.ruleset, run.law
 
