@@ -136,7 +136,9 @@ def test_setup_builds_the_20t_controller_in_its_own_units():
     env.close()
     _, lab_ctl, lab_loop, _, _ = prepare("S-b", 0)
     dig, lab_dig = ctl.cfg.dig, lab_ctl.cfg.dig
-    assert dig.dz_range == pytest.approx(tuple(BIG.length * v for v in lab_dig.dz_range))
+    # the 20 t machine's own depth bound (scaling.DIG_RETUNE), in lab units, scaled by reach
+    own_dz = scaling.dig_retune("20t").get("dz_range", lab_dig.dz_range)
+    assert dig.dz_range == pytest.approx(tuple(BIG.length * v for v in own_dz))
     assert dig.speed_range == pytest.approx(tuple(BIG.speed * v for v in lab_dig.speed_range))
     assert dig.return_speed == pytest.approx(BIG.speed * lab_dig.return_speed)
     assert dig.plan.speed == pytest.approx(BIG.speed * lab_dig.plan.speed)

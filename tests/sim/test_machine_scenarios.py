@@ -201,11 +201,11 @@ def test_carry_dump_and_obstacles_are_inside_the_20t_workspace(name, seed):
 
 # Closed loop at one seed. Strict: a fix shows as XPASS and its mark must go.
 KNOWN_FAILURES = {
-    "S-c@20t": "the lip's end meets the stone's top corner with the teeth 0.27 m short of the "
-               "face (the lab's 0.08 m, scaled); rule 4 takes the bucket down in front of the "
-               "face faster than the 20 t boom follows, so the plan waits and the teeth never "
-               "advance under the stone; the bucket rises, the lip lands on the top and the "
-               "rules give up (docs/runtime.md, dig out on hard stones)",
+    "S-c@20t": "the lip's end lands on the stone's top corner, 2 cm above it with the teeth "
+               "0.25 m short of the face, and the soft 20 t boom does not push the bucket down "
+               "past it; with p3 at 10-11 MPa (M on the 20 t scale) the obstacle fact only "
+               "flickers, the back-off does not hold and the fourth flicker gives up (9 of "
+               "seeds 0-19 dig out; docs/runtime.md, dig out on hard stones)",
 }
 SEED = 0
 QUICK = ("S-b@20t", "T-2@20t")  # one of each kind in the default run; the rest under -m slow
@@ -228,6 +228,46 @@ def test_closed_loop_verdict_on_the_20t_machine(name):
     run = run_one(name, SEED)
     a = run.episode.arrays()
     assert np.all(np.isfinite(a["cmd_joint_velocity"]))
+    assert run.verdict.ok, run.verdict.line()
+
+
+def _dig_config(name: str, **overrides):
+    from digfuzz.runtime import setup
+
+    # the dig's bounds only: the kernel is not called, so any object stands in for it
+    ctl, _ = setup.build(load_scenario(name, jitter_seed=SEED), object(),
+                         sonar_offset=(0.0, 0.0, 0.0), dig_overrides=overrides or None)
+    return ctl.cfg.dig
+
+
+def test_the_20t_dig_bounds_are_its_own_and_the_lab_keeps_the_defaults():
+    """On the 20 t machine the back-off is no longer than the plan's run-ahead, so the target
+    still leads a tip the plan waits for by lead_max; an explicit override wins over the
+    machine's bounds; the lab rig builds DiggingConfig's own defaults (no retune)."""
+    from digfuzz.runtime.digging import DiggingConfig
+
+    big = _dig_config("S-c@20t")
+    assert -big.dx_range[0] <= big.run_ahead_max + 1e-12
+    assert big.return_lead > big.lead_max + big.run_ahead_max
+    assert _dig_config("S-c@20t", dx_range=(-0.10, 0.05)).dx_range == pytest.approx(
+        (-0.10 * SCALE, 0.05 * SCALE))
+    lab = _dig_config("S-c")
+    defaults = DiggingConfig.__dataclass_fields__
+    for name in ("dx_range", "dz_range", "return_lead", "lead_max", "run_ahead_max"):
+        assert getattr(lab, name) == defaults[name].default, name
+
+
+# seeds whose stone was not dug out (S-c) or whose way back stalled (S-d) before the 20 t
+# machine had its own back-off, depth and return bounds (runtime.scaling.DIG_RETUNE)
+FIXED = [("S-c@20t", 3), ("S-c@20t", 9)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "seed"), FIXED)
+def test_20t_runs_that_failed_before_the_retune(name, seed):
+    from digfuzz.experiments.episode import run_one
+
+    run = run_one(name, seed)
     assert run.verdict.ok, run.verdict.line()
 
 

@@ -9,13 +9,14 @@ demands by the swing-torque ratio and what has to stop the swing by the swing-in
 (time is not scaled, so angles, angular rates and durations keep their values; docs/sim-api.md,
 "Machines"). QUANTITY names each scaled field with its quantity; a field it does not name is
 dimensionless, an angle or a time, or is set from the machine itself where the configuration
-is built (``setup.build``).
+is built (``setup.build``). A machine whose slow servos or long bucket need other bounds than
+the lab's has them in DIG_RETUNE, in the reference machine's units and scaled like the defaults.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, fields, replace
 
 from ..sim.config import Scale, swing_inertia
 
@@ -48,6 +49,48 @@ QUANTITY: dict[str, dict[str, str]] = {
     },
     "LoopConfig": {"torque_step": "swing torque"},  # N m per tick
 }
+
+
+@dataclass(frozen=True)
+class DigRetune:
+    """DiggingConfig bounds, in the reference machine's units like every default, that a
+    machine needs otherwise than the lab rig (its slow boom servo and long bucket); scaled
+    like the defaults (QUANTITY). A field left None keeps the default."""
+
+    dx_range: tuple[float, float] | None = None
+    dz_range: tuple[float, float] | None = None
+    return_lead: float | None = None
+
+    def overrides(self) -> dict:
+        """The set fields by name, as ``setup.build``'s ``dig_overrides``."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None}
+
+
+# machine name -> its retuned digging bounds (measured on the S-c/S-d@20t tuning seeds 0-19 and
+# 3000-3019; docs/runtime.md, "Dig out on hard stones"); the lab rig has none
+DIG_RETUNE: dict[str, DigRetune] = {
+    "20t": DigRetune(
+        # back-off no longer than run_ahead_max (0.05, 0.18 m at 20 t): the plan waits for a tip
+        # that lags it by lead_max + run_ahead_max, so the target still leads that tip by
+        # lead_max; at -0.10 (0.35 m) the obstacle fact's flicker held the back-off at its bound,
+        # the target sat behind the waiting tip and the teeth never went on under the stone
+        dx_range=(-0.05, 0.05),
+        # m, 0.64 m below the plan at 20 t (the teeth 0.89 m deep, under the S-c stones'
+        # bottoms at 0.53-0.64 m): deeper, the cut's own arm pressure counted as a try that did
+        # not push on the stone
+        dz_range=(-0.18, 0.45),
+        # the way back backs out at the give-up's depth through soil the dig did not cut (the
+        # bucket came down at the stone's face): waiting at 0.05 (0.18 m) for a tip held there
+        # left it until the no-progress watchdog stopped it
+        return_lead=0.10,
+    ),
+}
+
+
+def dig_retune(machine_name: str) -> dict:
+    """The machine's retuned DiggingConfig fields (reference units), empty for the lab rig."""
+    retune = DIG_RETUNE.get(machine_name)
+    return retune.overrides() if retune else {}
 
 
 def _times(value, factor: float):

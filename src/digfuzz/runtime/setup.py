@@ -38,7 +38,8 @@ def build(scenario, kernel=None, *, sonar_offset, law: str = "impedance",
     """(controller, loop config) for one scenario. ``sonar_offset``: the sensor's offset in
     its link frame (the simulator resolves a default one; the caller passes it in).
     ``swing`` and ``dig_overrides`` are in the reference machine's units, like every default:
-    they are scaled to the scenario's machine (runtime.scaling)."""
+    they are scaled to the scenario's machine (runtime.scaling); ``dig_overrides`` win over
+    the machine's own retuned bounds (scaling.DIG_RETUNE)."""
     env_cfg = scenario.env_config
     machine = get_machine(env_cfg.machine)
     scale = Scale.between(machine)
@@ -55,7 +56,8 @@ def build(scenario, kernel=None, *, sonar_offset, law: str = "impedance",
         plan = DigPlan(start=(d.start_r, APPROACH_Z * scale.length), depth=d.depth, length=d.length,
                        speed=d.speed, pitch=d.pitch, entry=0.0)
         dig = scaling.scaled(DiggingConfig(kernel=kernel, profile=load_profile(machine.name),
-                                           plan=plan, arm=arm, dt=dt, **(dig_overrides or {})),
+                                           plan=plan, arm=arm, dt=dt,
+                                           **{**scaling.dig_retune(machine.name), **(dig_overrides or {})}),
                              scale)
     if scenario.transport is not None:
         t = scenario.transport
