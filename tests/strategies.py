@@ -54,6 +54,10 @@ UNITS = tuple(contract_units.UNITS)  # the vocabulary: any other unit is a check
 PIECEWISE_INPUT_SHAPES = ("triangle", "trapezoid", "left_shoulder", "right_shoulder",
                           "points", "singleton")
 SMOOTH_SHAPES = ("gaussian", "bell", "sigmoid", "s_shape", "z_shape", "pi_shape")
+# fuzzylite's further families (docs/language.md §2): drawn wherever smooth shapes are.
+EXTENDED_SHAPES = ("ramp", "rectangle", "binary", "cosine", "concave", "spike", "semi_ellipse",
+                   "arc", "gaussian_product", "sigmoid_difference", "sigmoid_product")
+SMOOTH_SHAPES += EXTENDED_SHAPES
 PIECEWISE_MAMDANI_SHAPES = ("triangle", "trapezoid", "left_shoulder", "right_shoulder", "points")
 SUGENO_SHAPES = ("constant", "linear", "singleton")
 
@@ -196,9 +200,34 @@ def membership_terms(draw, name: str, u: Range, shape: str) -> Term:
         p = draw(_sorted_points(u, 4))
         if p[1] <= p[0] or p[3] <= p[2]:
             p = [_at(u, f) for f in (0.0, 0.25, 0.75, 1.0)]
+    elif shape in EXTENDED_SHAPES:
+        p = draw(_extended_params(u, shape))
     else:
         raise ValueError(f"not a membership shape: {shape}")
     return Term(name, shape, tuple(float(v) for v in p))
+
+
+@st.composite
+def _extended_params(draw, u: Range, shape: str) -> list[float]:
+    """Valid parameters of one of EXTENDED_SHAPES, its positions inside u."""
+    span = u.hi - u.lo
+    a, b = draw(_sorted_points(u, 2, strict=True))
+    if draw(st.booleans()) and shape not in ("gaussian_product", "sigmoid_product"):
+        a, b = b, a  # the falling (or mirrored) form
+    at = _at(u, draw(_unit_fractions()))
+    width = span * draw(_floats(0.05, 1.0))
+    slope = draw(_floats(2.0, 40.0)) / span
+    if shape in ("cosine", "spike"):
+        return [at, width]
+    if shape == "binary":
+        return [at, draw(st.sampled_from((1.0, -1.0)))]
+    if shape == "gaussian_product":
+        return [a, width / 4, b, span * draw(_floats(0.02, 0.5))]
+    if shape == "sigmoid_difference":
+        return [a, slope, slope * draw(st.sampled_from((1.0, 2.0))), b]
+    if shape == "sigmoid_product":
+        return [a, slope, -slope, b]
+    return [a, b]  # ramp, rectangle, concave, semi_ellipse, arc
 
 
 @st.composite

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from digfuzz.compiler import membership, norms
+from digfuzz.compiler import formula_ops, membership, norms, reference_formula
+from digfuzz.dsl import formula
 from digfuzz.dsl import vocabulary as voc
 
 
@@ -17,6 +18,8 @@ def test_registries_cover_exactly_the_vocabulary():
     assert set(norms.IMPLICATIONS) == set(voc.IMPLICATIONS)
     assert set(membership.SHAPE_FUNCTIONS) == set(voc.SHAPES)
     assert set(membership.HEDGE_FUNCTIONS) == set(voc.HEDGES)
+    assert set(formula_ops.FORMULA_FUNCTIONS) == set(formula.FUNCTIONS)
+    assert set(reference_formula.FUNCTIONS) == set(formula.FUNCTIONS)
 
 
 GRID = np.linspace(0, 1, 11)

@@ -25,7 +25,7 @@ from digfuzz.dsl.names import (
     skeleton,
 )
 from digfuzz.dsl.syntax_errors import terminal_texts
-from digfuzz.dsl.vocabulary import ITEM_KEYWORDS, KEYWORDS
+from digfuzz.dsl.vocabulary import CONTEXT_WORDS, ITEM_KEYWORDS, KEYWORDS
 from digfuzz.errors import DslError, DslSyntaxError
 from digfuzz.rulesets import path as shipped
 from digfuzz.span import normalise
@@ -56,7 +56,8 @@ def check_all(text: str) -> None:
 
 
 def test_keywords_are_the_grammars():
-    assert KEYWORDS == {t for t in terminal_texts().values() if t.isalpha()}
+    assert KEYWORDS | CONTEXT_WORDS == {t for t in terminal_texts().values() if t.isalpha()}
+    assert not KEYWORDS & CONTEXT_WORDS
     assert set(ITEM_KEYWORDS) <= KEYWORDS
 
 

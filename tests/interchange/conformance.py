@@ -64,9 +64,9 @@ def read_fld(path: Path) -> tuple[list[str], np.ndarray]:
 def evaluate(example: Path):
     """(imported ruleset, fld names, rows, digfuzz outputs (N, n_out), status (N, n_out))."""
     from digfuzz.compiler import compile_ruleset
-    from digfuzz.interchange import ImportOptions, import_file
+    from digfuzz.interchange import import_file
 
-    imported = import_file(example, options=ImportOptions(nan_default="midpoint"))
+    imported = import_file(example)
     rs = imported.ruleset
     names, rows = read_fld(example.with_suffix(".fld"))
     n_in = len(rs.inputs)
@@ -95,6 +95,9 @@ def compare(example: Path, root: Path) -> Outcome:
         if np.any(nan != ~fired):
             why.append(f"{var.name}: fuzzylite's nan and digfuzz's no_rule_fired disagree on "
                        f"{int(np.sum(nan != ~fired))} rows")
+        if var.default == "nan" and np.any(nan != np.isnan(out[:, k])):
+            why.append(f"{var.name}: fuzzylite's nan and digfuzz's nan disagree on "
+                       f"{int(np.sum(nan != np.isnan(out[:, k])))} rows")
         both = ~nan & fired
         if not np.any(both):
             continue

@@ -5,13 +5,13 @@ from __future__ import annotations
 from hypothesis import strategies as st
 
 from digfuzz.dsl import ast
-from tests.strategies import membership_terms, sugeno_terms
+from tests.strategies import EXTENDED_SHAPES, membership_terms, sugeno_terms
 
 MAMDANI_SHAPES = {
     "fll": ("triangle", "trapezoid", "gaussian", "bell", "sigmoid", "s_shape", "z_shape",
-            "pi_shape", "points"),
+            "pi_shape", "points") + EXTENDED_SHAPES,
     "fis": ("triangle", "trapezoid", "gaussian", "bell", "sigmoid", "s_shape", "z_shape",
-            "pi_shape"),
+            "pi_shape", "ramp", "gaussian_product", "sigmoid_product"),
     "fcl": ("triangle", "trapezoid", "gaussian", "bell", "sigmoid", "points"),
 }
 T_NORMS = {"fll": ("min", "product", "bounded_difference", "drastic", "einstein", "hamacher",

@@ -27,12 +27,13 @@ def test_import_writes_checked_text(tmp_path, capsys):
     assert run(["check", str(out)], capsys)[0] == 0
 
 
-def test_import_refuses_a_nan_default_with_its_position(tmp_path, capsys):
+def test_import_keeps_a_nan_default_without_the_option(tmp_path, capsys):
     src = tmp_path / "dimmer.fll"
     src.write_text(FLL)
-    code, out, err = run(["import", str(src)], capsys)
-    assert code == 1 and out == "" and f"{src}:24:12: error: default nan" in err
-    assert "Traceback" not in err
+    out = tmp_path / "dimmer.fz"
+    code, _, _ = run(["import", str(src), "-o", str(out)], capsys)
+    assert code == 0 and "default nan" in out.read_text()
+    assert run(["check", str(out)], capsys)[0] == 0
 
 
 def test_the_format_comes_from_from_or_the_extension(tmp_path, capsys):

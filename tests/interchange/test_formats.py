@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from digfuzz.dsl import format_source
+from digfuzz.dsl import ast, format_source, parse_checked
 from digfuzz.dsl.parser import parse
 from digfuzz.errors import DslError
 from digfuzz.interchange import ImportOptions, export_ruleset, import_text
@@ -80,15 +80,22 @@ def position(err: DslError) -> tuple[str, int, int]:
     return d.code, d.span.line, d.span.col
 
 
-def test_a_nan_default_is_refused_at_its_value_without_an_option():
-    with pytest.raises(InterchangeError) as e:
-        fll()
-    assert position(e.value) == ("nan-default", 24, 12)
-    assert "--nan-default" in e.value.render()
+def test_a_nan_default_imports_as_default_nan_and_exports_back():
+    rs = fll().ruleset
+    assert [v.default for v in rs.outputs] == [1.5, ast.NAN]
+    text = export_ruleset(rs, "fll")
+    assert "  default: nan\n  lock-previous: false" in text
+    assert import_text(text, "back.fll", "fll").ruleset.outputs[1].default == ast.NAN
+    plain = parse_checked("ruleset p\ninput x in [0, 1] { a = triangle(0, 0.5, 1) }\n"
+                          "output y in [0, 1] default nan { b = triangle(0, 0.5, 1) }\n"
+                          "block k { rule: if x is a then y is b }\n")
+    for fmt, why in (("fcl", "default nan: FCL's DEFAULT"), ("fis", "default nan: MATLAB")):
+        with pytest.raises(InterchangeError, match=why):
+            export_ruleset(plain, fmt)
 
 
 @pytest.mark.parametrize("old, new, code, line, col", [
-    ("term: DARK Triangle 0.000 0.250 0.500", "term: DARK Ramp 0 1", "unsupported-term", 6, 14),
+    ("term: DARK Triangle 0.000 0.250 0.500", "term: DARK Function x", "unsupported-term", 6, 14),
     ("then power is HIGH and", "then power is very HIGH and", "unsupported-hedge", 33, 38),
     ("activation: General", "activation: Highest", "unsupported", 32, 15),
     ("implication: Minimum", "implication: EinsteinProduct", "unsupported-operators", 31, 16),
@@ -174,7 +181,7 @@ def test_fis_maps_matlab_parameter_orders_and_the_midpoint_default():
 
 
 @pytest.mark.parametrize("old, new, code, line", [
-    ("'gaussmf',[0.2 0]", "'gauss2mf',[0.2 0 0.3 1]", "unsupported-term", 17),
+    ("'gaussmf',[0.2 0]", "'dsigmf',[5 0 5 1]", "unsupported-term", 17),
     ("-2, 2 (0.5) : 1", "-2, -2 (0.5) : 1", "unsupported", 29),
     ("-2, 2 (0.5) : 1", "-2 1, 2 (0.5) : 1", "fis-syntax", 29),
     ("AndMethod='min'", "AndMethod='custom'", "unsupported-operators", 7),
@@ -257,3 +264,18 @@ def test_a_damaged_file_is_a_positioned_error_never_a_crash(fmt, data):
         import_text(text, f"f.{fmt}", fmt, ImportOptions(nan_default="midpoint"))
     except DslError as err:
         assert all(d.span.file == f"f.{fmt}" for d in err.diagnostics if d.span.line > 0)
+
+
+def test_fll_function_terms_import_as_formulas_and_export_back():
+    text = FLL.replace("  term: k Linear 2 3", "  term: k Function 2 * ambient ^ 2 + sin(ambient)")
+    rs = fll(text).ruleset
+    k = rs.outputs[1].terms[0]
+    assert (k.shape, k.formula) == ("function", "2 * ambient ^ 2 + sin(ambient)")
+    assert "  term: k Function 2 * ambient ^ 2 + sin(ambient)" in export_ruleset(rs, "fll")
+    line = text.splitlines().index("  term: k Function 2 * ambient ^ 2 + sin(ambient)") + 1
+    with pytest.raises(InterchangeError) as e:
+        fll(text.replace("2 * ambient ^ 2", "2 * ambient ^ * 2"))
+    assert position(e.value) == ("bad-formula", line, len("  term: k Function 2 * ambient ^ ") + 1)
+    with pytest.raises(DslError) as e:
+        fll(text.replace("sin(ambient)", "sin(power)"))
+    assert "reads the output 'power'" in e.value.first.message

@@ -67,7 +67,7 @@ def register(subparsers) -> None:
                    help="the file's format (default: from its extension)")
     p.add_argument("--nan-default", type=nan_default, default=None, metavar="NUMBER|hold|midpoint",
                    help="what an output with 'default: nan' takes when no rule fires "
-                        "(default: refuse such a file)")
+                        "(default: nan, digfuzz's 'default nan')")
     p.set_defaults(func=run_import)
     e = subparsers.add_parser("export", help="write a ruleset as fuzzylite FLL, MATLAB FIS or FCL")
     e.add_argument("file", help="the .fz ruleset")

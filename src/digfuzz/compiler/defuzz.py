@@ -60,14 +60,17 @@ def grid_defuzzify(mu, grid, method, lo, hi):
     return value, fires
 
 
-def sugeno(weights, coef, x, method, lo, hi):
+def sugeno(weights, coef, x, method, lo, hi, formula_z=None):
     """Takagi-Sugeno output (§5.2): weights (N, T), coef (T, 1 + n_inputs), x (N, n_inputs).
     The averages are taken of z - lo (the output's local coordinates, §5.3), so their
     float32 error scales with the terms' spread, not with where the universe lies; the
-    weighted sum is no average and stays absolute."""
+    weighted sum is no average and stays absolute. formula_z: term index -> (N,) values of
+    its `function` terms, which replace those columns."""
     local = method != "weighted_sum"
     offset = coef[:, 0] - lo if local else coef[:, 0]
     z = offset + ordered_sum(x[:, None, :] * coef[None, :, 1:], axis=-1)  # no matmul
+    for k, zk in (formula_z or {}).items():
+        z = z.at[:, k].set(zk - lo if local else zk)
     total = ordered_sum(weights, axis=-1)
     fires = total > 0
     num = ordered_sum(weights * z, axis=-1)

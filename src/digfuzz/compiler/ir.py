@@ -14,7 +14,7 @@ static layout:
   n_rules, order (topological rule order), levels ([[rule ids]...]), facts_after
   fact_rules, event_rules   [[rule ids]...]
   counters      [[rule id, reset expr id or -1], ...]
-  outputs       [{"kind": exact|grid|sugeno, "defuzzifier", "hold", "resolution",
+  outputs       [{"kind": exact|grid|sugeno, "defuzzifier", "hold", "nan", "resolution",
                   "n_terms", "conclusions": [[rule, term]...], "combine", "pairs",
                   "outer", "groups": [[shape, [term ids]]...],
                   "aggregation" (sugeno outputs: the S-norm over rules sharing a term),
@@ -39,7 +39,7 @@ from ..errors import CompileError, Diagnostic
 
 EXACT_AGGREGATIONS = ("max", "bounded_sum", "unbounded_sum", "normalized_sum")
 PIECEWISE_LINEAR = ("triangle", "trapezoid", "left_shoulder", "right_shoulder", "points")
-SUGENO_SHAPES = ("constant", "linear", "singleton")
+SUGENO_SHAPES = ("constant", "linear", "singleton", "function")
 
 
 @dataclass

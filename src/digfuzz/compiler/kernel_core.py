@@ -19,6 +19,7 @@ import numpy as np
 from .defuzz import grid_defuzzify, midpoint_grid, sugeno  # core-import
 from .exact import (cell_defuzzify, cell_intervals, defuzzify, intervals,  # core-import
                     sampled_set)  # core-import
+from .formula_ops import eval_formula  # core-import
 from .membership import SHAPE_FUNCTIONS, apply_hedges, to_local  # core-import
 from .norms import IMPLICATIONS, S_NORMS, T_NORMS, fold, fold_axis  # core-import
 
@@ -249,7 +250,8 @@ def eval_output(out, o, params, alpha, xc, ops, trace_sets):
     method = out["defuzzifier"]
     if out["kind"] == "sugeno":
         w = term_strengths(out, alpha, out["aggregation"]).T
-        value, fires = sugeno(w, params[f"o{o}_coef"], xc, method, lo, hi)
+        z = {k: eval_formula(node, xc) for k, node in out.get("formulas", ())}
+        value, fires = sugeno(w, params[f"o{o}_coef"], xc, method, lo, hi, z)
         return value, fires, None
     dtype = alpha.dtype
     grid = midpoint_grid(zero, width, out["resolution"], dtype) if (
@@ -378,7 +380,8 @@ def make_step(static, trace_sets=False):
             else:
                 value, fires, traced = eval_output(out, o, params, alpha, xc, static["ops"],
                                                    trace_sets)
-            fallback = state["hold"][:, o] if out["hold"] else params["out_default"][o]
+            fallback = state["hold"][:, o] if out["hold"] else \
+                jnp.asarray(jnp.nan, dtype) if out.get("nan") else params["out_default"][o]
             ok = fires & live
             values.append(jnp.where(ok, value, fallback))
             statuses.append(jnp.where(ok, 0, NO_RULE_FIRED) + jnp.where(faulted, SENSOR_FAULT, 0)

@@ -11,10 +11,11 @@ import numpy as np
 from ..dsl import ast
 from ..dsl import vocabulary as voc
 from ..dsl.expand import expand
+from ..dsl.formula import parse_formula
 from ..errors import CompileError, Diagnostic
 from ..span import NO_SPAN
-from .signature import signature_of
 from .ir import EXACT_AGGREGATIONS, IR, PIECEWISE_LINEAR, SUGENO_SHAPES, facts_used
+from .signature import signature_of
 
 
 def _fail(message, span=NO_SPAN, code="compile-error"):
@@ -349,6 +350,8 @@ def output_defuzzifier(out, kind, ops):
 
 def sugeno_coef(term, n_inputs):
     row = np.zeros(1 + n_inputs)
+    if term.shape == "function":
+        return row  # its value comes from spec["formulas"]
     if term.shape == "linear":
         row[: len(term.params)] = term.params
     else:
@@ -356,15 +359,24 @@ def sugeno_coef(term, n_inputs):
     return row
 
 
+def encode_formula(node, input_index: dict[str, int]) -> list:
+    """A formula tree as the kernel's static [op, value, args] lists (formula_ops.py)."""
+    value = input_index[node.value] if node.op == "var" else node.value
+    return [node.op, value, [encode_formula(a, input_index) for a in node.args]]
+
+
 COMBINE = {"bounded_sum": "bounded_sum", "max": "max"}  # how an aggregation combines; else "sum"
 
 
-def lower_output(o, out, ops, conclusions, params, n_inputs):
+def lower_output(o, out, ops, conclusions, params, input_names):
+    n_inputs = len(input_names)
+    input_index = {name: k for k, name in enumerate(input_names)}
     if out.default is None:
         _fail(f"output {out.name!r} has no default", out.span, "missing-default")
     kind = output_kind(out, ops)
     spec = {"kind": kind, "defuzzifier": output_defuzzifier(out, kind, ops),
-            "hold": out.default == ast.HOLD, "resolution": int(ops["resolution"]),
+            "hold": out.default == ast.HOLD, "nan": out.default == ast.NAN,
+            "resolution": int(ops["resolution"]),
             "n_terms": len(out.terms), "conclusions": conclusions,
             "combine": COMBINE.get(ops["aggregation"], "sum"),
             "pairs": [], "outer": False, "groups": []}
@@ -372,6 +384,8 @@ def lower_output(o, out, ops, conclusions, params, n_inputs):
         spec["aggregation"] = ops["sugeno_aggregation"]
         spec["combine"] = COMBINE.get(ops["sugeno_aggregation"], "sum")
         params[f"o{o}_coef"] = np.asarray([sugeno_coef(t, n_inputs) for t in out.terms])
+        spec["formulas"] = [[k, encode_formula(parse_formula(t.formula), input_index)]
+                            for k, t in enumerate(out.terms) if t.shape == "function"]
     elif kind == "exact":
         xs, ys, yl, yr = exact_tables(out.terms)
         params.update({f"o{o}_x": xs, f"o{o}_y": ys, f"o{o}_yl": yl, f"o{o}_yr": yr})
@@ -438,7 +452,7 @@ def lower(ruleset: ast.RuleSet) -> IR:
             exprs.append(lower_expr(c.reset, names))
         counters.append([find_rule(c.rule, rules, c.span, index), reset])
 
-    outputs = [lower_output(o, out, ops, out_concl[o], params, len(rs.inputs))
+    outputs = [lower_output(o, out, ops, out_concl[o], params, [v.name for v in rs.inputs])
                for o, out in enumerate(rs.outputs)]
     params.update({
         "in_lo": np.asarray([v.universe.lo for v in rs.inputs], dtype=np.float64),
@@ -452,8 +466,9 @@ def lower(ruleset: ast.RuleSet) -> IR:
         "counter_repeat": np.asarray([c.repeat or 0 for c in rs.counters], dtype=np.float64),
         "out_lo": np.asarray([v.universe.lo for v in rs.outputs], dtype=np.float64),
         "out_hi": np.asarray([v.universe.hi for v in rs.outputs], dtype=np.float64),
-        "out_default": np.asarray([(v.universe.lo + v.universe.hi) / 2 if v.default == ast.HOLD
-                                   else float(v.default) for v in rs.outputs]),
+        "out_default": np.asarray([(v.universe.lo + v.universe.hi) / 2
+                                   if v.default in (ast.HOLD, ast.NAN) else float(v.default)
+                                   for v in rs.outputs]),
     })
     params = {k: np.asarray(v, dtype=np.float64) for k, v in params.items()}
     static = {

@@ -95,8 +95,84 @@ def pi_shape(x, p):
     return s_shape(x, p[..., 0:2]) * z_shape(x, p[..., 2:4])
 
 
+def ramp(x, p):
+    s, e = p[..., 0], p[..., 1]
+    return jnp.clip((x - s) / (e - s), 0, 1)
+
+
+def rectangle(x, p):
+    s, e = p[..., 0], p[..., 1]
+    inside = (x >= jnp.minimum(s, e)) & (x <= jnp.maximum(s, e))
+    return jnp.where(inside, 1.0, 0.0).astype(jnp.result_type(x, p))
+
+
+def binary(x, p):
+    s, d = p[..., 0], p[..., 1]
+    on = jnp.where(d > 0, x >= s, x <= s)
+    return jnp.where(on, 1.0, 0.0).astype(jnp.result_type(x, p))
+
+
+def cosine(x, p):
+    c, w = p[..., 0], p[..., 1]
+    wave = 0.5 * (1 + jnp.cos(2 * jnp.pi * (x - c) / w))
+    return jnp.where(jnp.abs(x - c) > w / 2, 0, wave)
+
+
+def concave(x, p):
+    i, e = p[..., 0], p[..., 1]
+    rising = (i < e) & (x < e)
+    falling = (i > e) & (x > e)
+    den = jnp.where(rising, 2 * e - i - x, i - 2 * e + x)
+    return jnp.where(rising | falling, _ratio(jnp.abs(e - i), den), 1)
+
+
+def spike(x, p):
+    c, w = p[..., 0], p[..., 1]
+    return jnp.exp(-jnp.abs(10 * (x - c) / w))
+
+
+def _unit_circle(t):
+    """sqrt(1 - t^2) on |t| <= 1, with a harmless argument elsewhere (masked by callers)."""
+    return jnp.sqrt(jnp.maximum(1 - t * t, 0))
+
+
+def semi_ellipse(x, p):
+    s, e = p[..., 0], p[..., 1]
+    t = (x - (s + e) / 2) / (jnp.abs(e - s) / 2)
+    return jnp.where(jnp.abs(t) <= 1, _unit_circle(t), 0)
+
+
+def arc(x, p):
+    s, e = p[..., 0], p[..., 1]
+    t = (x - e) / (e - s)
+    return jnp.where(t <= -1, 0, jnp.where(t >= 0, 1, _unit_circle(t)))
+
+
+def gaussian_product(x, p):
+    ma, sa, mb, sb = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
+    a = jnp.where(x < ma, jnp.exp(-((x - ma) ** 2) / (2 * sa * sa)), 1)
+    b = jnp.where(x > mb, jnp.exp(-((x - mb) ** 2) / (2 * sb * sb)), 1)
+    return a * b
+
+
+def _two_sigmoids(x, p):
+    left, rise, fall, right = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
+    return 1 / (1 + jnp.exp(-rise * (x - left))), 1 / (1 + jnp.exp(-fall * (x - right)))
+
+
+def sigmoid_difference(x, p):
+    a, b = _two_sigmoids(x, p)
+    return jnp.abs(a - b)
+
+
+def sigmoid_product(x, p):
+    a, b = _two_sigmoids(x, p)
+    return a * b
+
+
 def _sugeno_only(x, p):
-    raise ValueError("constant/linear terms are Sugeno output values, not membership functions")
+    raise ValueError("constant/linear/function terms are Sugeno output values, not membership "
+                     "functions")
 
 
 SHAPE_FUNCTIONS = {
@@ -112,8 +188,20 @@ SHAPE_FUNCTIONS = {
     "s_shape": s_shape,
     "z_shape": z_shape,
     "pi_shape": pi_shape,
+    "ramp": ramp,
+    "rectangle": rectangle,
+    "binary": binary,
+    "cosine": cosine,
+    "concave": concave,
+    "spike": spike,
+    "semi_ellipse": semi_ellipse,
+    "arc": arc,
+    "gaussian_product": gaussian_product,
+    "sigmoid_difference": sigmoid_difference,
+    "sigmoid_product": sigmoid_product,
     "constant": _sugeno_only,
     "linear": _sugeno_only,
+    "function": _sugeno_only,
 }
 
 
@@ -123,6 +211,9 @@ POSITION_PARAMS = {
     "triangle": (0, 1, 2), "trapezoid": (0, 1, 2, 3), "left_shoulder": (0, 1),
     "right_shoulder": (0, 1), "singleton": (0,), "gaussian": (0,), "bell": (2,),
     "sigmoid": (1,), "s_shape": (0, 1), "z_shape": (0, 1), "pi_shape": (0, 1, 2, 3),
+    "ramp": (0, 1), "rectangle": (0, 1), "binary": (0,), "cosine": (0,), "concave": (0, 1),
+    "spike": (0,), "semi_ellipse": (0, 1), "arc": (0, 1), "gaussian_product": (0, 2),
+    "sigmoid_difference": (0, 3), "sigmoid_product": (0, 3),
 }
 
 

@@ -16,7 +16,8 @@ import numpy as np
 from .ir import IR
 from .signature import signature_of_ir
 
-CORE_FILES = ("norms.py", "membership.py", "exact.py", "defuzz.py", "kernel_core.py")
+CORE_FILES = ("norms.py", "membership.py", "exact.py", "defuzz.py", "formula_ops.py",
+              "kernel_core.py")
 _HERE = Path(__file__).resolve().parent
 
 HEADER = '''"""A digfuzz kernel as a standalone module (needs numpy and jax only).

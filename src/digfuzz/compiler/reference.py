@@ -28,6 +28,7 @@ from ..dsl import ast, vocabulary
 from ..dsl.expand import expand
 from . import reference_defuzz as rd
 from . import reference_math as rm
+from .reference_formula import evaluate_formula
 
 NO_RULE_FIRED, SENSOR_FAULT, CLAMPED = 1, 2, 4
 EXACT_AGGREGATIONS = ("max", "bounded_sum", "unbounded_sum", "normalized_sum")
@@ -231,6 +232,8 @@ def _output_value(plan: Plan, op: OutputPlan, alphas: Sequence[float], x: Mappin
 
 
 def _sugeno_z(t: ast.Term, inputs: Sequence[ast.InputVar], x: Mapping[str, float]) -> float:
+    if t.shape == "function":
+        return evaluate_formula(str(t.formula), x)
     if t.shape == "linear":
         return t.params[0] + math.fsum(c * x[v.name] for c, v in zip(t.params[1:], inputs))
     return t.params[0]  # constant c, singleton v
@@ -276,6 +279,8 @@ def evaluate(ruleset: ast.RuleSet | Plan, row: Mapping[str, float], state: dict 
 
 
 def _fallback(op: OutputPlan, held: float) -> float:
+    if op.var.default == ast.NAN:
+        return math.nan
     return held if op.var.default == ast.HOLD else float(op.var.default)
 
 

@@ -103,13 +103,86 @@ def pi_shape(x: float, a: float, b: float, c: float, d: float) -> float:
     return s_shape(x, a, b) * z_shape(x, c, d)
 
 
+def ramp(x: float, start: float, end: float) -> float:
+    if start < end:
+        return 0.0 if x <= start else 1.0 if x >= end else (x - start) / (end - start)
+    return 0.0 if x >= start else 1.0 if x <= end else (start - x) / (start - end)
+
+
+def rectangle(x: float, start: float, end: float) -> float:
+    lo, hi = sorted((start, end))
+    return 1.0 if lo <= x <= hi else 0.0
+
+
+def binary(x: float, start: float, direction: float) -> float:
+    if direction > 0:
+        return 1.0 if x >= start else 0.0
+    return 1.0 if x <= start else 0.0
+
+
+def cosine(x: float, center: float, width: float) -> float:
+    if x < center - width / 2.0 or x > center + width / 2.0:
+        return 0.0
+    return 0.5 * (1.0 + math.cos(2.0 / width * math.pi * (x - center)))
+
+
+def concave(x: float, inflection: float, end: float) -> float:
+    if inflection <= end and x < end:
+        return (end - inflection) / (2.0 * end - inflection - x)
+    if inflection > end and x > end:
+        return (inflection - end) / (-2.0 * end + inflection + x)
+    return 1.0
+
+
+def spike(x: float, center: float, width: float) -> float:
+    return math.exp(-abs(10.0 / width * (x - center)))
+
+
+def semi_ellipse(x: float, start: float, end: float) -> float:
+    lo, hi = sorted((start, end))
+    if x < lo or x > hi:
+        return 0.0
+    r = (hi - lo) / 2.0
+    d = x - (lo + r)
+    return math.sqrt(max(0.0, r * r - d * d)) / r
+
+
+def arc(x: float, start: float, end: float) -> float:
+    r = end - start  # a quarter circle of radius |r| centred at the end, rising to 1 there
+    if (x <= start) if r > 0 else (x >= start):
+        return 0.0
+    if (x >= end) if r > 0 else (x <= end):
+        return 1.0
+    return math.sqrt(max(0.0, r * r - (x - end) ** 2)) / abs(r)
+
+
+def gaussian_product(x: float, mean_a: float, sigma_a: float, mean_b: float,
+                     sigma_b: float) -> float:
+    a = gaussian(x, mean_a, sigma_a) if x < mean_a else 1.0
+    b = gaussian(x, mean_b, sigma_b) if x > mean_b else 1.0
+    return a * b
+
+
+def sigmoid_difference(x: float, left: float, rising: float, falling: float,
+                       right: float) -> float:
+    return abs(sigmoid(x, rising, left) - sigmoid(x, falling, right))
+
+
+def sigmoid_product(x: float, left: float, rising: float, falling: float,
+                    right: float) -> float:
+    return sigmoid(x, rising, left) * sigmoid(x, falling, right)
+
+
 MEMBERSHIP = {
     "triangle": triangle, "trapezoid": trapezoid, "left_shoulder": left_shoulder,
     "right_shoulder": right_shoulder, "points": points, "singleton": singleton,
     "gaussian": gaussian, "bell": bell, "sigmoid": sigmoid, "s_shape": s_shape,
-    "z_shape": z_shape, "pi_shape": pi_shape,
+    "z_shape": z_shape, "pi_shape": pi_shape, "ramp": ramp, "rectangle": rectangle,
+    "binary": binary, "cosine": cosine, "concave": concave, "spike": spike,
+    "semi_ellipse": semi_ellipse, "arc": arc, "gaussian_product": gaussian_product,
+    "sigmoid_difference": sigmoid_difference, "sigmoid_product": sigmoid_product,
 }
-SUGENO_SHAPES = ("constant", "linear", "singleton")
+SUGENO_SHAPES = ("constant", "linear", "singleton", "function")
 PIECEWISE_LINEAR = ("triangle", "trapezoid", "left_shoulder", "right_shoulder", "points")
 
 

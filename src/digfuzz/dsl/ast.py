@@ -35,6 +35,8 @@ class Term:
     shape: str
     params: tuple[float, ...]
     span: Span = _span()
+    formula: str | None = None  # ``function("...")``: the formula text (dsl/formula.py)
+    formula_span: Span = _span()  # the formula's string literal, quotes included
 
 
 @dataclass(frozen=True)
@@ -89,6 +91,7 @@ class InputVar:
 
 
 HOLD = "hold"
+NAN = "nan"  # `default nan`: no value (NaN) where no rule fired
 
 
 @dataclass(frozen=True)
@@ -103,7 +106,7 @@ class OutputVar:
     description: str | None = None
     scale: Range | None = None
     unit: str | None = None
-    default: float | str | None = None  # a number, HOLD, or None when omitted
+    default: float | str | None = None  # a number, HOLD, NAN, or None when omitted
     defuzzifier: str | None = None
     uses: tuple[str, ...] = ()
     terms: tuple[Term, ...] = ()

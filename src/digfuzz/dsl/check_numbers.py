@@ -21,7 +21,7 @@ import math
 import sys
 
 from ..errors import DiagnosticSink
-from . import ast
+from . import ast, extended_shapes
 
 MIN_RESOLUTION, MAX_RESOLUTION = 2, 100_000  # `resolution`: grid points per output
 SMALLEST_NORMAL = sys.float_info.min  # 2.2250738585072014e-308
@@ -153,6 +153,8 @@ def term_peak(term: ast.Term, lo: float, hi: float) -> float | None:
         if shape == "pi_shape":
             x = _clamp(_clamp(lo, p[1], p[2]), lo, hi)
             return _s(p[0], p[1], x) * (1 - _s(p[2], p[3], x))
+        if shape in extended_shapes.VALUE:
+            return extended_shapes.peak(shape, p, lo, hi)
     except (OverflowError, ZeroDivisionError):
         return 0.0
     return None

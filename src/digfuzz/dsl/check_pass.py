@@ -21,6 +21,7 @@ from collections import Counter
 from ..errors import Diagnostic, DiagnosticSink, SemanticError
 from . import ast
 from .check_contract import check_machine, check_units
+from .check_formulas import check_formulas
 from .check_coverage import GridAnalysis
 from .check_numbers import check_float32, check_output_range, check_subnormal
 from .check_props import check_expects
@@ -85,6 +86,7 @@ def check_all(ruleset: ast.RuleSet, machine=None) -> list[Diagnostic]:
         check_output(var, kind, settings.get("defuzzifier"), sink)
         check_output_range(var, kind, sink)
     check_sugeno_aggregation(ruleset, scope.kinds, sink)
+    check_formulas(ruleset, sink)
     check_float32(ruleset, sink, scope.kinds)
     used: set = set()
     check_blocks(ruleset, scope, sink, used)

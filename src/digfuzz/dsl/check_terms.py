@@ -7,7 +7,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 from ..errors import DiagnosticSink
-from . import ast
+from . import ast, extended_shapes
 from .check_numbers import MAX_RESOLUTION, MIN_RESOLUTION, check_range_width, usable_universe
 from .check_numbers import ruleset_numbers, zero_term_problem
 from .expand import termset_terms
@@ -107,6 +107,11 @@ def check_universe(var, sink: DiagnosticSink) -> bool:
 def shape_problem(term: ast.Term, n_inputs: int) -> tuple[str, str] | None:
     """(code, message) for a term whose parameters do not make a valid shape."""
     p, shape = term.params, SHAPES[term.shape]
+    if (term.shape == "function") != (term.formula is not None):
+        return "wrong-arity", (f"{term.shape} takes one formula string" if term.shape == "function"
+                               else f"{term.shape} takes numbers ({shape.params}), not a string")
+    if term.formula is not None:
+        return None
     if shape.arity is not None and len(p) != shape.arity:
         return "wrong-arity", (f"{term.shape} takes {shape.arity} parameter(s) ({shape.params}), "
                                f"got {len(p)}")
@@ -137,6 +142,9 @@ def shape_problem(term: ast.Term, n_inputs: int) -> tuple[str, str] | None:
             "pi_shape": "a < b <= c < d"}.get(term.shape, "a < b")
     if term.shape in checks and not checks[term.shape]():
         return "degenerate-term", f"{term.shape}{tuple(p)} is degenerate: needs {rule}"
+    valid = extended_shapes.VALID.get(term.shape)
+    if valid and not valid[0](p):
+        return "degenerate-term", f"{term.shape}{tuple(p)} is degenerate: needs {valid[1]}"
     return None
 
 
@@ -258,6 +266,10 @@ def check_output(var: ast.OutputVar, kind: str, ruleset_defuzz: str | None,
             not var.universe.lo <= var.default <= var.universe.hi:
         sink.error("default-outside-universe", f"default {var.default} of '{var.name}' lies outside "
                    f"its universe [{var.universe.lo}, {var.universe.hi}]", var.span)
+    elif var.default == ast.NAN and var.drives is not None:
+        sink.error("nan-default-drives", f"output '{var.name}' drives {var.drives} and has "
+                   "default nan: an actuator needs a number in every tick", var.span,
+                   "write 'default hold' or a number in the universe")
     own = var.defuzzifier
     if own is not None and own not in DEFUZZIFIERS:
         sink.error("unknown-defuzzifier", f"unknown defuzzifier '{own}' on '{var.name}'", var.span,

@@ -63,6 +63,8 @@ def expr(e, nested: bool = False) -> str:
 
 
 def term(t: ast.Term) -> str:
+    if t.formula is not None:
+        return f"{t.name} = {t.shape}({string(t.formula)})"
     return f"{t.name} = {t.shape}({', '.join(number(p) for p in t.params)})"
 
 
@@ -152,7 +154,8 @@ def variable(var, notes: Notes) -> list[str]:
         if var.drives is not None:
             parts.append(f"drives {var.drives}")
         if var.default is not None:
-            parts.append("default " + (ast.HOLD if var.default == ast.HOLD else number(var.default)))
+            parts.append("default " + (var.default if var.default in (ast.HOLD, ast.NAN)
+                                       else number(var.default)))
         if var.defuzzifier is not None:
             parts.append(f"defuzzifier {var.defuzzifier}")
     if var.uses:

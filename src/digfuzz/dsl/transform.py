@@ -21,7 +21,9 @@ from lark import Token, Transformer, v_args
 from ..errors import Diagnostic, DslSyntaxError
 from ..span import Span
 from . import ast
+from .check_formulas import formula_error_span
 from .check_numbers import literal_underflow
+from .formula import FormulaError, parse_formula
 from .limits import MAX_NAME_LENGTH
 from .names import closest_keyword, name_problem
 
@@ -258,6 +260,16 @@ class ToAst(Transformer):
         values = tuple(self._number(p) for p in params if p is not None)
         return ast.Term(name, shape, values, self._span(meta))
 
+    def formula_term(self, meta, children):
+        name, shape, tok = children
+        term = ast.Term(name, shape, (), self._span(meta), self._string(tok), self._tok(tok))
+        try:
+            parse_formula(term.formula)
+        except FormulaError as e:
+            _fail(formula_error_span(term, e.offset), f"term '{name}': {e.message}",
+                  "bad-formula", e.hint)
+        return term
+
     # --- declarations ------------------------------------------------------------------
     def _var_fields(self, children) -> dict:
         fields: dict = {"name": children[0]}
@@ -301,6 +313,8 @@ class ToAst(Transformer):
         (value,) = self._typed(children, "DEFAULT")
         if isinstance(value, Token) and value.type == "HOLD":
             return {"default": ast.HOLD}
+        if isinstance(value, Token) and value.type == "NAN":
+            return {"default": ast.NAN}
         return {"default": self._number(value)}
 
     def defuzz(self, meta, children):

@@ -14,7 +14,10 @@ from dataclasses import dataclass
 class Shape:
     name: str
     arity: int | None  # None: variadic (points: an even count >= 4; linear: 1 + n_inputs)
-    kind: str  # "linear" (piecewise linear), "smooth", or "sugeno" (output-only constants)
+    # "linear" (piecewise linear: exact integration on an output), "smooth" (any other
+    # membership function: an output integrates it on the `resolution` grid), or "sugeno"
+    # (output-only values)
+    kind: str
     params: str  # the parameter names, for docs and messages
 
 
@@ -33,8 +36,20 @@ SHAPES: dict[str, Shape] = {
         Shape("s_shape", 2, "smooth", "a, b"),
         Shape("z_shape", 2, "smooth", "a, b"),
         Shape("pi_shape", 4, "smooth", "a, b, c, d"),
+        Shape("ramp", 2, "smooth", "start, end"),
+        Shape("rectangle", 2, "smooth", "start, end"),
+        Shape("binary", 2, "smooth", "start, direction"),
+        Shape("cosine", 2, "smooth", "center, width"),
+        Shape("concave", 2, "smooth", "inflection, end"),
+        Shape("spike", 2, "smooth", "center, width"),
+        Shape("semi_ellipse", 2, "smooth", "start, end"),
+        Shape("arc", 2, "smooth", "start, end"),
+        Shape("gaussian_product", 4, "smooth", "mean_a, sigma_a, mean_b, sigma_b"),
+        Shape("sigmoid_difference", 4, "smooth", "left, rising, falling, right"),
+        Shape("sigmoid_product", 4, "smooth", "left, rising, falling, right"),
         Shape("constant", 1, "sugeno", "c"),
         Shape("linear", None, "sugeno", "c0, c1, ..., cn (one per input, declaration order)"),
+        Shape("function", None, "sugeno", '"formula" (a string: inputs by name, docs/language.md)'),
     )
 }
 
@@ -47,6 +62,8 @@ KEYWORDS = frozenset(
     "is not and or with any very somewhat extremely seldom machine sensor drives role "
     "expect properties for increasing decreasing no while after within where".split()
 )
+# Words of the grammar in one place only (`default nan`), ordinary names everywhere else.
+CONTEXT_WORDS = frozenset({"nan"})
 # The keywords that begin a top-level item, in the grammar's order (then `rule`, which
 # belongs in a block but is often typed at the top level).
 ITEM_KEYWORDS = ("ruleset", "include", "machine", "role", "operators", "terms", "input", "output",

@@ -282,6 +282,9 @@ def write_fcl(rs: ast.RuleSet) -> str:
         out += [f"DEFUZZIFY {v.name}",
                 f"  RANGE := ({spell(v.universe.lo)} .. {spell(v.universe.hi)});"]
         out += [f"  {_fcl_term(t, True)}" for t in v.terms]
+        if v.default == ast.NAN:
+            raise fail("export-unsupported", f"output '{v.name}' has default nan: FCL's DEFAULT "
+                       "is a number or NC", v.span)
         default = "NC" if v.default == ast.HOLD else spell(float(v.default))
         out += [f"  ACCU : {vocab.invert(vocab.FCL_ACCU)[agg].upper()};",
                 f"  METHOD : {vocab.invert(vocab.FCL_METHODS)[method].upper()};",

@@ -238,6 +238,8 @@ def _fis_term(t: ast.Term, k: int) -> str:
     if t.shape == "singleton":
         return f"MF{k}='{t.name}':'constant',[{spell(t.params[0])}]"
     found = [(kind, m) for kind, m in vocab.FIS_SHAPES.items() if m.digfuzz == t.shape]
+    if t.shape == "ramp":  # MATLAB writes a rising ramp as linsmf, a falling one as linzmf
+        found = [f for f in found if (f[0] == "linsmf") == (t.params[0] < t.params[1])]
     if not found:
         raise fail("export-unsupported", f"term '{t.name}': FIS has no {t.shape} shape", t.span)
     kind, m = found[0]
@@ -289,7 +291,7 @@ def write_fis(rs: ast.RuleSet) -> str:
     method = methods.pop() if methods else kind_default(sugeno)
     for v in rs.outputs:
         mid = (v.universe.lo + v.universe.hi) / 2
-        if v.default == ast.HOLD or float(v.default) != mid:
+        if v.default in (ast.HOLD, ast.NAN) or float(v.default) != mid:
             raise fail("export-unsupported", f"output '{v.name}' has default {v.default}: MATLAB "
                        f"takes the midpoint {spell(mid)} of the range when no rule fires", v.span)
     agg = ops["sugeno_aggregation"] if sugeno else ops["aggregation"]

@@ -6,6 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from ..dsl import ast
+from ..dsl.check_formulas import formula_error_span
+from ..dsl.formula import FormulaError, parse_formula
 from ..dsl.vocabulary import SUGENO_AGGREGATION
 from ..span import NO_SPAN, Span
 from . import vocab
@@ -113,6 +115,10 @@ class FllReader:
         if kind in vocab.FLL_UNSUPPORTED_SHAPES:
             raise self.err("unsupported-term", f"term '{name}': digfuzz has no {kind} shape",
                            kind_span, f"unsupported: {kind} term")
+        if kind == "Function":
+            return self.function_term(name, ln, kind_span)
+        if kind == "Binary" and len(args) >= 2:
+            args = [args[0], binary_direction(args[0], args[1]), *args[2:]]
         values = tuple(number(a, f"term '{name}'", ln.span, self.text) for a in args)
         if kind == "Linear":  # fuzzylite: one coefficient per input, then the constant
             if not values:
@@ -134,6 +140,31 @@ class FllReader:
                            f"{len(values)}", ln.span)
         return ast.Term(name, shape.digfuzz, tuple(values[i] for i in shape.order), ln.span)
 
+    def input_term(self, ln: Line) -> ast.Term:
+        term = self.term(ln)
+        if term.shape == "function":
+            col = ln.span.col + ln.value.index("Function", len(term.name))
+            raise self.err("unsupported-term", f"term '{term.name}': a Function term on an input "
+                           "(digfuzz's function terms are Sugeno output values)",
+                           span_at(self.file, ln.span.line, col, len("Function")),
+                           "unsupported: Function membership term")
+        return term
+
+    def function_term(self, name: str, ln: Line, kind_span: Span) -> ast.Term:
+        """fuzzylite's Function: the rest of the line is the formula, in digfuzz's own
+        formula language (the same operators and function names)."""
+        start = kind_span.col + len("Function") - ln.span.col
+        text = ln.value[start:].strip()
+        col = ln.span.col + start + (len(ln.value[start:]) - len(ln.value[start:].lstrip()))
+        where = span_at(self.file, ln.span.line, col - 1, len(text) + 2)  # as if quoted
+        term = ast.Term(name, "function", (), ln.span, text, where)
+        try:
+            parse_formula(text)
+        except FormulaError as e:
+            raise self.err("bad-formula", f"term '{name}': {e.message}",
+                           formula_error_span(term, e.offset), e.hint) from None
+        return term
+
     def norm(self, ln: Line | None, table: dict, what: str) -> Choice:
         if ln is None or ln.value in ("", "none"):
             return Choice(None, ln.span if ln else NO_SPAN)
@@ -150,7 +181,8 @@ class FllReader:
         name = self.name(sec.name, "input", sec.span)
         desc = sec.get("description")
         return ast.InputVar(name, self.universe(sec), description=desc.value if desc else None,
-                            terms=tuple(self.term(ln) for ln in sec.lines if ln.key == "term"),
+                            terms=tuple(self.input_term(ln) for ln in sec.lines
+                                        if ln.key == "term"),
                             span=sec.span)
 
     def output_var(self, sec: Section) -> tuple[ast.OutputVar, Choice, Choice | None]:
@@ -187,6 +219,11 @@ class FllReader:
                            ln.span if ln else sec.span)
         kind, *rest = ln.value.split()
         if kind in vocab.FLL_INTEGRAL:
+            if sugeno and any(t.value.split()[1:2] == ["Function"] for t in sec.lines
+                              if t.key == "term"):
+                raise self.err("unsupported-term", f"output '{name}': a Function term as a "
+                               f"membership function ({kind}): digfuzz's function terms are "
+                               "Sugeno values", ln.span, "unsupported: Function membership term")
             if sugeno:
                 raise self.err("fll-syntax", f"{kind} on the Takagi-Sugeno output '{name}'", ln.span)
             res = int(number(rest[0], "resolution", ln.span, self.text)) if rest else \
@@ -228,7 +265,7 @@ class FllReader:
             raise self.err("unsupported", f"lock-previous with default {text}: digfuzz's "
                            f"'default hold' starts at the midpoint {spell(midpoint)}", span)
         if text == "nan":
-            return resolve_default(self.options, universe, span, self.text)
+            return resolve_default(self.options, universe)
         return number(text, "default", span, self.text)
 
     def rules(self, sec: Section, index: int) -> tuple[ast.Block, list[Choice], list[Choice],
@@ -294,11 +331,23 @@ def read_fll(text: str, file: str, options: ImportOptions, renames: dict[str, st
     return FllReader(text, file, options, renames).read()
 
 
+def binary_direction(start: str, direction: str) -> str:
+    """fuzzylite's Binary direction (+-inf, or any number on that side of the start) as
+    digfuzz's 1 or -1; text that is no number is left for number() to report."""
+    try:
+        side = float(direction) - float(start)
+    except ValueError:
+        return direction
+    return "1" if side > 0 else "-1" if side < 0 else "0"  # 0: the checker's degenerate term
+
+
 # --- writing ------------------------------------------------------------------------------
 
 def _fll_term(t: ast.Term) -> str:
     if t.shape == "singleton":  # a Sugeno value, as fuzzylite's Constant
         return f"term: {t.name} Constant {spell(t.params[0])}"
+    if t.shape == "function":
+        return f"term: {t.name} Function {t.formula}"
     if t.shape == "linear":
         values = t.params[1:] + t.params[:1]
         return f"term: {t.name} Linear {' '.join(spell(v) for v in values)}"
@@ -309,11 +358,19 @@ def _fll_term(t: ast.Term) -> str:
     shape = vocab.FLL_SHAPES[kind]
     if shape.order is None:
         values = t.params
+    elif t.shape == "binary":
+        return f"term: {t.name} Binary {spell(t.params[0])} {'inf' if t.params[1] > 0 else '-inf'}"
     else:
         values = [0.0] * len(shape.order)
         for i, j in enumerate(shape.order):
             values[j] = t.params[i]
     return f"term: {t.name} {kind} {' '.join(spell(v) for v in values)}"
+
+
+def _fll_default(default: float | str, mid: float) -> str:
+    if default == ast.NAN:
+        return "nan"
+    return spell(mid if default == ast.HOLD else float(default))
 
 
 def _fll_expr(e: ast.Expr, top: bool = True) -> str:
@@ -360,7 +417,7 @@ def write_fll(rs: ast.RuleSet) -> str:
         out += ["  enabled: true", f"  range: {spell(v.universe.lo)} {spell(v.universe.hi)}",
                 f"  lock-range: {'true' if defuzz != 'weighted_average' else 'false'}",
                 f"  aggregation: {agg_text}", f"  defuzzifier: {d_text}",
-                f"  default: {spell(mid if held else float(v.default))}",
+                f"  default: {_fll_default(v.default, mid)}",
                 f"  lock-previous: {'true' if held else 'false'}"]
         out += [f"  {_fll_term(t)}" for t in v.terms]
     t_name = vocab.invert(vocab.FLL_TNORMS)[ops["and"]]

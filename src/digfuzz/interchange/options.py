@@ -5,8 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..dsl import ast
-from ..span import Span
-from .common import fail
 
 MIDPOINT = "midpoint"
 
@@ -14,20 +12,16 @@ MIDPOINT = "midpoint"
 @dataclass(frozen=True)
 class ImportOptions:
     """`nan_default`: what an output whose file says `default: nan` (no value when no rule
-    fires) takes instead: a number in its universe, "hold" or "midpoint". None: such a file
-    is refused, since digfuzz outputs are always numbers (its no_rule_fired status bit says
-    when no rule fired)."""
+    fires) takes instead: a number in its universe, "hold" or "midpoint". None: digfuzz's
+    own `default nan` (NaN where no rule fired, with the no_rule_fired status bit)."""
 
     nan_default: float | str | None = None
 
 
-def resolve_default(options: ImportOptions, universe: ast.Range, span: Span,
-                    source: str | None) -> float | str:
+def resolve_default(options: ImportOptions, universe: ast.Range) -> float | str:
     choice = options.nan_default
     if choice is None:
-        raise fail("nan-default", "default nan: a digfuzz output always has a number (the "
-                   "no_rule_fired status bit tells when no rule fired)", span,
-                   "choose one with --nan-default NUMBER|hold|midpoint", source)
+        return ast.NAN
     if choice == MIDPOINT:
         return (universe.lo + universe.hi) / 2
     if choice == ast.HOLD:

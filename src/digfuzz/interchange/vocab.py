@@ -44,11 +44,20 @@ FLL_SHAPES = {
     "PiShape": ShapeMap("pi_shape", (0, 1, 2, 3)),
     "Constant": ShapeMap("constant", (0,)),
     "Discrete": ShapeMap("points", None),
+    "Ramp": ShapeMap("ramp", (0, 1)),
+    "Rectangle": ShapeMap("rectangle", (0, 1)),
+    "Binary": ShapeMap("binary", (0, 1)),  # fuzzylite's direction +-inf: digfuzz's 1 / -1
+    "Cosine": ShapeMap("cosine", (0, 1)),
+    "Concave": ShapeMap("concave", (0, 1)),
+    "Spike": ShapeMap("spike", (0, 1)),
+    "SemiEllipse": ShapeMap("semi_ellipse", (0, 1)),
+    "Arc": ShapeMap("arc", (0, 1)),
+    "GaussianProduct": ShapeMap("gaussian_product", (0, 1, 2, 3)),
+    "SigmoidDifference": ShapeMap("sigmoid_difference", (0, 1, 2, 3)),
+    "SigmoidProduct": ShapeMap("sigmoid_product", (0, 1, 2, 3)),
 }
 # Shapes fuzzylite has and digfuzz does not (yet): an import names them and stops.
-FLL_UNSUPPORTED_SHAPES = ("Ramp", "Rectangle", "Cosine", "Concave", "Spike", "Arc", "Binary",
-                          "SemiEllipse", "SigmoidDifference", "SigmoidProduct", "GaussianProduct",
-                          "Function")
+FLL_UNSUPPORTED_SHAPES: tuple[str, ...] = ()
 FLL_HEDGES = {"not": "not", "very": "very", "somewhat": "somewhat", "extremely": "extremely",
               "seldom": "seldom", "any": "any"}
 
@@ -70,8 +79,13 @@ FIS_SHAPES = {
     "zmf": ShapeMap("z_shape", (0, 1)),
     "pimf": ShapeMap("pi_shape", (0, 1, 2, 3)),
     "constant": ShapeMap("constant", (0,)),
+    "gauss2mf": ShapeMap("gaussian_product", (1, 0, 3, 2)),  # MATLAB: [sig1 c1 sig2 c2]
+    "psigmf": ShapeMap("sigmoid_product", (1, 0, 2, 3)),  # MATLAB: [a1 c1 a2 c2]
+    "linsmf": ShapeMap("ramp", (0, 1)),  # MATLAB: [a b], rising from a to b
+    "linzmf": ShapeMap("ramp", (1, 0)),  # MATLAB: [a b], falling from a to b
 }
-FIS_UNSUPPORTED_SHAPES = ("gauss2mf", "psigmf", "dsigmf", "linsmf", "linzmf")
+# dsigmf is f1 - f2, negative where f1 < f2; digfuzz's sigmoid_difference is |f1 - f2|.
+FIS_UNSUPPORTED_SHAPES = ("dsigmf",)
 
 # --- IEC 61131-7 FCL, jFuzzyLogic's dialect ---------------------------------------------------
 FCL_AND = {"min": "min", "prod": "product", "bdif": "bounded_difference"}

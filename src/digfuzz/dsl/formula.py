@@ -1,0 +1,126 @@
+"""`function("...")` terms: the formula language, parsed by its own lark grammar
+(formula.lark) into typed nodes; never `eval`. The kernel compiles the nodes to jax ops
+(compiler/formula_jax.py), the reference interpreter evaluates them in plain Python
+(compiler/reference_formula.py).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import NamedTuple
+
+# name -> number of arguments. fuzzylite's names, so its Function terms read unchanged
+# (`fabs` is `abs`; the comparisons give 1 or 0).
+FUNCTIONS: dict[str, int] = {
+    "sin": 1, "cos": 1, "tan": 1, "asin": 1, "acos": 1, "atan": 1, "sinh": 1, "cosh": 1,
+    "tanh": 1, "exp": 1, "log": 1, "log10": 1, "sqrt": 1, "abs": 1, "fabs": 1, "floor": 1,
+    "ceil": 1, "round": 1, "atan2": 2, "pow": 2, "min": 2, "max": 2, "fmod": 2,
+    "eq": 2, "neq": 2, "lt": 2, "le": 2, "gt": 2, "ge": 2,
+}
+BINARY_OPS = ("add", "sub", "mul", "div", "pow")
+# Longer formulas are refused: the tree is walked recursively, one level per operation at
+# worst (1+1+1+...), far below Python's recursion limit at this length.
+MAX_FORMULA_CHARS = 400
+
+
+class Node(NamedTuple):
+    """One operation: op is "num" (value: the number), "var" (value: the input's name),
+    "neg", one of BINARY_OPS, or "call" (value: the function's name); offset is where
+    it starts in the formula text (0-based)."""
+
+    op: str
+    args: tuple[Node, ...]
+    value: float | str | None
+    offset: int
+
+
+class FormulaError(ValueError):
+    """A formula that does not parse or names what it may not; offset into its text."""
+
+    def __init__(self, message: str, offset: int, hint: str | None = None):
+        super().__init__(message)
+        self.message, self.offset, self.hint = message, offset, hint
+
+
+@lru_cache(maxsize=1)
+def _parser():
+    from lark import Lark
+
+    return Lark.open("formula.lark", rel_to=__file__, parser="lalr", propagate_positions=True,
+                     maybe_placeholders=False)
+
+
+def _node(tree) -> Node:
+    from lark import Token
+
+    if isinstance(tree, Token):  # not reached: every token sits under a rule
+        raise FormulaError(f"unexpected {tree}", tree.start_pos)
+    offset = tree.meta.start_pos if not tree.meta.empty else 0
+    kids = tree.children
+    if tree.data == "num":
+        return Node("num", (), float(kids[0]), offset)
+    if tree.data == "var":
+        return Node("var", (), str(kids[0]), offset)
+    if tree.data == "call":
+        name, args = kids[0], tuple(_node(k) for k in kids[1:] if k is not None)
+        return Node("call", args, str(name), offset)
+    return Node(str(tree.data), tuple(_node(k) for k in kids), None, offset)
+
+
+def parse_formula(text: str) -> Node:
+    """The formula's tree, or a FormulaError at the offending character."""
+    from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
+
+    if not text.strip():
+        raise FormulaError("empty formula", 0, 'write an expression, e.g. "2 * x + 1"')
+    if len(text) > MAX_FORMULA_CHARS:
+        raise FormulaError(f"formula of {len(text)} characters, over the limit of "
+                           f"{MAX_FORMULA_CHARS}", MAX_FORMULA_CHARS)
+    try:
+        tree = _parser().parse(text)
+    except UnexpectedToken as e:
+        at = len(text) if e.token.type == "$END" else e.token.start_pos
+        what = "end of the formula" if e.token.type == "$END" else f"'{e.token}'"
+        raise FormulaError(f"unexpected {what}", at) from None
+    except UnexpectedCharacters as e:
+        raise FormulaError(f"unexpected character '{text[e.pos_in_stream]}'",
+                           e.pos_in_stream) from None
+    except UnexpectedEOF:
+        raise FormulaError("unexpected end of the formula", len(text)) from None
+    if tree.__class__.__name__ == "Token":  # a lone number or name: ?start inlined it
+        return _lone(tree)
+    return _node(tree)
+
+
+def _lone(tok) -> Node:
+    if tok.type == "NUMBER":
+        return Node("num", (), float(tok), tok.start_pos)
+    return Node("var", (), str(tok), tok.start_pos)
+
+
+def walk(node: Node):
+    yield node
+    for a in node.args:
+        yield from walk(a)
+
+
+def problems(node: Node, names: set[str], outputs: frozenset[str] = frozenset()
+             ) -> list[FormulaError]:
+    """Unknown names and functions, wrong argument counts, in the order written."""
+    out = []
+    for n in walk(node):
+        if n.op == "var" and n.value in outputs:
+            out.append(FormulaError(f"the formula reads the output '{n.value}' (a chained "
+                                    "engine)", n.offset, "a formula reads inputs only"))
+        elif n.op == "var" and n.value not in names:
+            known = ", ".join(sorted(names)) or "none"
+            out.append(FormulaError(f"unknown input '{n.value}' in the formula", n.offset,
+                                    f"a formula reads the inputs by name ({known})"))
+        elif n.op == "call" and n.value not in FUNCTIONS:
+            out.append(FormulaError(f"unknown function '{n.value}'", n.offset,
+                                    f"one of {', '.join(sorted(FUNCTIONS))}"))
+        elif n.op == "call" and len(n.args) != FUNCTIONS[str(n.value)]:
+            k = FUNCTIONS[str(n.value)]
+            out.append(FormulaError(f"{n.value} takes {k} argument{'s' * (k != 1)}, got "
+                                    f"{len(n.args)}", n.offset))
+    return out
