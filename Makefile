@@ -4,6 +4,9 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 PYTEST_ARGS ?=
+# test processes (pytest-xdist): whole modules to each, so module fixtures run once; 1: in this process
+TEST_WORKERS ?= 2
+XDIST := $(if $(filter 1,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
 
 .PHONY: demo test test-long setup bench conformance clean
 
@@ -19,11 +22,11 @@ demo: $(STAMP)
 	$(VENV)/bin/digfuzz demo --out out/demo
 
 test: $(STAMP)
-	$(PY) -m pytest $(PYTEST_ARGS)
+	$(PY) -m pytest $(XDIST) $(PYTEST_ARGS)
 
 # Ten times the hypothesis examples per property (tests/profile.py); the same tests.
 test-long: $(STAMP)
-	DIGFUZZ_TEST_PROFILE=long $(PY) -m pytest $(PYTEST_ARGS)
+	DIGFUZZ_TEST_PROFILE=long $(PY) -m pytest $(XDIST) $(PYTEST_ARGS)
 
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[bench]'
