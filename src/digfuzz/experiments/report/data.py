@@ -12,29 +12,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..campaign import LAWS
-from ..results import METRIC_PREFIX, ResultsError, read_table
+from ..results import METRIC_PREFIX, ResultsError, RunRow, read_table, rows_of
 from ..spec import BASELINE
 from ..stats import wilson_interval
 
 
 class ReportError(Exception):
     """A results file the report cannot read: missing, not Parquet, or without the schema."""
-
-
-@dataclass(frozen=True)
-class RunRow:
-    """The columns of one run the report uses (metrics by name without the prefix)."""
-
-    scenario: str
-    machine: str
-    seed: int
-    variation: str
-    ruleset: str
-    law: str
-    ok: bool
-    reason: str
-    sim_seconds: float
-    metrics: tuple[tuple[str, object], ...]
 
 
 @dataclass(frozen=True)
@@ -113,17 +97,8 @@ def read_results(path) -> Results:
     if nulls:
         raise ReportError(f"{path}: null values in column(s) {', '.join(nulls)}")
     metric_names = tuple(c[len(METRIC_PREFIX):] for c in table.column_names if c.startswith(METRIC_PREFIX))
-    rows = tuple(_row(cols, i, metric_names) for i in range(table.num_rows))
+    rows = tuple(rows_of(table))
     return Results(rows, _provenance(path, cols), metric_names)
-
-
-def _row(cols: dict, i: int, metric_names) -> RunRow:
-    metrics = tuple((m, cols[METRIC_PREFIX + m][i]) for m in metric_names
-                    if cols[METRIC_PREFIX + m][i] is not None)
-    return RunRow(cols["scenario"][i], cols["machine"][i] or "", int(cols["seed"][i]),
-                  cols["variation"][i], cols["ruleset"][i] or "", cols["law"][i] or "",
-                  bool(cols["ok"][i]), cols["reason"][i] or "", float(cols["sim_seconds"][i] or 0.0),
-                  metrics)
 
 
 def _distinct(values, missing: str = "unknown") -> tuple[str, ...]:
