@@ -17,7 +17,7 @@ from digfuzz.compiler import compile_ruleset
 from digfuzz.compiler import membership as km
 from digfuzz.compiler import reference as ref
 from digfuzz.compiler import reference_math as rm
-from digfuzz.dsl import check, extended_shapes, parse, parse_checked
+from digfuzz.dsl import check, extended_shapes, format_ruleset, parse, parse_checked
 from tests.profile import examples
 from tests.strategies import EXTENDED_SHAPES, membership_terms, universes
 
@@ -139,3 +139,21 @@ def test_family_ruleset_kernel_matches_reference(families, xs):
         _, out, _ = ref.evaluate(rs, {"x": v})
         for name in ("y", "w"):
             assert float(np.asarray(y[name])[row]) == pytest.approx(out[name], abs=1e-9), (name, v)
+
+
+@pytest.mark.parametrize("implication", ["einstein", "hamacher"])
+def test_any_t_norm_implies_on_the_grid(implication):
+    rs = parse_checked(f"""ruleset t
+operators {{ implication = {implication}  resolution = 300 }}
+input x in [0, 1] {{ a = triangle(0, 0.3, 0.7)  b = ramp(0.4, 1) }}
+output y in [0, 1] default 0 {{ p = triangle(0, 0.2, 0.6)  q = trapezoid(0.3, 0.6, 0.8, 1) }}
+block k {{ rule: if x is a then y is p
+  rule: if x is b then y is q }}""")
+    kernel = compile_ruleset(rs, dtype="float64")
+    assert kernel.static["outputs"][0]["kind"] == "grid"  # exact only for min and product
+    xs = np.linspace(0.05, 0.95, 8)
+    _, y, _ = kernel.step(kernel.init_state(len(xs)), xs[:, None])
+    want = [ref.evaluate(rs, {"x": float(v)})[1]["y"] for v in xs]
+    np.testing.assert_allclose(np.asarray(y["y"]), want, atol=1e-9)
+    product = parse_checked(rs_text := format_ruleset(rs).replace(implication, "product"))
+    assert compile_ruleset(product, dtype="float64").static["outputs"][0]["kind"] == "exact", rs_text

@@ -101,7 +101,11 @@ def compare(example: Path, root: Path) -> Outcome:
         both = ~nan & fired
         if not np.any(both):
             continue
-        diff = np.abs(out[both, k] - want[both])
+        got, ref = out[both, k], want[both]
+        # fuzzylite writes inf where a Tsukamoto inverse is unbounded: equal infinities agree,
+        # any other non-finite difference counts as infinitely far
+        diff = np.where(np.isinf(ref) & (got == ref), 0.0, np.abs(got - ref))
+        diff = np.where(np.isnan(diff), np.inf, diff)
         if is_sugeno(var.terms):
             allowed = SUGENO_BOUND * np.maximum(1.0, np.abs(want[both]))
         else:

@@ -14,6 +14,8 @@ MAMDANI_SHAPES = {
             "pi_shape", "ramp", "gaussian_product", "sigmoid_product"),
     "fcl": ("triangle", "trapezoid", "gaussian", "bell", "sigmoid", "points"),
 }
+IMPLICATIONS = {"fll": ("min", "product", "einstein", "hamacher", "bounded_difference"),
+                "fis": ("min", "product"), "fcl": ("min", "product")}
 T_NORMS = {"fll": ("min", "product", "bounded_difference", "drastic", "einstein", "hamacher",
                    "nilpotent_min"),
            "fis": ("min", "product"), "fcl": ("min", "product", "bounded_difference")}
@@ -105,7 +107,7 @@ def portable_rulesets(draw, fmt: str) -> ast.RuleSet:
     sugeno_only = all(v.terms[0].shape in ("constant", "linear", "singleton") for v in outputs)
     ops = [ast.OperatorSetting("and", draw(st.sampled_from(T_NORMS[fmt]))),
            ast.OperatorSetting("or", draw(st.sampled_from(S_NORMS[fmt]))),
-           ast.OperatorSetting("implication", draw(st.sampled_from(("min", "product"))))]
+           ast.OperatorSetting("implication", draw(st.sampled_from(IMPLICATIONS[fmt])))]
     if not (fmt == "fis" and sugeno_only):  # MATLAB's Sugeno systems always add
         agg = draw(st.sampled_from((None,) + AGGREGATIONS[fmt]))
         if agg is not None:

@@ -18,6 +18,8 @@ static layout:
                   "n_terms", "conclusions": [[rule, term]...], "combine", "pairs",
                   "outer", "groups": [[shape, [term ids]]...],
                   "aggregation" (sugeno outputs: the S-norm over rules sharing a term),
+                  "formulas" (sugeno outputs: [[term id, encoded formula]...], formula_ops.py),
+                  (a grid output whose "defuzzifier" is tsukamoto inverts its groups' terms),
                   "cells" (exact max outputs): {"lo", "hi": bound sources, "terms", "lines",
                   "monotone" when every cell has one falling (slot 0) and one rising line}}]
 params: in_lo, in_hi, in_p{g}, weights, event_thr, counter_thr,
@@ -182,8 +184,7 @@ def _order_problems(st):
 
 def _output_problems(o, out, params, n_rules, n_inputs):
     where = f"output {o}"
-    kinds = voc.SUGENO_DEFUZZIFIERS if out["kind"] == "sugeno" else voc.MAMDANI_DEFUZZIFIERS
-    if out["defuzzifier"] not in kinds:
+    if out["defuzzifier"] not in voc.output_defuzzifiers(out["kind"]):
         yield f"{where}: defuzzifier {out['defuzzifier']!r} does not fit a {out['kind']} output"
     for r, t in out["conclusions"]:
         if not (0 <= r < n_rules and 0 <= t < out["n_terms"]):

@@ -20,7 +20,8 @@ from .defuzz import grid_defuzzify, midpoint_grid, sugeno  # core-import
 from .exact import (cell_defuzzify, cell_intervals, defuzzify, intervals,  # core-import
                     sampled_set)  # core-import
 from .formula_ops import eval_formula  # core-import
-from .membership import SHAPE_FUNCTIONS, apply_hedges, to_local  # core-import
+from .membership import (INVERSE_FUNCTIONS, SHAPE_FUNCTIONS, apply_hedges,  # core-import
+                         to_local)  # core-import
 from .norms import IMPLICATIONS, S_NORMS, T_NORMS, fold, fold_axis  # core-import
 
 NO_RULE_FIRED, SENSOR_FAULT, CLAMPED = 1, 2, 4
@@ -229,6 +230,24 @@ def grid_set(out, o, params, alpha, ops, grid, origin):
     return fold(S_NORMS[agg], concl, None)
 
 
+def tsukamoto(out, o, params, alpha, origin):
+    """(value, fires) of a Tsukamoto output (§5.4): sum_r a_r z_r / sum_r a_r over the rules
+    that fire, z_r the concluded term's inverse at a_r, in coordinates relative to `origin`."""
+    where = {t: (g, row) for g, (_, ids) in enumerate(out["groups"]) for row, t in enumerate(ids)}
+    num = den = jnp.zeros(alpha.shape[1:], alpha.dtype)
+    for r, t in sorted(out["conclusions"]):
+        g, row = where[t]
+        shape = out["groups"][g][0]
+        p = to_local(shape, params[f"o{o}_g{g}"][row], origin)
+        a = alpha[r]
+        live = a > 0
+        z = INVERSE_FUNCTIONS[shape](jnp.where(live, a, 1), p)
+        num = num + jnp.where(live, a * z, 0)
+        den = den + jnp.where(live, a, 0)
+    fires = den > 0
+    return origin + num / jnp.where(fires, den, 1), fires
+
+
 def local_terms(params, o, origin):
     """Output o's piecewise-linear term tables (xs, ys, yl, yr) with xs relative to origin."""
     xs, ys, yl, yr = (params[f"o{o}_{k}"] for k in ("x", "y", "yl", "yr"))
@@ -253,6 +272,9 @@ def eval_output(out, o, params, alpha, xc, ops, trace_sets):
         z = {k: eval_formula(node, xc) for k, node in out.get("formulas", ())}
         value, fires = sugeno(w, params[f"o{o}_coef"], xc, method, lo, hi, z)
         return value, fires, None
+    if method == "tsukamoto":
+        value, fires = tsukamoto(out, o, params, alpha, lo)
+        return jnp.where(fires, value, (lo + hi) / 2), fires, None
     dtype = alpha.dtype
     grid = midpoint_grid(zero, width, out["resolution"], dtype) if (
         trace_sets or out["kind"] == "grid") else None

@@ -333,7 +333,9 @@ def output_kind(out: ast.OutputVar, ops) -> str:
         return "sugeno"
     if shapes & set(SUGENO_SHAPES):
         _fail(f"output {out.name!r} mixes Sugeno and Mamdani terms", out.span, "mixed-output")
-    if shapes <= set(PIECEWISE_LINEAR) and ops["aggregation"] in EXACT_AGGREGATIONS:
+    if shapes <= set(PIECEWISE_LINEAR) and ops["aggregation"] in EXACT_AGGREGATIONS and \
+            ops["implication"] in voc.EXACT_IMPLICATIONS and out.defuzzifier != voc.TSUKAMOTO \
+            and out.grid is None:
         return "exact"
     return "grid"
 
@@ -341,7 +343,7 @@ def output_kind(out: ast.OutputVar, ops) -> str:
 def output_defuzzifier(out, kind, ops):
     allowed = voc.SUGENO_DEFUZZIFIERS if kind == "sugeno" else voc.MAMDANI_DEFUZZIFIERS
     if out.defuzzifier is not None:
-        if out.defuzzifier not in allowed:
+        if out.defuzzifier not in voc.output_defuzzifiers(kind):
             _fail(f"defuzzifier {out.defuzzifier!r} does not fit output {out.name!r}",
                   out.span, "bad-defuzzifier")
         return out.defuzzifier
@@ -376,7 +378,7 @@ def lower_output(o, out, ops, conclusions, params, input_names):
     kind = output_kind(out, ops)
     spec = {"kind": kind, "defuzzifier": output_defuzzifier(out, kind, ops),
             "hold": out.default == ast.HOLD, "nan": out.default == ast.NAN,
-            "resolution": int(ops["resolution"]),
+            "resolution": int(out.grid or ops["resolution"]),
             "n_terms": len(out.terms), "conclusions": conclusions,
             "combine": COMBINE.get(ops["aggregation"], "sum"),
             "pairs": [], "outer": False, "groups": []}

@@ -227,6 +227,32 @@ def to_local(shape, p, origin):
     return jnp.where(mask, p - origin, p)
 
 
+# --- Tsukamoto: a monotone term's inverse, the y where it reaches a degree a (§5.4) ---------
+# Degrees the term never reaches strictly inside its slope give the slope's ends
+# (shoulders, ramp, s/z shapes, arc) or +-inf (sigmoid at 0 and 1, concave at 0).
+
+
+def _span_at(start, end, t):
+    return start + t * (end - start)
+
+
+def _s_inverse(a, p):
+    """s_shape's inverse as a fraction of [p0, p1]."""
+    return jnp.where(a <= 0.5, jnp.sqrt(a / 2), 1 - jnp.sqrt(jnp.maximum(1 - a, 0) / 2))
+
+
+INVERSE_FUNCTIONS = {
+    "ramp": lambda a, p: _span_at(p[..., 0], p[..., 1], a),
+    "right_shoulder": lambda a, p: _span_at(p[..., 0], p[..., 1], a),
+    "left_shoulder": lambda a, p: _span_at(p[..., 1], p[..., 0], a),
+    "s_shape": lambda a, p: _span_at(p[..., 0], p[..., 1], _s_inverse(a, p)),
+    "z_shape": lambda a, p: _span_at(p[..., 0], p[..., 1], _s_inverse(1 - a, p)),
+    "sigmoid": lambda a, p: p[..., 1] - jnp.log(1 / a - 1) / p[..., 0],
+    "concave": lambda a, p: 2 * p[..., 1] - p[..., 0] - (p[..., 1] - p[..., 0]) / a,
+    "arc": lambda a, p: p[..., 1] - jnp.sqrt(jnp.maximum(1 - a * a, 0)) * (p[..., 1] - p[..., 0]),
+}
+
+
 def h_not(mu):
     return 1 - mu
 

@@ -106,10 +106,7 @@ S_NORMS = {
     "unbounded_sum": s_unbounded_sum,
 }
 
-IMPLICATIONS = {
-    "min": t_min,
-    "product": t_product,
-}
+IMPLICATIONS = T_NORMS  # I(alpha, mu) = T(alpha, mu); exact integration for min, product only
 
 
 def fold(norm, columns, empty):

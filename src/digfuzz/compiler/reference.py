@@ -71,7 +71,8 @@ def _output_plan(var: ast.OutputVar, ops: Mapping[str, str | int]) -> OutputPlan
     else:  # a ruleset-wide choice of the other kind: this output keeps its kind's default
         how = kind[0]
     exact = (not sugeno and all(t.shape in rm.PIECEWISE_LINEAR for t in var.terms)
-             and ops["implication"] in ("min", "product") and ops["aggregation"] in EXACT_AGGREGATIONS)
+             and ops["implication"] in vocabulary.EXACT_IMPLICATIONS
+             and ops["aggregation"] in EXACT_AGGREGATIONS and var.grid is None)
     return OutputPlan(var, sugeno, how, exact, {t.name: t for t in var.terms})
 
 
@@ -223,11 +224,14 @@ def _output_value(plan: Plan, op: OutputPlan, alphas: Sequence[float], x: Mappin
             values.append(_sugeno_z(t, plan.ruleset.inputs, x))
         return rd.sugeno_value(weights, values, op.defuzzifier, lo, hi)
     conclusions = [(a, op.terms[term].shape, op.terms[term].params) for a, term in hits]
+    if op.defuzzifier == vocabulary.TSUKAMOTO:
+        return rd.tsukamoto_value(conclusions)
     impl, agg_name = str(plan.ops["implication"]), str(plan.ops["aggregation"])
     if op.exact:
         segs = rd.exact_segments(conclusions, lo, hi, impl, agg_name)
         return rd.defuzz_segments(segs, op.defuzzifier)
-    ys, mus = rd.grid_values(conclusions, lo, hi, int(plan.ops["resolution"]), impl, agg_name)
+    size = int(op.var.grid or plan.ops["resolution"])
+    ys, mus = rd.grid_values(conclusions, lo, hi, size, impl, agg_name)
     return rd.defuzz_grid(ys, mus, lo, hi, op.defuzzifier)
 
 

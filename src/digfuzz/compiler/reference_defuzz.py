@@ -188,6 +188,20 @@ def defuzz_segments(segs: Sequence[Segment], how: str) -> float | None:
 # --- the midpoint grid ------------------------------------------------------------------------
 
 
+def tsukamoto_value(conclusions) -> float | None:
+    """semantics.md §5.4: the average of each firing rule's inverse of its term at the
+    rule's strength, weighted by the strength; not clamped; None when no rule fires."""
+    fired = [(a, rm.inverse(shape, params, a)) for a, shape, params in conclusions if a > 0]
+    total = math.fsum(a for a, _ in fired)
+    if total <= 0:
+        return None
+    zs = [z for _, z in fired]
+    if any(math.isinf(z) for z in zs):  # an unreachable degree: the inverse is +-inf
+        signs = {math.copysign(1.0, z) for z in zs if math.isinf(z)}
+        return math.inf * signs.pop() if len(signs) == 1 else math.nan
+    return math.fsum(a * z for a, z in fired) / total
+
+
 def grid_values(conclusions: Sequence[tuple[float, str, tuple]], lo: float, hi: float, n: int,
                 implication: str, aggregation: str) -> tuple[list[float], list[float]]:
     """(y_k, μ_Y(y_k)) at the n cell midpoints y_k = lo + (k + ½)(hi − lo)/n."""

@@ -230,6 +230,38 @@ def knot_values(kn: list[tuple[float, float]], p: float, q: float) -> tuple[floa
     raise AssertionError("no piece holds the midpoint")
 
 
+# --- Tsukamoto: a monotone term's inverse (§5.4) -------------------------------------------
+
+
+def _s_fraction(a: float) -> float:
+    return math.sqrt(a / 2.0) if a <= 0.5 else 1.0 - math.sqrt((1.0 - a) / 2.0)
+
+
+def _inverse_sigmoid(a: float, slope: float, center: float) -> float:
+    if a >= 1.0:
+        return math.copysign(math.inf, slope)
+    return center - math.log(1.0 / a - 1.0) / slope
+
+
+def inverse(shape: str, p: Sequence[float], a: float) -> float:
+    """The y where the monotone term reaches degree a, 0 < a <= 1."""
+    if shape in ("ramp", "right_shoulder"):
+        return p[0] + a * (p[1] - p[0])
+    if shape == "left_shoulder":
+        return p[1] - a * (p[1] - p[0])
+    if shape == "s_shape":
+        return p[0] + _s_fraction(a) * (p[1] - p[0])
+    if shape == "z_shape":
+        return p[0] + _s_fraction(1.0 - a) * (p[1] - p[0])
+    if shape == "sigmoid":
+        return _inverse_sigmoid(a, p[0], p[1])
+    if shape == "concave":
+        return 2.0 * p[1] - p[0] - (p[1] - p[0]) / a
+    if shape == "arc":
+        return p[1] - math.sqrt(max(0.0, 1.0 - a * a)) * (p[1] - p[0])
+    raise ValueError(f"{shape} has no inverse")
+
+
 # --- hedges (§3) ------------------------------------------------------------------------------
 
 
@@ -303,7 +335,7 @@ S_NORMS = {
     "unbounded_sum": lambda a, b: a + b,
 }
 
-IMPLICATIONS = {"min": min, "product": lambda a, m: a * m}
+IMPLICATIONS = T_NORMS  # I(alpha, mu) = T(alpha, mu), any t-norm
 
 
 def fold(norm, values: Sequence[float], empty: float) -> float:

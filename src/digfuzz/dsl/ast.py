@@ -114,6 +114,9 @@ class OutputVar:
     drives: str | None = None
     drives_span: Span = _span()  # the channel name after `drives`
     unit_span: Span = _span()
+    # `defuzzifier NAME N`: integrate on N grid midpoints even where the set is piecewise
+    # linear (semantics.md §5.1); None: the closed form where there is one
+    grid: int | None = None
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ from .check_props import check_expects
 from .check_rules import check_blocks, check_cycles, check_usage
 from .check_terms import (
     check_finite, check_operators, check_output, check_sugeno_aggregation, check_termsets,
-    check_universe, declare_names, output_kind, variable_terms,
+    check_tsukamoto, check_universe, declare_names, output_kind, variable_terms,
 )
 from .limits import MAX_DEPTH
 
@@ -85,6 +85,7 @@ def check_all(ruleset: ast.RuleSet, machine=None) -> list[Diagnostic]:
         scope.kinds[var.name] = kind
         check_output(var, kind, settings.get("defuzzifier"), sink)
         check_output_range(var, kind, sink)
+        check_tsukamoto(var, scope.terms[var.name], sink)
     check_sugeno_aggregation(ruleset, scope.kinds, sink)
     check_formulas(ruleset, sink)
     check_float32(ruleset, sink, scope.kinds)

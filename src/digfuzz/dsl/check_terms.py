@@ -13,8 +13,8 @@ from .check_numbers import ruleset_numbers, zero_term_problem
 from .expand import termset_terms
 from .names import check_names, did_you_mean
 from .vocabulary import (
-    DEFUZZIFIERS, MAMDANI_DEFUZZIFIERS, OPERATOR_KEYS, S_NORMS, SHAPES, SUGENO_AGGREGATION,
-    SUGENO_DEFUZZIFIERS,
+    DEFUZZIFIERS, MAMDANI_DEFUZZIFIERS, OPERATOR_KEYS, S_NORMS, SHAPES, SUGENO_AGGREGATION, TSUKAMOTO,
+    TSUKAMOTO_SHAPES, output_defuzzifiers,
 )
 
 
@@ -271,16 +271,42 @@ def check_output(var: ast.OutputVar, kind: str, ruleset_defuzz: str | None,
                    "default nan: an actuator needs a number in every tick", var.span,
                    "write 'default hold' or a number in the universe")
     own = var.defuzzifier
-    if own is not None and own not in DEFUZZIFIERS:
+    known = DEFUZZIFIERS + (TSUKAMOTO,)
+    if own is not None and own not in known:
         sink.error("unknown-defuzzifier", f"unknown defuzzifier '{own}' on '{var.name}'", var.span,
-                   did_you_mean(own, DEFUZZIFIERS) or f"one of {', '.join(DEFUZZIFIERS)}")
+                   did_you_mean(own, known) or f"one of {', '.join(known)}")
         return
+    check_grid(var, kind, sink)
     chosen, where = (own, "its own") if own else (ruleset_defuzz, "the ruleset's")
-    fits = MAMDANI_DEFUZZIFIERS if kind == "mamdani" else SUGENO_DEFUZZIFIERS
-    if chosen is not None and chosen in DEFUZZIFIERS and chosen not in fits:
+    fits = output_defuzzifiers(kind)
+    if chosen is not None and chosen in known and chosen not in fits:
         sink.error("defuzzifier-mismatch", f"{where} defuzzifier '{chosen}' does not fit the "
                    f"{'Sugeno' if kind == 'sugeno' else 'Mamdani'} output '{var.name}'", var.span,
                    f"use one of {', '.join(fits)}")
+
+
+def check_grid(var: ast.OutputVar, kind: str, sink: DiagnosticSink) -> None:
+    """`defuzzifier NAME N`: a Mamdani integral on N grid midpoints."""
+    if var.grid is None:
+        return
+    if kind != "mamdani" or var.defuzzifier not in MAMDANI_DEFUZZIFIERS:
+        sink.error("grid-defuzzifier", f"'{var.defuzzifier} {var.grid}' on '{var.name}': only a "
+                   "Mamdani defuzzifier integrates on a grid", var.span,
+                   f"one of {', '.join(MAMDANI_DEFUZZIFIERS)}, on a Mamdani output")
+    elif not MIN_RESOLUTION <= var.grid <= MAX_RESOLUTION:
+        sink.error("bad-resolution", f"grid of {var.grid} points on '{var.name}': needs a whole "
+                   f"number in [{MIN_RESOLUTION}, {MAX_RESOLUTION}]", var.span)
+
+
+def check_tsukamoto(var: ast.OutputVar, terms: dict[str, ast.Term], sink: DiagnosticSink) -> None:
+    """A Tsukamoto output inverts its terms: each must be monotone (TSUKAMOTO_SHAPES)."""
+    if var.defuzzifier != TSUKAMOTO:
+        return
+    for t in terms.values():
+        if t.shape not in TSUKAMOTO_SHAPES:
+            sink.error("tsukamoto-shape", f"term '{t.name}' of the Tsukamoto output '{var.name}' "
+                       f"is a {t.shape}, which has no inverse", t.span if t.span.line > 0 else var.span,
+                       f"Tsukamoto terms are monotone: {', '.join(TSUKAMOTO_SHAPES)}")
 
 
 def check_sugeno_aggregation(ruleset: ast.RuleSet, kinds: dict[str, str],

@@ -157,7 +157,8 @@ def variable(var, notes: Notes) -> list[str]:
             parts.append("default " + (var.default if var.default in (ast.HOLD, ast.NAN)
                                        else number(var.default)))
         if var.defuzzifier is not None:
-            parts.append(f"defuzzifier {var.defuzzifier}")
+            parts.append(f"defuzzifier {var.defuzzifier}" +
+                         (f" {var.grid}" if var.grid is not None else ""))
     if var.uses:
         parts.append("uses " + ", ".join(var.uses))
     return term_body(var.terms, " ".join(parts), notes, key(var))

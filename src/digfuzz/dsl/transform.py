@@ -318,7 +318,10 @@ class ToAst(Transformer):
         return {"default": self._number(value)}
 
     def defuzz(self, meta, children):
-        return {"defuzzifier": self._typed(children, "DEFUZZIFIER")[0]}
+        name, *grid = self._typed(children, "DEFUZZIFIER")
+        if not grid:
+            return {"defuzzifier": name}
+        return {"defuzzifier": name, "grid": self._int(grid[0], "a defuzzifier's grid size")}
 
     def range(self, meta, children):
         lo, hi = (self._number(c) for c in children)

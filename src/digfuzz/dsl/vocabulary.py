@@ -76,11 +76,24 @@ S_NORMS = (
     "max", "probabilistic_sum", "bounded_sum", "drastic", "einstein_sum", "hamacher_sum",
     "nilpotent_max", "normalized_sum", "unbounded_sum",
 )
-IMPLICATIONS = ("min", "product")
+# Any t-norm implies (fuzzylite's implication); min and product keep outputs exact (§5.1).
+IMPLICATIONS = T_NORMS
+EXACT_IMPLICATIONS = ("min", "product")
 MAMDANI_DEFUZZIFIERS = ("centroid", "bisector", "mean_of_maximum", "smallest_of_maximum",
                         "largest_of_maximum")
 SUGENO_DEFUZZIFIERS = ("weighted_average", "weighted_sum")
 DEFUZZIFIERS = MAMDANI_DEFUZZIFIERS + SUGENO_DEFUZZIFIERS
+# An output's own `defuzzifier tsukamoto` (never the ruleset-wide setting): the weighted
+# average over rules of each concluded term's inverse at the rule's strength (semantics.md
+# §5.4), for membership-function terms that are monotone, TSUKAMOTO_SHAPES.
+TSUKAMOTO = "tsukamoto"
+TSUKAMOTO_SHAPES = ("ramp", "left_shoulder", "right_shoulder", "s_shape", "z_shape", "sigmoid",
+                    "concave", "arc")
+
+
+def output_defuzzifiers(kind: str) -> tuple[str, ...]:
+    """What an output's own `defuzzifier` may name: kind "sugeno" or Mamdani."""
+    return SUGENO_DEFUZZIFIERS if kind == "sugeno" else MAMDANI_DEFUZZIFIERS + (TSUKAMOTO,)
 
 # operators { key = value }: what each key accepts and its default (the paper's min-max).
 OPERATOR_KEYS: dict[str, tuple[tuple[str, ...] | None, str | int]] = {

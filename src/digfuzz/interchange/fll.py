@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from ..dsl import ast
 from ..dsl.check_formulas import formula_error_span
 from ..dsl.formula import FormulaError, parse_formula
-from ..dsl.vocabulary import SUGENO_AGGREGATION
+from ..dsl.vocabulary import SUGENO_AGGREGATION, TSUKAMOTO
 from ..span import NO_SPAN, Span
 from . import vocab
 from .build import Choice, is_sugeno, kind_default, operator_settings
@@ -198,19 +198,31 @@ class FllReader:
                            "pairwise, digfuzz's normalized_sum divides the whole sum (FCL's NSUM)",
                            agg_line.span, "unsupported: aggregation NormalizedSum")
         agg = self.norm(agg_line, vocab.FLL_SNORMS, "aggregation")
+        tsukamoto = self.is_tsukamoto(sec, sugeno)
         if sugeno and agg.value is None:
             agg = Choice(SUGENO_AGGREGATION, agg.span)
-        if not sugeno and agg.value is None:
+        if not sugeno and not tsukamoto and agg.value is None:
             raise self.err("unsupported-operators", f"output '{name}' has Mamdani terms and no "
                            "aggregation", agg_line.span if agg_line else sec.span)
-        defuzz, resolution = self.defuzzifier(sec, name, sugeno)
-        self.lock_range(sec, defuzz)
+        if tsukamoto:  # each rule's own inverse: no aggregation, never clamped
+            defuzz, resolution, agg = TSUKAMOTO, None, Choice(None, agg.span)
+            self.lock_range(sec, "weighted_average")
+        else:
+            defuzz, resolution = self.defuzzifier(sec, name, sugeno)
+            self.lock_range(sec, defuzz)
         default = self.default(sec, universe)
         desc = sec.get("description")
         own = None if defuzz == kind_default(sugeno) else defuzz
         var = ast.OutputVar(name, universe, description=desc.value if desc else None,
                             default=default, defuzzifier=own, terms=terms, span=sec.span)
         return var, agg, resolution
+
+    def is_tsukamoto(self, sec: Section, sugeno: bool) -> bool:
+        """fuzzylite's WeightedAverage over membership functions (Automatic or Tsukamoto)."""
+        ln = sec.get("defuzzifier")
+        words = ln.value.split() if ln is not None else []
+        return words[:1] == ["WeightedAverage"] and not sugeno and \
+            (words[1:] in ([], ["Automatic"], ["Tsukamoto"]))
 
     def defuzzifier(self, sec: Section, name: str, sugeno: bool) -> tuple[str, Choice | None]:
         ln = sec.get("defuzzifier")
@@ -232,9 +244,9 @@ class FllReader:
         if kind in vocab.FLL_WEIGHTED:
             how = rest[0] if rest else "Automatic"
             if how == "Tsukamoto" or not sugeno:
-                raise self.err("unsupported", f"{kind} over the membership functions of '{name}' "
-                               "is Tsukamoto inference, which digfuzz does not have", ln.span,
-                               "unsupported: Tsukamoto")
+                raise self.err("unsupported", f"{kind} {how} over the terms of '{name}': digfuzz's "
+                               "Tsukamoto is the weighted average over membership functions",
+                               ln.span, f"unsupported: {kind} {how}")
             if how not in ("TakagiSugeno", "Automatic"):
                 raise self.err("fll-syntax", f"unknown {kind} type '{how}'", ln.span)
             return vocab.FLL_WEIGHTED[kind], None
@@ -403,19 +415,21 @@ def write_fll(rs: ast.RuleSet) -> str:
         if sugeno:
             agg_text = "none" if agg == SUGENO_AGGREGATION else vocab.invert(vocab.FLL_SNORMS)[agg]
             d_text = f"{vocab.invert(vocab.FLL_WEIGHTED)[defuzz]} TakagiSugeno"
+        elif defuzz == TSUKAMOTO:
+            agg_text, d_text = "none", "WeightedAverage Tsukamoto"
         else:
             if agg == "normalized_sum":
                 raise fail("export-unsupported", "FLL's NormalizedSum aggregation folds pairwise, "
                            "digfuzz's normalized_sum divides the whole sum", v.span)
             agg_text = vocab.invert(vocab.FLL_SNORMS)[agg]
-            d_text = f"{vocab.invert(vocab.FLL_INTEGRAL)[defuzz]} {ops['resolution']}"
+            d_text = f"{vocab.invert(vocab.FLL_INTEGRAL)[defuzz]} {v.grid or ops['resolution']}"
         held = v.default == ast.HOLD
         mid = (v.universe.lo + v.universe.hi) / 2
         out += [f"OutputVariable: {v.name}"]
         if v.description:
             out.append(f"  description: {_one_line(v.description)}")
         out += ["  enabled: true", f"  range: {spell(v.universe.lo)} {spell(v.universe.hi)}",
-                f"  lock-range: {'true' if defuzz != 'weighted_average' else 'false'}",
+                f"  lock-range: {'false' if defuzz in ('weighted_average', TSUKAMOTO) else 'true'}",
                 f"  aggregation: {agg_text}", f"  defuzzifier: {d_text}",
                 f"  default: {_fll_default(v.default, mid)}",
                 f"  lock-previous: {'true' if held else 'false'}"]

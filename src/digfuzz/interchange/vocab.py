@@ -28,7 +28,7 @@ FLL_SNORMS = {"Maximum": "max", "AlgebraicSum": "probabilistic_sum", "BoundedSum
               "DrasticSum": "drastic", "EinsteinSum": "einstein_sum", "HamacherSum": "hamacher_sum",
               "NilpotentMaximum": "nilpotent_max", "NormalizedSum": "normalized_sum",
               "UnboundedSum": "unbounded_sum"}
-FLL_IMPLICATIONS = {"Minimum": "min", "AlgebraicProduct": "product"}
+FLL_IMPLICATIONS = FLL_TNORMS  # any t-norm implies
 FLL_INTEGRAL = {"Centroid": "centroid", "Bisector": "bisector",
                 "MeanOfMaximum": "mean_of_maximum", "SmallestOfMaximum": "smallest_of_maximum",
                 "LargestOfMaximum": "largest_of_maximum"}
