@@ -362,6 +362,11 @@ def test_float64_gap_sequences_match_reference(example):
                     + f"\nruleset: {GAP_POOL[index]!r}")
 
 
+# Hypothesis seeds its draws with constants from the loaded modules, so what these draws
+# hold depends on what else a run imported: enough of them that 4 of each are found anyway.
+GAP_META_DRAWS = 200
+
+
 def test_gap_sequences_have_edges_inside_and_after_gaps():
     """The property above is only worth something if its examples hold edges that a gap
     holds back and counts after a gap: on derandomised draws of the same strategy, the
@@ -369,7 +374,7 @@ def test_gap_sequences_have_edges_inside_and_after_gaps():
     twice within one sequence."""
     assert len(GAP_POOL) == 2
     n_held = counted_twice = 0
-    for index, ticks in drawn(gap_examples(), 60):
+    for index, ticks in drawn(gap_examples(), GAP_META_DRAWS):
         n_held += held_back(GAP_POOL[index], ticks)
         counts = reference_counts(GAP_POOL[index], ticks)
         counted_twice += any(c >= 2 for tick in counts for row in tick for c in row)

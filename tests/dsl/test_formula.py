@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-from digfuzz.dsl import check, format_ruleset, parse
+from digfuzz.dsl import check, format_ruleset, parse, parse_checked
 from digfuzz.dsl.formula import FormulaError, Node, parse_formula
-from digfuzz.errors import DslSyntaxError
+from digfuzz.errors import DslError
 
 
 def shape(node: Node):
@@ -57,10 +57,10 @@ COL = TEXT.splitlines()[2].index('"') + 2  # 1-based column of the formula's fir
 
 
 def test_a_syntax_error_points_at_the_character_in_the_file():
-    with pytest.raises(DslSyntaxError) as e:
-        parse(TEXT.replace("FORMULA", "2 * (x + "))
-    d = e.value.first
-    assert (d.code, d.span.line, d.span.col) == ("bad-formula", 3, COL + 9)
+    found = [d for d in check(parse(TEXT.replace("FORMULA", "2 * (x + "))) if d.severity == "error"]
+    assert [(d.code, d.span.line, d.span.col) for d in found] == [("bad-formula", 3, COL + 9)]
+    with pytest.raises(DslError):
+        parse_checked(TEXT.replace("FORMULA", "2 * (x + "))
 
 
 @pytest.mark.parametrize(("formula", "offset", "what"), [

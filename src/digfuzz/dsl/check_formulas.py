@@ -1,5 +1,5 @@
-"""Checks of `function("...")` terms: the names and calls their formulas hold (the syntax
-is checked when the text is read, dsl/transform.py)."""
+"""Checks of `function("...")` terms: their formulas' syntax, at the character, and the
+names and calls they hold."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def check_formulas(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
             continue
         try:
             found = problems(parse_formula(term.formula), names, outputs)
-        except FormulaError as e:  # a RuleSet built without the parser
+        except FormulaError as e:
             found = [e]
         for e in found:
             sink.error("bad-formula", f"term '{term.name}': {e.message}",

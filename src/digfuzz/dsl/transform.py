@@ -21,9 +21,7 @@ from lark import Token, Transformer, v_args
 from ..errors import Diagnostic, DslSyntaxError
 from ..span import Span
 from . import ast
-from .check_formulas import formula_error_span
 from .check_numbers import literal_underflow
-from .formula import FormulaError, parse_formula
 from .limits import MAX_NAME_LENGTH
 from .names import closest_keyword, name_problem
 
@@ -261,14 +259,10 @@ class ToAst(Transformer):
         return ast.Term(name, shape, values, self._span(meta))
 
     def formula_term(self, meta, children):
+        """`name = function("...")`: the formula is parsed by the checker (check_formulas),
+        so every text the grammar accepts parses."""
         name, shape, tok = children
-        term = ast.Term(name, shape, (), self._span(meta), self._string(tok), self._tok(tok))
-        try:
-            parse_formula(term.formula)
-        except FormulaError as e:
-            _fail(formula_error_span(term, e.offset), f"term '{name}': {e.message}",
-                  "bad-formula", e.hint)
-        return term
+        return ast.Term(name, shape, (), self._span(meta), self._string(tok), self._tok(tok))
 
     # --- declarations ------------------------------------------------------------------
     def _var_fields(self, children) -> dict:
