@@ -121,17 +121,16 @@ def _cause(row) -> str:
 
 
 def span(rows) -> tuple[float, int]:
-    """(seconds from the first run's start to the last one's end, the most runs in flight at
-    once), read from the rows' finished_at and wall_seconds."""
+    """(seconds from the first run's start to the last one's end, the workers that kept busy
+    on average: the runs' summed wall time over that span), read from the rows' finished_at
+    and wall_seconds. Not the most runs in flight: a batch's rows finish together, each
+    with its share of the batch's wall time (experiments.batch)."""
     from datetime import timedelta
 
     rows = list(rows)
     if not rows:
         return 0.0, 1
-    events = sorted([(r.finished_at - timedelta(seconds=r.wall_seconds), 1) for r in rows]
-                    + [(r.finished_at, -1) for r in rows], key=lambda e: (e[0], e[1]))
-    in_flight = most = 0
-    for _, step in events:
-        in_flight += step
-        most = max(most, in_flight)
-    return (events[-1][0] - events[0][0]).total_seconds(), max(most, 1)
+    first = min(r.finished_at - timedelta(seconds=r.wall_seconds) for r in rows)
+    elapsed = (max(r.finished_at for r in rows) - first).total_seconds()
+    busy = sum(r.wall_seconds for r in rows)
+    return elapsed, max(1, round(busy / elapsed)) if elapsed > 0 else 1
