@@ -223,10 +223,13 @@ def _extended_params(draw, u: Range, shape: str) -> list[float]:
         return [at, draw(st.sampled_from((1.0, -1.0)))]
     if shape == "gaussian_product":
         return [a, width / 4, b, span * draw(_floats(0.02, 0.5))]
+    # two sigmoids a quarter of the universe apart at least: closer ones cancel to 0
+    left = _at(u, draw(_floats(0.0, 0.4)))
+    right = left + span * draw(_floats(0.25, 0.6))
     if shape == "sigmoid_difference":
-        return [a, slope, slope * draw(st.sampled_from((1.0, 2.0))), b]
+        return [left, slope, slope * draw(st.sampled_from((1.0, 2.0))), right]
     if shape == "sigmoid_product":
-        return [a, slope, -slope, b]
+        return [left, slope, -slope, right]
     return [a, b]  # ramp, rectangle, concave, semi_ellipse, arc
 
 

@@ -75,24 +75,24 @@ def held_back(rs, ticks) -> bool:
     return reference_counts(rs, ticks) != reference_counts(without_gaps(rs), ticks)
 
 
-def draw_gap_pool(n: int, candidates: int = 40, tries: int = 6, hits: int = 2) -> list:
+def draw_gap_pool(n: int, candidates: int = 40, tries: int = 8, hits: int = 2) -> list:
     """n rulesets whose counters (gaps of 3 to 6 ticks: shorter ones never hold an edge
     back, edges being two ticks apart at least) have gaps that matter. Drawn counters are
     often inert (a rule that cannot reach its threshold, a reset that holds every tick), so
     a candidate is kept once a gap changes the counts of `hits` of `tries` drawn sequences
-    and some counter counts twice in one of them (counts after a gap); the first draw, the
+    and some counter counts twice in `hits` of them (counts after a gap); the first draw, the
     strategy's minimal example, is skipped. Which candidates come out
     depends on the strategies' code (a new reserved word shifts every later draw), so there
     are enough of them that two with teeth are found whatever the shift (it stops at n)."""
     pool: list = []
     for rs in drawn_rulesets({"min_counters": 2, "min_rules": 3, "gaps": (3, 6)},
                              candidates + 1)[1:]:
-        found, twice = 0, False
+        found = twice = 0
         for ticks in drawn(gap_sequences(rs), tries):
             found += held_back(rs, ticks)
-            twice = twice or any(c >= 2 for tick in reference_counts(rs, ticks) for row in tick
-                                 for c in row)
-            if found >= hits and twice:
+            twice += any(c >= 2 for tick in reference_counts(rs, ticks) for row in tick
+                         for c in row)
+            if found >= hits and twice >= hits:
                 pool.append(rs)
                 break
         if len(pool) == n:
