@@ -83,7 +83,7 @@ class FclReader:
         if len(values) != len(shape.order):
             raise self.err("fcl-syntax", f"term '{name}': {kind} takes {len(shape.order)} "
                            f"parameters, got {len(values)}", span)
-        return ast.Term(name, shape.digfuzz, tuple(values[i] for i in shape.order), span)
+        return ast.Term(name, shape.digfuzz, shape.from_foreign(values), span)
 
     def universe(self, node, terms: tuple[ast.Term, ...], span: Span) -> ast.Range:
         found = [c for c in node.children if getattr(c, "data", None) == "range"]
@@ -242,9 +242,7 @@ def _fcl_term(t: ast.Term, output: bool) -> str:
     if not found:
         raise fail("export-unsupported", f"term '{t.name}': FCL has no {t.shape} shape", t.span)
     kind, m = found[0]
-    values = [0.0] * len(m.order)
-    for i, j in enumerate(m.order):
-        values[j] = t.params[i]
+    values = m.to_foreign(t.params)
     return f"TERM {t.name} := {kind} {' '.join(spell(v) for v in values)};"
 
 

@@ -133,7 +133,7 @@ class FisReader:
         if len(values) != len(shape.order):
             raise self.err("fis-syntax", f"term '{name}': {kind} takes {len(shape.order)} "
                            f"parameters, got {len(values)}", e.span)
-        return ast.Term(name, shape.digfuzz, tuple(values[i] for i in shape.order), e.span)
+        return ast.Term(name, shape.digfuzz, shape.from_foreign(values), e.span)
 
     def variable(self, sec: Section, output: bool):
         name = self.name(unquote(self.need(sec, "Name"), self.text), "variable", sec.span)
@@ -243,9 +243,7 @@ def _fis_term(t: ast.Term, k: int) -> str:
     if not found:
         raise fail("export-unsupported", f"term '{t.name}': FIS has no {t.shape} shape", t.span)
     kind, m = found[0]
-    values = [0.0] * len(m.order)
-    for i, j in enumerate(m.order):
-        values[j] = t.params[i]
+    values = m.to_foreign(t.params)
     return f"MF{k}='{t.name}':'{kind}',[{' '.join(spell(v) for v in values)}]"
 
 

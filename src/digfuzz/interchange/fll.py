@@ -138,7 +138,7 @@ class FllReader:
         if len(values) != arity:
             raise self.err("fll-syntax", f"term '{name}': {kind} takes {arity} parameters, got "
                            f"{len(values)}", ln.span)
-        return ast.Term(name, shape.digfuzz, tuple(values[i] for i in shape.order), ln.span)
+        return ast.Term(name, shape.digfuzz, shape.from_foreign(values), ln.span)
 
     def input_term(self, ln: Line) -> ast.Term:
         term = self.term(ln)
@@ -373,9 +373,7 @@ def _fll_term(t: ast.Term) -> str:
     elif t.shape == "binary":
         return f"term: {t.name} Binary {spell(t.params[0])} {'inf' if t.params[1] > 0 else '-inf'}"
     else:
-        values = [0.0] * len(shape.order)
-        for i, j in enumerate(shape.order):
-            values[j] = t.params[i]
+        values = shape.to_foreign(t.params)
     return f"term: {t.name} {kind} {' '.join(spell(v) for v in values)}"
 
 

@@ -14,6 +14,17 @@ class ShapeMap:
     digfuzz: str
     order: tuple[int, ...] | None  # digfuzz param i = foreign param order[i]
 
+    def from_foreign(self, values) -> tuple[float, ...]:
+        """The foreign parameter list in digfuzz's order."""
+        return tuple(values[i] for i in self.order)
+
+    def to_foreign(self, params) -> list[float]:
+        """digfuzz's parameters in the foreign order."""
+        values = [0.0] * len(self.order)
+        for i, j in enumerate(self.order):
+            values[j] = params[i]
+        return values
+
 
 def invert(table: dict) -> dict:
     return {v: k for k, v in table.items()}
