@@ -54,10 +54,12 @@ UNITS = tuple(contract_units.UNITS)  # the vocabulary: any other unit is a check
 PIECEWISE_INPUT_SHAPES = ("triangle", "trapezoid", "left_shoulder", "right_shoulder",
                           "points", "singleton")
 SMOOTH_SHAPES = ("gaussian", "bell", "sigmoid", "s_shape", "z_shape", "pi_shape")
-# fuzzylite's further families (docs/language.md §2): drawn wherever smooth shapes are.
+# fuzzylite's further families (docs/language.md §2), drawn by their own tests
+# (tests/compiler/test_extended_shapes.py, tests/interchange) and not by the shared ruleset
+# draws: the float32 bound of those (docs/semantics.md §5.3) assumes memberships without
+# steps, and binary and rectangle jump by 1 where a float32 input crosses an edge
 EXTENDED_SHAPES = ("ramp", "rectangle", "binary", "cosine", "concave", "spike", "semi_ellipse",
                    "arc", "gaussian_product", "sigmoid_difference", "sigmoid_product")
-SMOOTH_SHAPES += EXTENDED_SHAPES
 PIECEWISE_MAMDANI_SHAPES = ("triangle", "trapezoid", "left_shoulder", "right_shoulder", "points")
 SUGENO_SHAPES = ("constant", "linear", "singleton")
 
@@ -339,6 +341,9 @@ def _operators(draw, options: Mapping[str, Sequence] | None, defuzz_choices: Seq
             allowed = tuple(defuzz_choices)
         elif key == "resolution":
             allowed = (51, 101, 201, 1001)
+        elif key == "implication":
+            # the closed-form ones; the others (on the grid) are drawn by their own tests
+            allowed = tuple(voc.EXACT_IMPLICATIONS)
         if options and key in options:
             allowed = tuple(options[key])
             if len(allowed) == 1:
