@@ -77,6 +77,20 @@ def test_kernel_reference_and_checker_agree(example):
     np.testing.assert_allclose(d, r, atol=tol, err_msg=str(term))
 
 
+@pytest.mark.parametrize("shape", ["semi_ellipse", "arc", "ramp", "concave", "rectangle"])
+@pytest.mark.parametrize("scale", [1e-262, 1e-200, 1.0])
+def test_tiny_valid_spans_agree(shape, scale):
+    """start != end is all the checker asks, so a span whose square underflows (a found
+    case: arc(1.16e-262, 0)) is a valid term: kernel, reference and checker agree on it."""
+    params = (scale, 0.0)
+    xs = [scale * f for f in (-0.5, 0.0, 0.1, 0.43, 0.5, 0.9, 1.0, 1.5)]
+    k = kernel_value(shape, params, xs)
+    r = np.array([rm.membership(shape, params, x) for x in xs])
+    d = np.array([extended_shapes.VALUE[shape](x, *params) for x in xs])
+    np.testing.assert_allclose(k, r, atol=1e-12)
+    np.testing.assert_allclose(d, r, atol=1e-12)
+
+
 def test_degenerate_parameters_are_positioned_errors():
     text = """ruleset r
 input x in [0, 1] { a = ramp(0.5, 0.5)  b = binary(0.5, 2)

@@ -138,13 +138,19 @@ def spike(x: float, center: float, width: float) -> float:
     return math.exp(-abs(10.0 / width * (x - center)))
 
 
+def _circle_height(r: float, d: float) -> float:
+    """sqrt(r^2 - d^2) / r for 0 <= d, 0 < r, as a product of roots: r^2 underflows for a
+    radius below 1e-154 that the checker accepts."""
+    return math.sqrt(max(0.0, r - d)) * math.sqrt(r + d) / r
+
+
 def semi_ellipse(x: float, start: float, end: float) -> float:
     lo, hi = sorted((start, end))
     if x < lo or x > hi:
         return 0.0
     r = (hi - lo) / 2.0
-    d = x - (lo + r)
-    return math.sqrt(max(0.0, r * r - d * d)) / r
+    d = abs(x - (lo + r))
+    return _circle_height(r, d)
 
 
 def arc(x: float, start: float, end: float) -> float:
@@ -153,7 +159,7 @@ def arc(x: float, start: float, end: float) -> float:
         return 0.0
     if (x >= end) if r > 0 else (x <= end):
         return 1.0
-    return math.sqrt(max(0.0, r * r - (x - end) ** 2)) / abs(r)
+    return _circle_height(abs(r), abs(x - end))
 
 
 def gaussian_product(x: float, mean_a: float, sigma_a: float, mean_b: float,
