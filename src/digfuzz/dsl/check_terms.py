@@ -149,7 +149,9 @@ def shape_problem(term: ast.Term, n_inputs: int) -> tuple[str, str] | None:
 
 
 def support(term: ast.Term) -> tuple[float, float] | None:
-    """Where the term can be non-zero (None: everywhere or not a membership function)."""
+    """Where the term can be non-zero (None: everywhere or not a membership function). A
+    gaussian or bell centred outside the universe still reaches into it (MATLAB's invkine
+    and membrn engines): whether it does enough is zero_term_problem's question."""
     p = term.params
     if term.shape in ("triangle", "trapezoid"):
         return p[0], p[-1]
@@ -158,11 +160,7 @@ def support(term: ast.Term) -> tuple[float, float] | None:
     if term.shape == "points" and p[1] == 0 and p[-1] == 0:
         ys = [i for i, y in enumerate(p[1::2]) if y > 0]
         return (p[0::2][ys[0]], p[0::2][ys[-1]]) if ys else None
-    if term.shape in ("gaussian",):
-        return p[0], p[0]  # its centre must lie in the universe
-    if term.shape == "bell":
-        return p[2], p[2]
-    return None
+    return None  # gaussian, bell, ...: positive everywhere; zero_term_problem judges them
 
 
 def check_term(term: ast.Term, var, n_inputs: int, sink: DiagnosticSink) -> bool:
