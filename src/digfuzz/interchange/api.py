@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -11,6 +12,7 @@ from .common import fail
 from .options import ImportOptions
 
 FORMATS = ("fll", "fis", "fcl")
+COMMENT_WIDTH = 96  # characters of a header comment line, "# " included
 FORMAT_NAMES = {"fll": "fuzzylite FLL", "fis": "MATLAB FIS", "fcl": "IEC 61131-7 FCL"}
 
 
@@ -18,7 +20,9 @@ FORMAT_NAMES = {"fll": "fuzzylite FLL", "fis": "MATLAB FIS", "fcl": "IEC 61131-7
 class Imported:
     ruleset: ast.RuleSet  # checked; spans point into the source file
     text: str  # canonical .fz text with a header comment naming the source
-    warnings: tuple[Diagnostic, ...]  # the checker's, at the source file's positions
+    # the importer's notes (a renamed duplicate term, a widened empty range), then the
+    # checker's warnings, at the source file's positions
+    warnings: tuple[Diagnostic, ...]
 
 
 def format_of(path: str | Path, given: str | None) -> str:
@@ -31,15 +35,17 @@ def format_of(path: str | Path, given: str | None) -> str:
                "extension", hint=f"name it with --from {'|'.join(FORMATS)}")
 
 
-def _reader(fmt: str):
+def _read(fmt: str, text: str, filename: str, options: ImportOptions, renames: dict[str, str],
+          notes: list[Diagnostic]) -> ast.RuleSet:
+    """The format's reader; FLL and FIS add to `notes` what comes in under another spelling."""
     if fmt == "fll":
         from .fll import read_fll
-        return read_fll
+        return read_fll(text, filename, options, renames, notes)
     if fmt == "fis":
         from .fis import read_fis
-        return read_fis
+        return read_fis(text, filename, options, renames, notes)
     from .fcl import read_fcl
-    return read_fcl
+    return read_fcl(text, filename, options, renames)
 
 
 def import_text(text: str, filename: str, fmt: str,
@@ -50,7 +56,8 @@ def import_text(text: str, filename: str, fmt: str,
     from ..dsl.format import format_ruleset
 
     renames: dict[str, str] = {}
-    rs = _reader(fmt)(text, filename, options or ImportOptions(), renames)
+    notes: list[Diagnostic] = []
+    rs = _read(fmt, text, filename, options or ImportOptions(), renames, notes)
     diagnostics = check(rs)
     errors = [d for d in diagnostics if d.severity == "error"]
     if errors:
@@ -58,11 +65,16 @@ def import_text(text: str, filename: str, fmt: str,
     header = (f"# Imported from {Path(filename).name} ({FORMAT_NAMES[fmt]}) by digfuzz import.\n"
               "# Comments of the source file are not carried over.\n"
               + "".join(f"# Renamed {old} to {new}: '{old}' is a digfuzz keyword.\n"
-                        for old, new in sorted(renames.items())) + "\n")
+                        for old, new in sorted(renames.items()))
+              + "".join(_comment(f"Line {d.span.line}: {d.message}.") for d in notes) + "\n")
     body = format_ruleset(rs)
     first, _, rest = body.partition("\n")
     return Imported(rs, f"{first}\n\n{header}{rest.lstrip(chr(10))}",
-                    tuple(d for d in diagnostics if d.severity == "warning"))
+                    tuple(notes) + tuple(d for d in diagnostics if d.severity == "warning"))
+
+
+def _comment(text: str) -> str:
+    return "".join(f"# {line}\n" for line in textwrap.wrap(text, COMMENT_WIDTH - 2))
 
 
 def import_file(path: str | Path, fmt: str | None = None,

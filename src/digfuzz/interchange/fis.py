@@ -11,9 +11,11 @@ import re
 from dataclasses import dataclass, field
 
 from ..dsl import ast
+from ..errors import Diagnostic
 from ..span import Span
 from . import vocab
-from .build import Choice, is_sugeno, kind_default, operator_settings
+from .build import Choice, distinct_terms, is_sugeno, kind_default, operator_settings
+from .build import widen_empty_range
 from .common import (
     InterchangeError, check_name, check_rule_count, check_size, effective_defuzzifier, effective_operators, fail,
     number, spell, span_at,
@@ -78,8 +80,9 @@ def unquote(e: Entry, source: str) -> str:
 
 
 class FisReader:
-    def __init__(self, text: str, file: str, options: ImportOptions, renames: dict[str, str]):
-        self.text, self.file, self.renames = text, file, renames
+    def __init__(self, text: str, file: str, options: ImportOptions, renames: dict[str, str],
+                 notes: list[Diagnostic]):
+        self.text, self.file, self.renames, self.notes = text, file, renames, notes
         del options  # MATLAB's no-rule value is the midpoint: there is no nan to choose for
 
     def err(self, code, message, span, hint=None):
@@ -135,16 +138,19 @@ class FisReader:
                            f"parameters, got {len(values)}", e.span)
         return ast.Term(name, shape.digfuzz, shape.from_foreign(values), e.span)
 
-    def variable(self, sec: Section, output: bool):
+    def variable(self, sec: Section, inputs: list[ast.InputVar] | None = None):
+        """An input, or (given the inputs) an output; MATLAB's wtaver is not clamped, so an
+        empty Sugeno range widens (build.widen_empty_range) and the default stays its midpoint."""
         name = self.name(unquote(self.need(sec, "Name"), self.text), "variable", sec.span)
         universe = self.universe(sec)
         mfs = sorted((e for e in sec.entries if re.fullmatch(r"MF\d+", e.key)),
                      key=lambda e: int(e.key[2:]))
-        terms = tuple(self.term(e) for e in mfs)
-        if not output:
+        terms = distinct_terms(tuple(self.term(e) for e in mfs), name, self.notes, by_name=False)
+        if inputs is None:
             return ast.InputVar(name, universe, terms=terms, span=sec.span)
-        return ast.OutputVar(name, universe, default=(universe.lo + universe.hi) / 2,
-                             terms=terms, span=sec.span)
+        var = ast.OutputVar(name, universe, default=(universe.lo + universe.hi) / 2,
+                            terms=terms, span=sec.span)
+        return widen_empty_range(var, inputs, False, self.notes)
 
     def index(self, text: str, span: Span) -> int:
         value = number(text, "a rule's term index", span, self.text)
@@ -202,8 +208,8 @@ class FisReader:
         if kind not in ("mamdani", "sugeno"):
             raise self.err("unsupported", f"a {kind} system: digfuzz reads mamdani and sugeno",
                            self.need(system, "Type").span, f"unsupported: Type {kind}")
-        inputs = [self.variable(s, False) for s in sections if re.fullmatch(r"Input\d+", s.name)]
-        outputs = [self.variable(s, True) for s in sections if re.fullmatch(r"Output\d+", s.name)]
+        inputs = [self.variable(s) for s in sections if re.fullmatch(r"Input\d+", s.name)]
+        outputs = [self.variable(s, inputs) for s in sections if re.fullmatch(r"Output\d+", s.name)]
         for v in outputs:
             if is_sugeno(v.terms) != (kind == "sugeno"):
                 raise self.err("fis-syntax", f"output '{v.name}' does not fit Type='{kind}'", v.span)
@@ -225,8 +231,10 @@ class FisReader:
                            blocks=(block,) if rules else (), span=system.span)
 
 
-def read_fis(text: str, file: str, options: ImportOptions, renames: dict[str, str]) -> ast.RuleSet:
-    return FisReader(text, file, options, renames).read()
+def read_fis(text: str, file: str, options: ImportOptions, renames: dict[str, str],
+             notes: list[Diagnostic] | None = None) -> ast.RuleSet:
+    """notes: where what comes in as the same numbers under another spelling is told."""
+    return FisReader(text, file, options, renames, [] if notes is None else notes).read()
 
 
 # --- writing ------------------------------------------------------------------------------

@@ -11,7 +11,9 @@ from ..dsl.formula import FormulaError, parse_formula
 from ..dsl.vocabulary import SUGENO_AGGREGATION, TSUKAMOTO
 from ..span import NO_SPAN, Span
 from . import vocab
-from .build import Choice, is_sugeno, kind_default, operator_settings
+from ..errors import Diagnostic
+from .build import Choice, distinct_terms, is_sugeno, kind_default, operator_settings
+from .build import widen_empty_range
 from .common import (
     check_name, check_rule_count, check_size, effective_defuzzifier, effective_operators, fail,
     number, spell, span_at,
@@ -75,8 +77,11 @@ def split_sections(text: str, file: str) -> list[Section]:
 
 
 class FllReader:
-    def __init__(self, text: str, file: str, options: ImportOptions, renames: dict[str, str]):
+    def __init__(self, text: str, file: str, options: ImportOptions, renames: dict[str, str],
+                 notes: list[Diagnostic]):
         self.text, self.file, self.options, self.renames = text, file, options, renames
+        self.notes = notes
+        self.inputs: list[ast.InputVar] = []  # read so far: a linear term's box
 
     def name(self, raw: str, what: str, span: Span) -> str:
         return check_name(raw, what, span, self.text, self.renames)
@@ -181,8 +186,8 @@ class FllReader:
         name = self.name(sec.name, "input", sec.span)
         desc = sec.get("description")
         return ast.InputVar(name, self.universe(sec), description=desc.value if desc else None,
-                            terms=tuple(self.input_term(ln) for ln in sec.lines
-                                        if ln.key == "term"),
+                            terms=distinct_terms(tuple(self.input_term(ln) for ln in sec.lines
+                                                       if ln.key == "term"), name, self.notes),
                             span=sec.span)
 
     def output_var(self, sec: Section) -> tuple[ast.OutputVar, Choice, Choice | None]:
@@ -190,7 +195,8 @@ class FllReader:
                          "defuzzifier", "default", "lock-previous", "term"))
         name = self.name(sec.name, "output", sec.span)
         universe = self.universe(sec)
-        terms = tuple(self.term(ln) for ln in sec.lines if ln.key == "term")
+        terms = distinct_terms(tuple(self.term(ln) for ln in sec.lines if ln.key == "term"), name,
+                               self.notes)
         sugeno = is_sugeno(terms)
         agg_line = sec.get("aggregation")
         if agg_line is not None and agg_line.value == "NormalizedSum":
@@ -210,9 +216,13 @@ class FllReader:
         else:
             defuzz, resolution = self.defuzzifier(sec, name, sugeno)
             self.lock_range(sec, defuzz)
+        own = None if defuzz == kind_default(sugeno) else defuzz
+        lock = sec.get("lock-range")
+        universe = widen_empty_range(ast.OutputVar(name, universe, defuzzifier=own, terms=terms),
+                                     self.inputs, lock is not None and lock.value == "true",
+                                     self.notes).universe
         default = self.default(sec, universe)
         desc = sec.get("description")
-        own = None if defuzz == kind_default(sugeno) else defuzz
         var = ast.OutputVar(name, universe, description=desc.value if desc else None,
                             default=default, defuzzifier=own, terms=terms, span=sec.span)
         return var, agg, resolution
@@ -313,7 +323,7 @@ class FllReader:
             second = next(s for s in sections[1:] if s.kind == "Engine")
             raise self.err("fll-syntax", "a second Engine: one engine per file", second.span)
         self.known(engine, ("description",))
-        inputs, outputs, blocks = [], [], []
+        inputs, outputs, blocks = self.inputs, [], []
         conj, disj, impl, m_agg, s_agg, res = [], [], [], [], [], []
         for sec in sections[1:]:
             if sec.kind == "InputVariable":
@@ -339,8 +349,10 @@ class FllReader:
                            span=engine.span)
 
 
-def read_fll(text: str, file: str, options: ImportOptions, renames: dict[str, str]) -> ast.RuleSet:
-    return FllReader(text, file, options, renames).read()
+def read_fll(text: str, file: str, options: ImportOptions, renames: dict[str, str],
+             notes: list[Diagnostic] | None = None) -> ast.RuleSet:
+    """notes: where what comes in as the same numbers under another spelling is told."""
+    return FllReader(text, file, options, renames, [] if notes is None else notes).read()
 
 
 def binary_direction(start: str, direction: str) -> str:
