@@ -14,8 +14,11 @@ static layout:
   n_rules, order (topological rule order), levels ([[rule ids]...]), facts_after
   fact_rules, event_rules   [[rule ids]...]
   counters      [[rule id, reset expr id or -1], ...]
+  concl_rows    [[rule, [hedges]]...]: row n_rules + k of the conclusion strengths is
+                hedges(strength of rule), the k-th hedged conclusion (semantics.md §5)
   outputs       [{"kind": exact|grid|sugeno, "defuzzifier", "hold", "nan", "resolution",
-                  "n_terms", "conclusions": [[rule, term]...], "combine", "pairs",
+                  "n_terms", "conclusions": [[row, term]...] (row: a rule, or n_rules + k
+                  for concl_rows[k]), "combine", "pairs",
                   "outer", "groups": [[shape, [term ids]]...],
                   "aggregation" (sugeno outputs: the S-norm over rules sharing a term),
                   "formulas" (sugeno outputs: [[term id, encoded formula]...], formula_ops.py),
@@ -273,5 +276,9 @@ def _problems(ir: IR):
         yield "output tables do not match the output names"
     for key in ("out_lo", "out_hi", "out_default"):
         yield from _shape(p, key, (n_out,))
+    concl_rows = st.get("concl_rows", [])
+    for k, (rule, hedges) in enumerate(concl_rows):
+        if not 0 <= rule < st["n_rules"] or any(h not in voc.HEDGES for h in hedges):
+            yield f"conclusion row {k}: rule index out of range or unknown hedge"
     for o, out in enumerate(st["outputs"]):
-        yield from _output_problems(o, out, p, st["n_rules"], n_in)
+        yield from _output_problems(o, out, p, st["n_rules"] + len(concl_rows), n_in)

@@ -183,6 +183,18 @@ def run_rules(static, params, mu, counts):
 # --- outputs -------------------------------------------------------------------------------
 
 
+def conclusion_strengths(static, alpha, triggered):
+    """The rows output conclusions read: the rules' strengths (R, N), then one row per
+    hedged conclusion, its hedges applied to its rule's strength where the rule triggered."""
+    rows = static.get("concl_rows", ())
+    if not rows:
+        return alpha
+    rule = np.asarray([r for r, _ in rows], dtype=np.int32)
+    hedged = [apply_hedges(h, alpha[r]) for r, h in rows]
+    return jnp.concatenate([alpha, jnp.where(triggered[rule], jnp.stack(hedged), 0)], axis=0)
+
+
+
 def term_strengths(out, alpha, aggregation):
     """Per output term, the aggregation of its conclusions' strengths: alpha (R, N) -> (T, N)."""
     n_terms = out["n_terms"]
@@ -393,15 +405,17 @@ def make_step(static, trace_sets=False):
         facts = [jnp.where(live, f, 0) for f in facts]
         events = events_raised(static, params, alpha_cols, zero)
         counts, prev, since = counters_update(static, params, state, alpha, resets, live)
+        triggered = jnp.broadcast_to(live[None, :], alpha.shape)
+        strengths = conclusion_strengths(static, alpha, triggered)
         values, statuses, sets = [], [], {}
-        batched = {} if trace_sets else eval_cell_groups(static, params, alpha)
+        batched = {} if trace_sets else eval_cell_groups(static, params, strengths)
         for o, out in enumerate(static["outputs"]):
             if o in batched:
                 value, fires = batched[o]
                 traced = None
             else:
-                value, fires, traced = eval_output(out, o, params, alpha, xc, static["ops"],
-                                                   trace_sets)
+                value, fires, traced = eval_output(out, o, params, strengths, xc,
+                                                   static["ops"], trace_sets)
             fallback = state["hold"][:, o] if out["hold"] else \
                 jnp.asarray(jnp.nan, dtype) if out.get("nan") else params["out_default"][o]
             ok = fires & live

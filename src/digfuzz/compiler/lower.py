@@ -425,6 +425,7 @@ def lower(ruleset: ast.RuleSet) -> IR:
     fact_rules = [[] for _ in rs.facts]
     event_rules = [[] for _ in rs.events]
     out_concl = [[] for _ in rs.outputs]
+    concl_rows = []  # [[rule, [hedges]]...]: rows after the rules' own, one per hedged conclusion
     out_term_ids = [{} for _ in rs.outputs]  # name -> first term with it, like list.index
     for o, out in enumerate(rs.outputs):
         for t, term in enumerate(out.terms):
@@ -435,7 +436,11 @@ def lower(ruleset: ast.RuleSet) -> IR:
                 terms = out_term_ids[names.outputs[c.target]]
                 if c.term not in terms:
                     _fail(f"unknown term {c.target}.{c.term}", c.span, "unknown-term")
-                out_concl[names.outputs[c.target]].append([r, terms[c.term]])
+                row = r
+                if c.hedges:  # a hedged conclusion reads its own row of strengths
+                    row = len(rules) + len(concl_rows)
+                    concl_rows.append([r, list(c.hedges)])
+                out_concl[names.outputs[c.target]].append([row, terms[c.term]])
             elif c.target in names.facts:
                 fact_rules[names.facts[c.target]].append(r)
             elif c.target in names.events:
@@ -479,6 +484,7 @@ def lower(ruleset: ast.RuleSet) -> IR:
         "order": sorted(range(len(rules)), key=lambda r: (levels[r], r)),
         "levels": by_level, "facts_after": facts_after, "fact_rules": fact_rules,
         "event_rules": event_rules, "counters": counters, "outputs": outputs,
+        "concl_rows": concl_rows,
     }
     ir = IR(
         name=rs.name, static=static, params=params,

@@ -212,8 +212,8 @@ def _run_rules(plan: Plan, tick: _Tick) -> list[float]:
 def _output_value(plan: Plan, op: OutputPlan, alphas: Sequence[float], x: Mapping[str, float]):
     rules = plan.ruleset.rules
     lo, hi = op.var.universe.lo, op.var.universe.hi
-    hits = [(alphas[i], c.term) for i, r in enumerate(rules) for c in r.conclusions
-            if c.target == op.var.name]
+    hits = [(rm.apply_hedges(c.hedges, alphas[i]), c.term) for i, r in enumerate(rules)
+            for c in r.conclusions if c.target == op.var.name]
     if op.sugeno:
         # §5.2: rules sharing a Sugeno term add up unless the ruleset writes an aggregation.
         written = [str(s.value) for s in plan.ruleset.operators if s.key == "aggregation"]
@@ -343,8 +343,8 @@ def output_membership(ruleset: ast.RuleSet | Plan, row: Mapping[str, float], out
     state = initial_state(plan)
     alphas = _run_rules(plan, _Tick(plan, x, state["counts"]))
     op = next(o for o in plan.outputs if o.var.name == output)
-    hits = [(alphas[i], op.terms[c.term]) for i, r in enumerate(plan.ruleset.rules)
-            for c in r.conclusions if c.target == output]
+    hits = [(rm.apply_hedges(c.hedges, alphas[i]), op.terms[c.term])
+            for i, r in enumerate(plan.ruleset.rules) for c in r.conclusions if c.target == output]
     imp = rm.IMPLICATIONS[plan.ops["implication"]]
     aggname = plan.ops["aggregation"]
     agg = rm.S_NORMS[aggname]

@@ -250,11 +250,16 @@ Expr = Union[Is, FactRef, CounterCmp, Not, And, Or]
 
 @dataclass(frozen=True)
 class Conclusion:
-    """``output is term``, or a bare fact/event name (``term`` None)."""
+    """``output is [hedge...] term``, or a bare fact/event name (``term`` None).
+
+    Hedges apply right to left to the rule's strength for this conclusion (after the
+    weight): ``y is very z`` with strength α concludes z at very(α) (semantics.md §5).
+    """
 
     target: str
     term: str | None = None
     span: Span = _span()
+    hedges: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

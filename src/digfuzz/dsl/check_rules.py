@@ -103,8 +103,9 @@ def check_conclusion(c: ast.Conclusion, scope: Scope, sink: DiagnosticSink) -> N
                        did_you_mean(c.term, scope.terms.get(c.target, {})))
     elif c.target in scope.facts or c.target in scope.events:
         if c.term is not None:
-            sink.error("term-on-fact", f"'{c.target}' is a fact or event and takes no term", c.span,
-                       f"write just '{c.target}'")
+            what = "term or hedge" if c.hedges else "term"
+            sink.error("term-on-fact", f"'{c.target}' is a fact or event and takes no {what}",
+                       c.span, f"write just '{c.target}'")
     elif c.target in scope.inputs:
         sink.error("input-as-conclusion", f"input '{c.target}' cannot be concluded", c.span)
     else:

@@ -190,10 +190,15 @@ def event(e: ast.EventDecl) -> str:
 
 def rule(r: ast.Rule) -> str:
     head = "rule" + "".join(f" {x}" for x in (r.number, r.name) if x is not None)
-    then = " and ".join(c.target if c.term is None else f"{c.target} is {c.term}"
-                        for c in r.conclusions)
+    then = " and ".join(conclusion(c) for c in r.conclusions)
     text = f"{head}: if {expr(r.premise)} then {then}"
     return text if r.weight is None else f"{text} with {number(r.weight)}"
+
+
+def conclusion(c: ast.Conclusion) -> str:
+    if c.term is None:
+        return c.target
+    return " ".join([c.target, "is", *c.hedges, c.term])
 
 
 def block(b: ast.Block, notes: Notes) -> list[str]:

@@ -399,8 +399,10 @@ class ToAst(Transformer):
         return _Weight(self._number(self._typed(children, "WITH")[0]))
 
     def conclusion(self, meta, children):
-        names = self._typed(children, "IS")
-        return ast.Conclusion(names[0], names[1] if len(names) > 1 else None, self._span(meta))
+        names = [c for c in self._typed(children, "IS") if not isinstance(c, _Hedge)]
+        hedges = tuple(str(c) for c in children if isinstance(c, _Hedge))
+        return ast.Conclusion(names[0], names[1] if len(names) > 1 else None, self._span(meta),
+                              hedges)
 
     # --- expressions -------------------------------------------------------------------
     def or_expr(self, meta, children):

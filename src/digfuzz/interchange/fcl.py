@@ -125,8 +125,13 @@ class FclReader:
         concl = [c for c in kids if getattr(c, "data", None) == "conclusion"]
         weights = [c for c in kids if getattr(c, "data", None) == "number"]
         premise = self.condition(cond)
+        for c in concl:
+            if len(c.children) == 4:
+                raise self.err("unsupported-hedge", "a hedge on a conclusion ('IS NOT'): "
+                               "IEC 61131-7 concludes plain terms", _span(self.file, c),
+                               "unsupported: hedge on a conclusion")
         conclusions = tuple(ast.Conclusion(self.name(c.children[0], "variable"),
-                                           self.name(c.children[2], "term"), _span(self.file, c))
+                                           self.name(c.children[-1], "term"), _span(self.file, c))
                             for c in concl)
         weight = self.num(weights[0]) if weights else None
         return ast.Rule(premise, conclusions, number=int(str(kids[1])), weight=weight,
@@ -297,6 +302,11 @@ def write_fcl(rs: ast.RuleSet) -> str:
         out += [f"  {key} : {vocab.invert(table)[value].upper()};"
                 for key, (table, value) in tables.items()]
         for r in b.rules:
+            for c in r.conclusions:
+                if c.hedges:
+                    raise fail("export-unsupported", f"rule {r.label}: FCL has no hedge on a "
+                               f"conclusion ('{c.target} is {' '.join(c.hedges)} {c.term}')",
+                               c.span)
             concl = ", ".join(f"{c.target} IS {c.term}" for c in r.conclusions)
             weight = f" WITH {spell(r.weight)}" if r.weight is not None else ""
             number_ = r.number if r.number is not None else next(fresh)

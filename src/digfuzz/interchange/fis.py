@@ -334,6 +334,9 @@ def write_fis(rs: ast.RuleSet) -> str:
     for r, (cols, join) in zip(rules, flat):
         outs = [0] * len(rs.outputs)
         for c in r.conclusions:
+            if c.hedges:
+                raise fail("export-unsupported", f"rule {r.label}: FIS has no hedge on a "
+                           f"conclusion ('{c.target} is {' '.join(c.hedges)} {c.term}')", c.span)
             k = next(i for i, v in enumerate(rs.outputs) if v.name == c.target)
             if outs[k]:
                 raise fail("export-unsupported", f"rule {r.label} concludes '{c.target}' twice",

@@ -23,7 +23,7 @@ from .rules_text import RuleReader, Words
 
 SECTIONS = ("Engine", "InputVariable", "OutputVariable", "RuleBlock")
 FUZZYLITE_RESOLUTION = 1000  # fuzzylite's integral defuzzifiers without a resolution
-WORDS = Words(hedges=vocab.FLL_HEDGES, fmt="FLL")
+WORDS = Words(hedges=vocab.FLL_HEDGES, fmt="FLL", conclusion_hedges=True)
 
 
 @dataclass
@@ -308,8 +308,7 @@ class FllReader:
             reader = RuleReader(ln.value, self.file, ln.span.line, ln.span.col, WORDS, self.text,
                                 self.renames)
             premise, conclusions, weight = reader.rule()
-            rules.append(ast.Rule(premise, tuple(ast.Conclusion(v.text, t.text, v.span)
-                                                 for v, t in conclusions), weight=weight,
+            rules.append(ast.Rule(premise, carried_hedges(conclusions), weight=weight,
                                   span=ln.span))
         name = sec.name or ("rules" if index == 0 else f"rules{index + 1}")
         name = self.name(name, "rule block", sec.span)
@@ -389,6 +388,32 @@ def _fll_term(t: ast.Term) -> str:
     return f"term: {t.name} {kind} {' '.join(spell(v) for v in values)}"
 
 
+def carried_hedges(conclusions) -> tuple[ast.Conclusion, ...]:
+    """fuzzylite applies a conclusion's hedges to the rule's degree and passes the hedged
+    degree on to the conclusions after it: each gets its own hedges and all before it."""
+    out, carried = [], ()
+    for var, term, hedges in conclusions:
+        carried = tuple(hedges) + carried
+        out.append(ast.Conclusion(var.text, term.text, var.span, carried))
+    return tuple(out)
+
+
+def fll_conclusions(r: ast.Rule) -> str:
+    """The inverse of carried_hedges: each conclusion writes the hedges the one before it
+    does not already carry (refused where its hedges do not end with those)."""
+    parts, carried = [], ()
+    for c in r.conclusions:
+        if carried and c.hedges[max(0, len(c.hedges) - len(carried)):] != carried:
+            raise fail("export-unsupported", f"rule {r.label}: fuzzylite passes the hedges of "
+                       f"a conclusion on to the conclusions after it, so '{c.target} is "
+                       f"{' '.join(c.hedges + (c.term,))}' cannot follow "
+                       f"'{' '.join(carried)}'; put the hedged conclusion last", c.span)
+        own = c.hedges[:len(c.hedges) - len(carried)]
+        parts.append(" ".join((c.target, "is") + own + (c.term,)))
+        carried = c.hedges
+    return " and ".join(parts)
+
+
 def _fll_default(default: float | str, mid: float) -> str:
     if default == ast.NAN:
         return "nan"
@@ -451,7 +476,7 @@ def write_fll(rs: ast.RuleSet) -> str:
         out += [f"RuleBlock: {b.name}", "  enabled: true", f"  conjunction: {t_name}",
                 f"  disjunction: {s_name}", f"  implication: {i_name}", "  activation: General"]
         for r in b.rules:
-            concl = " and ".join(f"{c.target} is {c.term}" for c in r.conclusions)
+            concl = fll_conclusions(r)
             weight = f" with {spell(r.weight)}" if r.weight is not None else ""
             out.append(f"  rule: if {_fll_expr(r.premise)} then {concl}{weight}")
     return "\n".join(out) + "\n"

@@ -27,6 +27,7 @@ class Words:
     with_: str = "with"
     hedges: dict[str, str] | None = None  # the format's hedge -> digfuzz hedge ("any": any)
     fold: bool = False  # keywords are case-insensitive (FCL)
+    conclusion_hedges: bool = False  # `then y is very z` (FLL)
     fmt: str = "FLL"
 
 
@@ -70,7 +71,7 @@ class RuleReader:
         tok = self.peek()
         return tok is not None and self._key(tok.text) == word
 
-    def rule(self) -> tuple[ast.Expr, list[tuple[Token, Token]], float | None]:
+    def rule(self) -> tuple[ast.Expr, list[tuple[Token, Token, tuple[str, ...]]], float | None]:
         w = self.words
         self.expect(w.if_)
         premise = self.disjunction(0)
@@ -140,13 +141,18 @@ class RuleReader:
                            f"counterpart ({mapped[1:]})", tok.span, source=self.source)
             hedges.append(mapped)
 
-    def conclusion(self) -> tuple[Token, Token]:
+    def conclusion(self) -> tuple[Token, Token, tuple[str, ...]]:
+        """(variable, term, hedges as written); a format without conclusion hedges refuses them."""
         tok = self.take()
         var = Token(self.name(tok, "variable"), tok.span)
         self.expect(self.words.is_)
         hedges, term = self.hedged()
-        if hedges or term is None:
+        if term is None:
+            raise fail("unsupported-hedge", f"'{var.text} is any' as a conclusion: a conclusion "
+                       "names a term", var.span, "unsupported: 'any' in a conclusion",
+                       source=self.source)
+        if hedges and not self.words.conclusion_hedges:
             raise fail("unsupported-hedge", f"a hedge on a conclusion ('{var.text} is "
-                       f"{' '.join(hedges) or 'any'} ...'): digfuzz concludes plain terms", var.span,
+                       f"{' '.join(hedges)} {term.text}'): {self.words.fmt} has none", var.span,
                        "unsupported: hedge on a conclusion", source=self.source)
-        return var, term
+        return var, term, tuple(hedges)

@@ -1,0 +1,88 @@
+"""Hedges on conclusions (semantics.md §5): `then y is very z` concludes z at very(α), α the
+rule's strength after its weight; language round trip, checker, kernel and reference."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from digfuzz.compiler import compile_ruleset
+from digfuzz.compiler import reference as ref
+from digfuzz.dsl import check, format_ruleset, parse, parse_checked
+from tests.profile import examples
+
+TEXT = """ruleset h
+input x in [0, 1] { lo = triangle(0, 0, 1)  hi = triangle(0, 1, 1) }
+output s in [0, 10] default 5 { a = constant(2)  b = constant(8) }
+output m in [0, 1] default nan { l = triangle(0, 0, 0.6)  r = triangle(0.4, 1, 1) }
+output g in [0, 1] default 0 { l = gaussian(0.2, 0.2)  r = gaussian(0.8, 0.2) }
+block k {
+  rule: if x is lo then s is very a and m is somewhat l and g is seldom l with 0.8
+  rule: if x is hi then s is b and m is not extremely r and g is very very r
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def hedged():
+    rs = parse_checked(TEXT)
+    return rs, compile_ruleset(rs, dtype="float64")
+
+
+def test_the_formatter_writes_the_hedges_back():
+    rs = parse(TEXT)
+    assert rs.rules[0].conclusions[0].hedges == ("very",)
+    assert rs.rules[1].conclusions[1].hedges == ("not", "extremely")
+    text = format_ruleset(rs)
+    assert "m is not extremely r" in text and "g is very very r" in text
+    assert parse(text) == rs
+
+
+def test_a_sugeno_weight_is_the_hedged_strength(hedged):
+    rs, kernel = hedged
+    x = 0.3  # lo 0.7, hi 0.3; rule 1 has weight 0.8
+    w_a, w_b = (0.8 * 0.7) ** 2, 0.3
+    want = (2 * w_a + 8 * w_b) / (w_a + w_b)
+    _, out, _ = ref.evaluate(rs, {"x": x})
+    assert out["s"] == pytest.approx(want, abs=1e-12)
+    _, y, _ = kernel.step(kernel.init_state(1), np.asarray([[x]]))
+    assert float(np.asarray(y["s"])[0]) == pytest.approx(want, abs=1e-12)
+
+
+def test_not_on_a_conclusion_fires_where_the_rule_does_not(hedged):
+    rs, kernel = hedged
+    # x = 0: hi is 0, so `m is not extremely r` concludes r at 1 while rule 1 clips l at 1
+    _, out, trace = ref.evaluate(rs, {"x": 0.0})
+    assert trace["rules"][1] == 0.0 and trace["status"][1] == 0
+    assert 0.0 < out["m"] < 1.0
+
+
+@settings(max_examples=examples(25), deadline=None)
+@given(st.lists(st.floats(-0.2, 1.2, allow_nan=False), min_size=6, max_size=6))
+def test_kernel_matches_the_reference(hedged, xs):
+    rs, kernel = hedged
+    _, y, trace = kernel.step(kernel.init_state(len(xs)), np.asarray(xs)[:, None])
+    for i, v in enumerate(xs):
+        _, out, _ = ref.evaluate(rs, {"x": v})
+        for name, want in out.items():
+            got = float(np.asarray(y[name])[i])
+            assert (math.isnan(got) and math.isnan(want)) or got == pytest.approx(want, abs=1e-9)
+
+
+def test_a_hedge_on_a_fact_conclusion_is_refused_at_its_place():
+    text = """ruleset f
+input x in [0, 1] { lo = triangle(0, 0, 1) }
+fact near
+output y in [0, 1] default 0 { a = triangle(0, 0, 1) }
+block k {
+  rule: if x is lo then near is very a
+  rule: if near then y is a
+}
+"""
+    diags = [d for d in check(parse(text)) if d.severity == "error"]
+    assert [d.code for d in diags] == ["term-on-fact"]
+    assert "hedge" in diags[0].message and diags[0].span.line == 6
