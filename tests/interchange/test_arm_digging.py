@@ -1,8 +1,11 @@
 """The shipped arm_digging ruleset (facts, an event, a counter, machine bindings) through
 each format: refused by name without --strip-runtime; with it, FLL and FCL hold its outputs
-exactly and FIS refuses the rules it cannot write (docs/interchange.md)."""
+exactly, FIS writes nested rules as one row per conjunct and refuses by name the three rules
+no FIS row can say (docs/interchange.md)."""
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -44,8 +47,41 @@ def test_the_stripped_export_reimports_to_the_same_outputs(arm, fmt):
         assert ref.evaluate(plan_a, x)[1] == ref.evaluate(plan_b, x)[1]
 
 
+# The rules reading `not obstacle`: its DNF has the conjunct `p3 is not L and p3 is not LT
+# and p4 is not LT`, 1 - max(mu_L, mu_LT) of one input, which no FIS row (one column per
+# input) and no MATLAB shape can say.
+FIS_REFUSED = {14, 17, 18}
+ROUNDING = 1e-12  # the closed form over a split rule's extra clip points (test_fis_split.py)
+
+
 def test_fis_names_every_rule_it_cannot_write(arm):
     with pytest.raises(InterchangeError) as e:
         export_ruleset(arm, "fis", strip_runtime=True)
-    refused = {d.message.split(":")[0].split(" reads")[0] for d in e.value.diagnostics}
-    assert {"rule 3 over", "rule 7", "rule 18", "rule 22 scoop"} <= refused
+    refused = {int(d.message.split(":")[0].split()[1]) for d in e.value.diagnostics}
+    assert refused == FIS_REFUSED
+    assert all("reads 'p3' twice ('p3 is not L', 'p3 is not LT')" in d.message
+               and d.span.line > 0 for d in e.value.diagnostics)
+
+
+def without(rs, numbers):
+    blocks = tuple(replace(b, rules=tuple(r for r in b.rules if r.number not in numbers))
+                   for b in rs.blocks)
+    return replace(rs, blocks=blocks)
+
+
+def test_the_rest_exports_to_fis_as_split_rows_with_the_fll_paths_outputs(arm):
+    """Nested rules and rules reading an input twice (3, 4, 7, 8, 13, 15, 16, 22) go out
+    as one FIS row per conjunct; the FIS and FLL round trips agree."""
+    rest = without(arm, FIS_REFUSED)
+    text = export_ruleset(rest, "fis", strip_runtime=True)
+    # rows: 3, 4, 13, 15, 16 three each ((p3 L and Δp3 L) or p3 LT or p4 LT); 7, 8, 22 two;
+    # 1, 6, 9, 10, 11, 12, 19, 20 one each (11, 12, 20 one 'or' row of distinct inputs)
+    assert int(text.split("NumRules=")[1].split()[0]) == 5 * 3 + 3 * 2 + 8
+    via_fis = ref.prepare(import_text(text, "arm.fis", "fis").ruleset)
+    via_fll = ref.prepare(import_text(export_ruleset(rest, "fll", strip_runtime=True), "arm.fll",
+                                      "fll").ruleset)
+    for row in np.random.default_rng(7).random((200, len(arm.inputs))):
+        x = {v.name: float(u) for v, u in zip(arm.inputs, row)}
+        want, got = ref.evaluate(via_fll, x)[1], ref.evaluate(via_fis, x)[1]
+        assert got.keys() == want.keys()
+        assert all(abs(got[k] - want[k]) <= ROUNDING for k in want), (x, got, want)

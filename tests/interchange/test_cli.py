@@ -59,4 +59,4 @@ def test_export_refuses_by_name_and_strips_on_request(tmp_path, capsys):
     code, out, _ = run(["export", arm, "--to", "fll", "--strip-runtime"], capsys)
     assert code == 0 and out.startswith("Engine: arm_digging\n")
     code, _, err = run(["export", arm, "--to", "fis", "--strip-runtime"], capsys)
-    assert code == 1 and "rule 7 reads 'p3' twice" in err
+    assert code == 1 and "rule 14: the conjunct 'p3 is not L and p3 is not LT" in err

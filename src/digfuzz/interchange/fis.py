@@ -16,6 +16,7 @@ from ..span import Span
 from . import vocab
 from .build import Choice, distinct_terms, is_sugeno, kind_default, operator_settings
 from .build import widen_empty_range
+from .fis_split import Row, split_rows
 from .common import (
     InterchangeError, check_name, check_rule_count, check_size, effective_defuzzifier, effective_operators, fail,
     number, spell, span_at,
@@ -255,11 +256,14 @@ def _fis_term(t: ast.Term, k: int) -> str:
     return f"MF{k}='{t.name}':'{kind}',[{' '.join(spell(v) for v in values)}]"
 
 
-def _flat(r: ast.Rule, inputs) -> tuple[list[int], int]:
-    """A premise as FIS columns: one term per input, `not` as a negative index."""
-    e = r.premise
-    parts, join = ((e.operands, 1 if isinstance(e, ast.And) else 2)
-                   if isinstance(e, (ast.And, ast.Or)) else ((e,), 1))
+def _rows(r: ast.Rule, rs: ast.RuleSet, ops: dict) -> list[tuple[list[int], int]]:
+    """A rule as FIS rows (fis_split: several where one cannot hold it and that is exact)."""
+    return [_columns(r, row, rs.inputs) for row in split_rows(r, rs, ops)]
+
+
+def _columns(r: ast.Rule, row: Row, inputs) -> tuple[list[int], int]:
+    """A row as FIS columns: one term per input, `not` as a negative index."""
+    parts, join = row.atoms, row.join
     cols = [0] * len(inputs)
     for atom in parts:
         if not isinstance(atom, ast.Is):
@@ -271,7 +275,7 @@ def _flat(r: ast.Rule, inputs) -> tuple[list[int], int]:
             raise fail("export-unsupported", f"rule {r.label}: FIS has no 'any'", atom.span)
         if atom.hedges not in ((), ("not",)):
             raise fail("export-unsupported", f"rule {r.label}: FIS has no hedge "
-                       f"'{' '.join(h for h in atom.hedges if h != 'not')}'", atom.span)
+                       f"'{' '.join(atom.hedges)}' (a negative index is one 'not')", atom.span)
         k = next(i for i, v in enumerate(inputs) if v.name == atom.var)
         if cols[k] != 0:
             raise fail("export-unsupported", f"rule {r.label} reads '{atom.var}' twice: a FIS rule "
@@ -308,9 +312,18 @@ def write_fis(rs: ast.RuleSet) -> str:
             "ImpMethod": (vocab.FIS_IMP, ops["implication"]), "AggMethod": (vocab.FIS_AGG, agg),
             "DefuzzMethod": (vocab.FIS_DEFUZZ, method)}
     rules = list(rs.rules)
+    flat, problems = [], []
+    for r in rules:  # every rule FIS cannot hold, in one error
+        try:
+            flat += [(r, row) for row in _rows(r, rs, {**ops, "aggregation": agg})]
+        except InterchangeError as err:
+            problems += err.diagnostics
+    if problems:
+        raise InterchangeError(problems)
+    check_rule_count(len(flat), rs.span)
     out = ["[System]", f"Name='{rs.name}'", f"Type='{'sugeno' if sugeno else 'mamdani'}'",
            "Version=2.0", f"NumInputs={len(rs.inputs)}", f"NumOutputs={len(rs.outputs)}",
-           f"NumRules={len(rules)}"]
+           f"NumRules={len(flat)}"]
     for key, (table, value) in need.items():
         names = vocab.invert(table)
         if value not in names:
@@ -323,15 +336,7 @@ def write_fis(rs: ast.RuleSet) -> str:
                     f"NumMFs={len(v.terms)}"]
             out += [_fis_term(t, k) for k, t in enumerate(v.terms, start=1)]
     out += ["", "[Rules]"]
-    flat, problems = [], []
-    for r in rules:  # every rule FIS cannot hold, in one error
-        try:
-            flat.append(_flat(r, rs.inputs))
-        except InterchangeError as err:
-            problems += err.diagnostics
-    if problems:
-        raise InterchangeError(problems)
-    for r, (cols, join) in zip(rules, flat):
+    for r, (cols, join) in flat:
         outs = [0] * len(rs.outputs)
         for c in r.conclusions:
             if c.hedges:

@@ -1,0 +1,124 @@
+"""A rule FIS cannot hold as one row, written as one row per conjunct of its disjunctive
+normal form where that is exact (interchange/fis_split.py): hand rows, every refusal named
+at its rule, and a property: the re-imported system's output set is the same function bit
+for bit and its defuzzified values agree within rounding."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
+
+from digfuzz.compiler import reference as ref
+from digfuzz.dsl import ast, check, parse_checked
+from digfuzz.interchange import export_ruleset, import_text
+from digfuzz.interchange.common import InterchangeError
+from tests.profile import examples
+
+# The closed-form centroid integrates the same set over more breakpoints (each row's clip
+# points), so its sums round differently: a few float64 steps of the output's range.
+ROUNDING = 1e-12
+
+
+def system(rules: str, ops: str = "", out_terms: str | None = None) -> ast.RuleSet:
+    out_terms = out_terms or "Z = triangle(0, 0.3, 0.6)  P = triangle(0.4, 0.7, 1)"
+    return parse_checked(f"""ruleset s
+operators {{ {ops} }}
+input a in [0, 1] {{ L = triangle(0, 0, 0.6)  H = triangle(0.4, 1, 1) }}
+input b in [0, 1] {{ L = triangle(0, 0, 0.6)  H = triangle(0.4, 1, 1) }}
+input c in [0, 1] {{ M = triangle(0, 0.5, 1) }}
+output y in [0, 1] default 0.5 {{ {out_terms} }}
+block k {{
+{rules}
+}}""")
+
+
+def rows(rs: ast.RuleSet) -> list[str]:
+    return export_ruleset(rs, "fis").split("[Rules]\n")[1].strip().splitlines()
+
+
+def test_a_nested_premise_becomes_one_row_per_conjunct():
+    rs = system("rule 1: if (a is L and b is not H) or c is M then y is P with 0.5")
+    assert rows(rs) == ["1 -2 0, 2 (0.5) : 1", "0 0 1, 2 (0.5) : 1"]
+
+
+def test_one_input_read_twice_in_an_or_splits_and_a_repeated_atom_is_read_once():
+    rs = system("rule 1: if a is L or a is H then y is Z\n"
+                "rule 2: if (a is L or b is H) and a is L then y is P")
+    assert rows(rs) == ["1 0 0, 1 (1) : 1", "2 0 0, 1 (1) : 1",
+                        "1 0 0, 2 (1) : 1", "1 2 0, 2 (1) : 1"]
+
+
+def test_a_flat_rule_stays_one_row():
+    rs = system("rule 1: if a is L or b is H then y is Z", "or = probabilistic_sum")
+    assert rows(rs) == ["1 2 0, 1 (1) : 2"]
+
+
+@pytest.mark.parametrize("ops, out_terms, needle", [
+    ("and = product", None, "exact only with and = min (here product)"),
+    ("aggregation = unbounded_sum", None, "exact only with aggregation = max"),
+    ("", "Z = constant(0.2)  P = constant(0.8)", "MATLAB adds a Sugeno system's rows"),
+])
+def test_inexact_splits_are_refused_at_the_rule(ops, out_terms, needle):
+    rs = system("rule 1: if a is L then y is Z\nrule 2: if (a is L or b is H) and c is M "
+                "then y is P", ops, out_terms)
+    with pytest.raises(InterchangeError) as e:
+        export_ruleset(rs, "fis")
+    (d,) = e.value.diagnostics
+    assert d.message.startswith("rule 2 nests 'and' and 'or'") and needle in d.message
+    assert d.span.line == 9
+
+
+def test_a_conjunct_reading_one_input_twice_is_refused_naming_both_terms():
+    rs = system("rule 1: if a is L and (a is not H or b is H) then y is Z")
+    with pytest.raises(InterchangeError) as e:
+        export_ruleset(rs, "fis")
+    (d,) = e.value.diagnostics
+    assert "'a is L and a is not H'" in d.message and "reads 'a' twice" in d.message
+    assert d.span.line == 8
+
+
+TERMS = {"a": ("L", "H"), "b": ("L", "H"), "c": ("M",)}
+
+
+@st.composite
+def premises(draw, depth: int = 0) -> ast.Expr:
+    if depth >= 3 or draw(st.booleans()):
+        var = draw(st.sampled_from(sorted(TERMS)))
+        return ast.Is(var, draw(st.sampled_from(TERMS[var])),
+                      draw(st.sampled_from(((), ("not",)))))
+    kind = draw(st.sampled_from((ast.And, ast.Or, ast.Not)))
+    if kind is ast.Not:
+        return ast.Not(draw(premises(depth + 1)))
+    return kind(tuple(draw(st.lists(premises(depth + 1), min_size=2, max_size=3))))
+
+
+@settings(max_examples=examples(40), deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(premises(), st.sampled_from(("Z", "P")),
+                          st.sampled_from((None, 0.5, 0.3))), min_size=1, max_size=4),
+       st.sampled_from(("min", "product")), st.sampled_from(("centroid", "bisector",
+                                                             "largest_of_maximum")),
+       st.lists(st.floats(0, 1), min_size=3, max_size=3))
+def test_split_rows_give_the_same_output_set_and_values(rules, implication, defuzz, x):
+    base = system("rule 1: if a is L then y is Z", f"implication = {implication}  "
+                  f"defuzzifier = {defuzz}")
+    block = ast.Block("k", tuple(ast.Rule(p, (ast.Conclusion("y", t),), weight=w)
+                                 for p, t, w in rules))
+    rs = ast.RuleSet("s", operators=base.operators, inputs=base.inputs, outputs=base.outputs,
+                     blocks=(block,))
+    assert not [d for d in check(rs) if d.severity == "error"]
+    try:
+        text = export_ruleset(rs, "fis")
+    except InterchangeError as e:  # only what no row can say: one input twice, 'not not'
+        assert all("twice" in d.message or "not not" in d.message
+                   for d in e.diagnostics), e.diagnostics
+        event("refused")
+        return
+    event("exported")
+    back = import_text(text, "s.fis", "fis").ruleset
+    row = dict(zip("abc", x))
+    mine, theirs = ref.output_membership(rs, row, "y"), ref.output_membership(back, row, "y")
+    for k in range(41):
+        assert mine(k / 40) == theirs(k / 40)
+    assert ref.evaluate(rs, row)[1]["y"] == pytest.approx(ref.evaluate(back, row)[1]["y"],
+                                                          abs=ROUNDING)
