@@ -16,6 +16,8 @@ static layout:
   counters      [[rule id, reset expr id or -1], ...]
   concl_rows    [[rule, [hedges]]...]: row n_rules + k of the conclusion strengths is
                 hedges(strength of rule), the k-th hedged conclusion (semantics.md §5)
+  activations   [[method, [rule ids], count, comparison]...]: the blocks whose activation
+                method is not general (semantics.md §4.1); params activation_thr (one each)
   outputs       [{"kind": exact|grid|sugeno, "defuzzifier", "hold", "nan", "resolution",
                   "n_terms", "conclusions": [[row, term]...] (row: a rule, or n_rules + k
                   for concl_rows[k]), "combine", "pairs",
@@ -276,6 +278,13 @@ def _problems(ir: IR):
         yield "output tables do not match the output names"
     for key in ("out_lo", "out_hi", "out_default"):
         yield from _shape(p, key, (n_out,))
+    activations = st.get("activations", [])
+    if activations:
+        yield from _shape(p, "activation_thr", (len(activations),))
+    for k, (method, ids, count, comparison) in enumerate(activations):
+        if method not in voc.ACTIVATIONS[1:] or comparison not in voc.ACTIVATION_COMPARISONS \
+                or count < 1 or any(not 0 <= r < st["n_rules"] for r in ids):
+            yield f"activation {k}: unknown method or comparison, or a rule out of range"
     concl_rows = st.get("concl_rows", [])
     for k, (rule, hedges) in enumerate(concl_rows):
         if not 0 <= rule < st["n_rules"] or any(h not in voc.HEDGES for h in hedges):

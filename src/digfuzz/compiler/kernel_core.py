@@ -89,7 +89,7 @@ def signature(expr):
 
 _COMPARE = {
     ">=": jnp.greater_equal, ">": jnp.greater, "<=": jnp.less_equal,
-    "<": jnp.less, "==": jnp.equal,
+    "<": jnp.less, "==": jnp.equal, "!=": jnp.not_equal,
 }
 
 
@@ -178,6 +178,54 @@ def run_rules(static, params, mu, counts):
     alpha = alpha_rows.matrix(static["n_rules"], n, mu.dtype)
     facts = [env["facts"][f] for f in range(len(static["fact_rules"]))]
     return alpha, facts, resets
+
+
+# --- activation methods (§4.1): which rules of a block are triggered, per row ---------------
+
+
+def _rank(d, before):
+    """Per rule (B, N), how many rules of the block come before it: before(d_j, d_i) or a
+    tie with an earlier rule j."""
+    i = np.arange(d.shape[0])
+    earlier = jnp.asarray(i[None, :] < i[:, None])[:, :, None]  # [i, j]: j before i
+    dj, di = d[None, :, :], d[:, None, :]
+    return jnp.sum(before(dj, di) | ((dj == di) & earlier), axis=1)
+
+
+def triggered_in_block(method, d, count, thr, compare):
+    """(strengths, triggered) of one block's rules d (B, N) under its method."""
+    live = d > 0
+    if method == "proportional":
+        total = jnp.sum(jnp.where(live, d, 0), axis=0)
+        return jnp.where(live, d / jnp.where(total > 0, total, 1), 0), live
+    if method == "threshold":
+        on = _COMPARE[compare](d, thr)
+    elif method in ("first", "last"):
+        on = live & (d >= thr)
+        c = on.astype(jnp.int32)
+        seen = jnp.cumsum(c, axis=0) if method == "first" else jnp.cumsum(c[::-1], axis=0)[::-1]
+        on = on & (seen - c < count)
+    elif method == "highest":
+        on = live & (_rank(d, lambda dj, di: dj > di) < count)
+    else:  # lowest: among the rules with a positive strength
+        on = live & (_rank(d, lambda dj, di: (dj < di) & (dj > 0)) < count)
+    return jnp.where(on, d, 0), on
+
+
+def activate(static, params, alpha, live):
+    """(strengths, triggered) of every rule, (R, N) each: a general block triggers every
+    rule of a live row; the others by their method."""
+    triggered = jnp.broadcast_to(live[None, :], alpha.shape)
+    for k, (method, ids, count, compare) in enumerate(static.get("activations", ())):
+        idx = np.asarray(ids, dtype=np.int32)
+        if not len(idx):
+            continue
+        a, on = triggered_in_block(method, alpha[idx], count, params["activation_thr"][k],
+                                   compare)
+        on = on & live[None, :]
+        alpha = alpha.at[idx].set(jnp.where(on, a, 0))
+        triggered = triggered.at[idx].set(on)
+    return alpha, triggered
 
 
 # --- outputs -------------------------------------------------------------------------------
@@ -400,12 +448,12 @@ def make_step(static, trace_sets=False):
         mu = fuzzify(static, params, xc.T)
         alpha, facts, resets = run_rules(static, params, mu, state["counts"].T)
         alpha = jnp.where(live[None, :], alpha, 0)  # (n_rules, N), batch last
+        alpha, triggered = activate(static, params, alpha, live)
         alpha_cols = {r: alpha[r] for r in set(sum(static["event_rules"], []))}
         zero = jnp.zeros((x.shape[0],), dtype)
         facts = [jnp.where(live, f, 0) for f in facts]
         events = events_raised(static, params, alpha_cols, zero)
         counts, prev, since = counters_update(static, params, state, alpha, resets, live)
-        triggered = jnp.broadcast_to(live[None, :], alpha.shape)
         strengths = conclusion_strengths(static, alpha, triggered)
         values, statuses, sets = [], [], {}
         batched = {} if trace_sets else eval_cell_groups(static, params, strengths)

@@ -406,6 +406,27 @@ def lower_output(o, out, ops, conclusions, params, input_names):
 # --- the ruleset -------------------------------------------------------------------------
 
 
+def lower_activations(blocks) -> tuple[list, np.ndarray]:
+    """The blocks with a method other than general (semantics.md §4.1): static
+    [[method, [rule ids], count, comparison]...] and their thresholds (first/last: above;
+    threshold: the value compared with; else 0)."""
+    static, thresholds, first = [], [], 0
+    defaults = voc.ACTIVATION_DEFAULTS
+    for b in blocks:
+        ids, first = list(range(first, first + len(b.rules))), first + len(b.rules)
+        a = b.activation
+        if a is None or a.method == voc.ACTIVATIONS[0]:
+            continue
+        count = int(a.count if a.count is not None else defaults["count"])
+        comparison = a.comparison or defaults["comparison"]
+        static.append([a.method, ids, count, comparison])
+        if a.method == "threshold":
+            thresholds.append(a.value if a.value is not None else defaults["value"])
+        else:
+            thresholds.append(a.above if a.above is not None else defaults["above"])
+    return static, np.asarray(thresholds, dtype=np.float64)
+
+
 def _scale(var):
     return [var.scale.lo, var.scale.hi] if var.scale is not None else [np.nan, np.nan]
 
@@ -461,6 +482,7 @@ def lower(ruleset: ast.RuleSet) -> IR:
 
     outputs = [lower_output(o, out, ops, out_concl[o], params, [v.name for v in rs.inputs])
                for o, out in enumerate(rs.outputs)]
+    activations, params["activation_thr"] = lower_activations(rs.blocks)
     params.update({
         "in_lo": np.asarray([v.universe.lo for v in rs.inputs], dtype=np.float64),
         "in_hi": np.asarray([v.universe.hi for v in rs.inputs], dtype=np.float64),
@@ -484,7 +506,7 @@ def lower(ruleset: ast.RuleSet) -> IR:
         "order": sorted(range(len(rules)), key=lambda r: (levels[r], r)),
         "levels": by_level, "facts_after": facts_after, "fact_rules": fact_rules,
         "event_rules": event_rules, "counters": counters, "outputs": outputs,
-        "concl_rows": concl_rows,
+        "concl_rows": concl_rows, "activations": activations,
     }
     ir = IR(
         name=rs.name, static=static, params=params,

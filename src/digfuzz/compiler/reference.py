@@ -53,6 +53,8 @@ class Plan:
     outputs: tuple[OutputPlan, ...]
     order: tuple[int, ...]  # rule indices in evaluation (topological) order
     rule_index: dict[int | str, int]  # rule number / name -> index
+    # the blocks whose activation method is not general, with their rules' indices
+    activations: tuple[tuple[ast.Activation, tuple[int, ...]], ...] = ()
 
 
 def _operators(rs: ast.RuleSet) -> dict[str, str | int]:
@@ -124,7 +126,59 @@ def prepare(ruleset: ast.RuleSet) -> Plan:
         outputs=tuple(_output_plan(v, ops) for v in rs.outputs),
         order=topological_order(rules, {f.name for f in rs.facts}),
         rule_index=index,
+        activations=_activations(rs.blocks),
     )
+
+
+def _activations(blocks: Sequence[ast.Block]) -> tuple[tuple[ast.Activation, tuple[int, ...]], ...]:
+    found, first = [], 0
+    for b in blocks:
+        if b.activation is not None and b.activation.method != vocabulary.ACTIVATIONS[0]:
+            found.append((b.activation, tuple(range(first, first + len(b.rules)))))
+        first += len(b.rules)
+    return tuple(found)
+
+
+def _setting(a: ast.Activation, key: str):
+    value = getattr(a, key)
+    return vocabulary.ACTIVATION_DEFAULTS[key] if value is None else value
+
+
+def _triggered(a: ast.Activation, degrees: dict[int, float]) -> dict[int, float]:
+    """§4.1: rule index -> the strength it concludes with, for the triggered rules of one
+    block (degrees: index -> strength, in rule order)."""
+    positive = [i for i, d in degrees.items() if d > 0.0]
+    if a.method == "proportional":
+        total = math.fsum(degrees[i] for i in positive)
+        return {i: degrees[i] / total for i in positive}
+    if a.method == "threshold":
+        value = float(_setting(a, "value"))
+        return {i: d for i, d in degrees.items()
+                if _compare_float(d, _setting(a, "comparison"), value)}
+    count = int(_setting(a, "count"))
+    if a.method in ("first", "last"):
+        above = float(_setting(a, "above"))
+        order = positive if a.method == "first" else positive[::-1]
+        return {i: degrees[i] for i in [i for i in order if degrees[i] >= above][:count]}
+    sign = -1.0 if a.method == "highest" else 1.0
+    ranked = sorted(positive, key=lambda i: (sign * degrees[i], i))
+    return {i: degrees[i] for i in ranked[:count]}
+
+
+def _compare_float(d: float, op: str, v: float) -> bool:
+    return {"<": d < v, "<=": d <= v, "==": d == v, "!=": d != v, ">=": d >= v, ">": d > v}[op]
+
+
+def activate(plan: Plan, alphas: Sequence[float]) -> tuple[list[float], list[bool]]:
+    """(strengths, triggered) after every block's activation method: a general block
+    triggers all its rules with their own strengths; a rule not triggered concludes nothing."""
+    alphas, triggered = list(alphas), [True] * len(alphas)
+    for a, ids in plan.activations:
+        chosen = _triggered(a, {i: alphas[i] for i in ids})
+        for i in ids:
+            triggered[i] = i in chosen
+            alphas[i] = chosen.get(i, 0.0)
+    return alphas, triggered
 
 
 def initial_state(ruleset: ast.RuleSet | Plan) -> dict[str, list[float]]:
@@ -209,11 +263,18 @@ def _run_rules(plan: Plan, tick: _Tick) -> list[float]:
     return alphas
 
 
-def _output_value(plan: Plan, op: OutputPlan, alphas: Sequence[float], x: Mapping[str, float]):
-    rules = plan.ruleset.rules
+def _hits(plan: Plan, alphas: Sequence[float], triggered: Sequence[bool], output: str):
+    """(degree, term name) of every conclusion on `output` of a triggered rule, in rule order:
+    its hedges applied to its rule's strength."""
+    return [(rm.apply_hedges(c.hedges, alphas[i]), c.term)
+            for i, r in enumerate(plan.ruleset.rules) if triggered[i]
+            for c in r.conclusions if c.target == output]
+
+
+def _output_value(plan: Plan, op: OutputPlan, alphas: Sequence[float], triggered: Sequence[bool],
+                  x: Mapping[str, float]):
     lo, hi = op.var.universe.lo, op.var.universe.hi
-    hits = [(rm.apply_hedges(c.hedges, alphas[i]), c.term) for i, r in enumerate(rules)
-            for c in r.conclusions if c.target == op.var.name]
+    hits = _hits(plan, alphas, triggered, op.var.name)
     if op.sugeno:
         # §5.2: rules sharing a Sugeno term add up unless the ruleset writes an aggregation.
         written = [str(s.value) for s in plan.ruleset.operators if s.key == "aggregation"]
@@ -258,7 +319,7 @@ def evaluate(ruleset: ast.RuleSet | Plan, row: Mapping[str, float], state: dict 
         return state, outputs, trace
 
     tick = _Tick(plan, x, state["counts"])
-    alphas = _run_rules(plan, tick)
+    alphas, triggered = activate(plan, _run_rules(plan, tick))
     agg = rm.S_NORMS[plan.ops["aggregation"]]
     events = []
     for e in rs.events:
@@ -269,7 +330,7 @@ def evaluate(ruleset: ast.RuleSet | Plan, row: Mapping[str, float], state: dict 
 
     outputs, status = {}, []
     for k, op in enumerate(plan.outputs):
-        value = _output_value(plan, op, alphas, x)
+        value = _output_value(plan, op, alphas, triggered, x)
         bits = CLAMPED if clamped else 0
         if value is None:
             value = _fallback(op, state["hold"][k])
@@ -341,10 +402,9 @@ def output_membership(ruleset: ast.RuleSet | Plan, row: Mapping[str, float], out
     x, faulted, _ = _clamp_inputs(plan.ruleset, row)
     assert not faulted, "a faulted row has no output set"
     state = initial_state(plan)
-    alphas = _run_rules(plan, _Tick(plan, x, state["counts"]))
+    alphas, triggered = activate(plan, _run_rules(plan, _Tick(plan, x, state["counts"])))
     op = next(o for o in plan.outputs if o.var.name == output)
-    hits = [(rm.apply_hedges(c.hedges, alphas[i]), op.terms[c.term])
-            for i, r in enumerate(plan.ruleset.rules) for c in r.conclusions if c.target == output]
+    hits = [(a, op.terms[term]) for a, term in _hits(plan, alphas, triggered, output)]
     imp = rm.IMPLICATIONS[plan.ops["implication"]]
     aggname = plan.ops["aggregation"]
     agg = rm.S_NORMS[aggname]

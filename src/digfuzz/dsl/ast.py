@@ -283,12 +283,27 @@ class Rule:
 
 
 @dataclass(frozen=True)
+class Activation:
+    """``activation METHOD [N] [above T]`` or ``activation threshold CMP V`` on a block
+    header: which of its rules are triggered (fuzzylite's activation methods, semantics.md
+    §4.1). Fields the text leaves out are None (``dsl.vocabulary.ACTIVATION_DEFAULTS``)."""
+
+    method: str  # one of dsl.vocabulary.ACTIVATIONS
+    count: int | float | None = None  # first/last/highest/lowest: at most this many rules
+    above: float | None = None  # first/last: the least strength triggered
+    comparison: str | None = None  # threshold: <, <=, ==, !=, >=, >
+    value: float | None = None  # threshold: what strengths are compared with
+    span: Span = _span()
+
+
+@dataclass(frozen=True)
 class Block:
-    """``block NAME { rules }``; every block is evaluated each tick."""
+    """``block NAME [activation ...] { rules }``; every block is evaluated each tick."""
 
     name: str
     rules: tuple[Rule, ...]
     span: Span = _span()
+    activation: Activation | None = None  # None: general, every rule triggered
 
 
 @dataclass(frozen=True)
@@ -382,5 +397,6 @@ class RuleSet:
 Node = Union[
     Term, UniformPartition, TermSet, Range, InputVar, OutputVar, FactDecl, EventDecl,
     CounterDecl, MachineDecl, RoleDecl, Is, FactRef, CounterCmp, Not, And, Or, Conclusion, Rule, Block,
+    Activation,
     OperatorSetting, Include, Expect, RuleSet,
 ]

@@ -7,6 +7,7 @@ from itertools import pairwise
 
 from ..errors import DiagnosticSink
 from . import ast
+from .check_activation import check_activation
 from .check_terms import Scope
 from .names import closest_keyword, did_you_mean
 from .vocabulary import HEDGES, MAX_GAP_TICKS
@@ -124,6 +125,7 @@ def check_blocks(ruleset: ast.RuleSet, scope: Scope, sink: DiagnosticSink, used)
         if block.name in blocks:
             sink.error("duplicate-block", f"block '{block.name}' is declared twice", block.span)
         blocks.add(block.name)
+        check_activation(block, ruleset, sink)
         for rule in block.rules:
             for key, table in ((rule.number, numbers), (rule.name, names)):
                 if key is None:

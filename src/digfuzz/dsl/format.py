@@ -201,8 +201,21 @@ def conclusion(c: ast.Conclusion) -> str:
     return " ".join([c.target, "is", *c.hedges, c.term])
 
 
+def activation(a: ast.Activation | None) -> str:
+    if a is None:
+        return ""
+    words = ["activation", a.method]
+    if a.count is not None:
+        words.append(str(a.count) if isinstance(a.count, int) else number(a.count))
+    if a.above is not None:
+        words += ["above", number(a.above)]
+    if a.comparison is not None:
+        words += [a.comparison, number(a.value)]
+    return " " + " ".join(words)
+
+
 def block(b: ast.Block, notes: Notes) -> list[str]:
-    return listed(f"block {b.name}", b.rules, rule, notes, key(b))
+    return listed(f"block {b.name}{activation(b.activation)}", b.rules, rule, notes, key(b))
 
 
 def operators(settings: tuple[ast.OperatorSetting, ...], notes: Notes) -> list[str]:

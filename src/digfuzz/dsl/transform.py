@@ -373,7 +373,23 @@ class ToAst(Transformer):
     # --- rules -----------------------------------------------------------------------
     def block(self, meta, children):
         name, *rules = self._typed(children, "BLOCK")
-        return ast.Block(name, tuple(rules), self._span(meta))
+        activation = rules.pop(0) if rules and isinstance(rules[0], ast.Activation) else None
+        return ast.Block(name, tuple(rules), self._span(meta), activation)
+
+    def activation(self, meta, children):
+        method, *rest = self._typed(children, "ACTIVATION")
+        fields: dict = {}
+        for k, item in enumerate(rest):
+            if isinstance(item, Token) and item.type == "ABOVE":
+                fields["above"] = self._number(rest[k + 1])
+            elif isinstance(item, Token) and item.type == "NUMBER" and k == 0:
+                fields["count"] = self._whole_or_float(item)
+        return ast.Activation(method, span=self._span(meta), **fields)
+
+    def activation_compare(self, meta, children):
+        method, op, value = self._typed(children, "ACTIVATION")
+        return ast.Activation(method, comparison=str(op), value=self._number(value),
+                              span=self._span(meta))
 
     def rule(self, meta, children):
         fields: dict = {}

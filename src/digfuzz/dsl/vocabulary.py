@@ -55,10 +55,19 @@ SHAPES: dict[str, Shape] = {
 
 HEDGES = ("not", "very", "somewhat", "extremely", "seldom")
 
+# A block's activation method (fuzzylite's), general first: the default, every rule triggered.
+ACTIVATIONS = ("general", "first", "last", "highest", "lowest", "proportional", "threshold")
+COUNTED_ACTIVATIONS = ("first", "last", "highest", "lowest")  # take `activation M N`
+ABOVE_ACTIVATIONS = ("first", "last")  # take `above T`
+ACTIVATION_COMPARISONS = ("<", "<=", "==", "!=", ">=", ">")
+# What a method's omitted numbers are (fuzzylite's defaults): N = 1, above 0, threshold > 0.
+ACTIVATION_DEFAULTS = {"count": 1, "above": 0.0, "comparison": ">", "value": 0.0}
+
 # The reserved words of grammar.lark (a test keeps the two in step): never names.
 KEYWORDS = frozenset(
     "ruleset include operators terms uniform input output in from uses default hold defuzzifier "
-    "fact event above counter counts rearm below gap repeat ticks rule reset when block if then "
+    "fact event above counter counts rearm below gap repeat ticks rule reset when block activation "
+    "if then "
     "is not and or with any very somewhat extremely seldom machine sensor drives role "
     "expect properties for increasing decreasing no while after within where".split()
 )

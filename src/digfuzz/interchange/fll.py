@@ -19,6 +19,7 @@ from .common import (
     number, spell, span_at,
 )
 from .options import ImportOptions, resolve_default
+from .fll_activation import read_activation, write_activation
 from .rules_text import RuleReader, Words
 
 SECTIONS = ("Engine", "InputVariable", "OutputVariable", "RuleBlock")
@@ -295,9 +296,7 @@ class FllReader:
         self.known(sec, ("description", "enabled", "conjunction", "disjunction", "implication",
                          "activation", "rule"))
         act = sec.get("activation")
-        if act is not None and act.value not in ("", "none", "General"):
-            raise self.err("unsupported", f"activation {act.value}: digfuzz activates every rule "
-                           "(fuzzylite's General)", act.span, f"unsupported: activation {act.value}")
+        activation = read_activation(act.value, act.span, self.text) if act else None
         conj = self.norm(sec.get("conjunction"), vocab.FLL_TNORMS, "conjunction")
         disj = self.norm(sec.get("disjunction"), vocab.FLL_SNORMS, "disjunction")
         impl = self.norm(sec.get("implication"), vocab.FLL_IMPLICATIONS, "implication")
@@ -312,7 +311,7 @@ class FllReader:
                                   span=ln.span))
         name = sec.name or ("rules" if index == 0 else f"rules{index + 1}")
         name = self.name(name, "rule block", sec.span)
-        return ast.Block(name, tuple(rules), sec.span), [conj], [disj], [impl]
+        return ast.Block(name, tuple(rules), sec.span, activation), [conj], [disj], [impl]
 
     def read(self) -> ast.RuleSet:
         check_size(self.text, self.file)
@@ -474,7 +473,8 @@ def write_fll(rs: ast.RuleSet) -> str:
     i_name = vocab.invert(vocab.FLL_IMPLICATIONS)[ops["implication"]]
     for b in rs.blocks:
         out += [f"RuleBlock: {b.name}", "  enabled: true", f"  conjunction: {t_name}",
-                f"  disjunction: {s_name}", f"  implication: {i_name}", "  activation: General"]
+                f"  disjunction: {s_name}", f"  implication: {i_name}",
+                f"  activation: {write_activation(b.activation)}"]
         for r in b.rules:
             concl = fll_conclusions(r)
             weight = f" with {spell(r.weight)}" if r.weight is not None else ""

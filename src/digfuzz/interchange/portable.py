@@ -187,9 +187,24 @@ def _negate_twice(inner: ast.Not, and_op, or_op, fmt, span) -> ast.Expr:
                "premise", span)
 
 
+ACTIVATION_FORMATS = ("FLL",)  # the formats with activation methods other than general
+
+
+def refuse_activation(rs: ast.RuleSet, fmt: str) -> None:
+    found = [b for b in rs.blocks if b.activation is not None
+             and b.activation.method != "general"] if fmt not in ACTIVATION_FORMATS else []
+    if found:
+        raise InterchangeError([Diagnostic(
+            "error", f"{fmt} has no activation method: block '{b.name}' has activation "
+            f"{b.activation.method}", b.activation.span or NO_SPAN,
+            "every rule of a block is triggered there (fuzzylite's General)", "export-unsupported")
+            for b in found])
+
+
 def prepare(rs: ast.RuleSet, fmt: str, strip: bool) -> ast.RuleSet:
     """The ruleset a writer of `fmt` consumes: expanded, plain, premises in negation normal form."""
     rs = expand(rs)
+    refuse_activation(rs, fmt)
     rs = strip_runtime(rs) if strip else (refuse_runtime(rs, fmt) or rs)
     written = {s.key: s.value for s in rs.operators}
     and_op, or_op = str(written.get("and", "min")), str(written.get("or", "max"))
