@@ -19,6 +19,7 @@ from .common import (
     number, spell, span_at,
 )
 from .options import ImportOptions, resolve_default
+from .chained import chain_outputs
 from .fll_activation import read_activation, write_activation
 from .rules_text import RuleReader, Words
 
@@ -342,9 +343,10 @@ class FllReader:
         ops = operator_settings(conj, disj, impl, m_agg, s_agg, res)
         desc = engine.get("description")
         name = self.name(engine.name or "imported", "engine", engine.span)
-        return ast.RuleSet(name, description=desc.value if desc else None, operators=ops,
-                           inputs=tuple(inputs), outputs=tuple(outputs), blocks=tuple(blocks),
-                           span=engine.span)
+        rs = ast.RuleSet(name, description=desc.value if desc else None, operators=ops,
+                         inputs=tuple(inputs), outputs=tuple(outputs), blocks=tuple(blocks),
+                         span=engine.span)
+        return chain_outputs(rs, self.text, self.notes)
 
 
 def read_fll(text: str, file: str, options: ImportOptions, renames: dict[str, str],
