@@ -34,6 +34,11 @@ SUGENO_DEFUZZ = {"fll": ("weighted_average", "weighted_sum"),
 HEDGES = {"fll": ((), ("not",), ("very",), ("somewhat",), ("extremely",), ("seldom",),
                   ("not", "very")),
           "fis": ((), ("not",)), "fcl": ((), ("not",))}
+# FLL's activation methods (None: general, as the other formats)
+ACTIVATIONS = (None, None, ast.Activation("first", count=2, above=0.25), ast.Activation("last"),
+               ast.Activation("highest", count=2), ast.Activation("lowest"),
+               ast.Activation("proportional"), ast.Activation("threshold", comparison="<=",
+                                                             value=0.5))
 UNIVERSES = (ast.Range(0.0, 1.0), ast.Range(-1.0, 1.0), ast.Range(-2.5, 7.5))
 
 
@@ -100,8 +105,13 @@ def portable_rulesets(draw, fmt: str) -> ast.RuleSet:
     for _ in range(draw(st.integers(1, 5))):
         targets = draw(st.lists(st.sampled_from(outputs), min_size=1, max_size=len(outputs),
                                 unique_by=lambda v: v.name))
-        conclusions = tuple(ast.Conclusion(v.name, draw(st.sampled_from([t.name for t in v.terms])))
-                            for v in targets)
+        conclusions, carried = [], ()
+        for v in targets:
+            if fmt == "fll":  # FLL carries each conclusion's hedges on to the ones after it
+                carried = draw(st.sampled_from(HEDGES["fll"])) + carried
+            conclusions.append(ast.Conclusion(
+                v.name, draw(st.sampled_from([t.name for t in v.terms])), hedges=carried))
+        conclusions = tuple(conclusions)
         weight = draw(st.sampled_from((None, None, 0.5, 0.25, 1.0)))
         rules.append(ast.Rule(draw(premises(fmt, inputs)), conclusions, weight=weight))
     sugeno_only = all(v.terms[0].shape in ("constant", "linear", "singleton") for v in outputs)
@@ -112,5 +122,6 @@ def portable_rulesets(draw, fmt: str) -> ast.RuleSet:
         agg = draw(st.sampled_from((None,) + AGGREGATIONS[fmt]))
         if agg is not None:
             ops.append(ast.OperatorSetting("aggregation", agg))
+    activation = draw(st.sampled_from(ACTIVATIONS)) if fmt == "fll" else None
     return ast.RuleSet("r", operators=tuple(ops), inputs=tuple(inputs), outputs=tuple(outputs),
-                       blocks=(ast.Block("main", tuple(rules)),))
+                       blocks=(ast.Block("main", tuple(rules), activation=activation),))
