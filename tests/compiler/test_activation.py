@@ -214,3 +214,12 @@ def test_only_the_triggered_rules_conclude(activated):
     assert trace["rules"][5:7] == pytest.approx([0.0, 0.25])
     w = {2: 0.75, 5: 0.5, 8: 0.25 ** 2}  # s: a from top, b from top, very c from few
     assert out["s"] == pytest.approx(sum(k * v for k, v in w.items()) / sum(w.values()))
+
+
+def test_explain_shows_the_methods_and_hedged_rows():
+    from digfuzz.compiler.inspect import ir_text
+
+    text = ir_text(parse_checked(TEXT))
+    assert "activation highest of rules [0, 1, 2]: count 2" in text
+    assert "activation threshold of rules [7]: count 1, threshold 0.5 (<=)" in text
+    assert "conclusion row 8 = very r6" in text and "conclusion row 9 = not r7" in text

@@ -61,6 +61,13 @@ def ir_text(ruleset_or_ir) -> str:
                          f"{_expr_text(st['exprs'][r], ir)}")
         if st["facts_after"][level]:
             lines.append(f"  -> facts ready: {st['facts_after'][level]}")
+    for k, (method, ids, count, compare) in enumerate(st.get("activations", ())):
+        thr = float(ir.params["activation_thr"][k])
+        lines.append(f"activation {method} of rules {ids}: count {count}, threshold {thr:g}"
+                     + (f" ({compare})" if method == "threshold" else ""))
+    n_rules = st["n_rules"]
+    for k, (rule, hedges) in enumerate(st.get("concl_rows", ())):
+        lines.append(f"conclusion row {n_rules + k} = {' '.join(hedges)} r{rule}")
     for f, rules in enumerate(st["fact_rules"]):
         lines.append(f"fact {f} {ir.fact_names[f]!r} <- rules {rules}")
     for e, rules in enumerate(st["event_rules"]):
@@ -75,7 +82,7 @@ def ir_text(ruleset_or_ir) -> str:
         lines.append(f"output {o} {ir.output_names[o]!r}: {out['kind']} {out['defuzzifier']} "
                      f"hold={out['hold']} default={float(ir.params['out_default'][o]):g} "
                      f"terms {list(ir.output_term_names[o])}")
-        lines.append(f"  conclusions (rule, term) {out['conclusions']}")
+        lines.append(f"  conclusions (rule or conclusion row, term) {out['conclusions']}")
         if out["kind"] == "exact":
             lines.append(f"  crossing pairs {out['pairs']}")
         for key in sorted(k for k in ir.params if k.startswith(f"o{o}_")):
