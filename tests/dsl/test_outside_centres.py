@@ -86,4 +86,4 @@ block k {{ rule: if x is a then y is hi
     _, y, _ = kernel.step(kernel.init_state(len(xs)), xs[:, None])
     want = [ref.evaluate(rs, {"x": float(v)})[1]["y"] for v in xs]
     np.testing.assert_allclose(np.asarray(y["y"]), want, atol=1e-9)
-    assert want[0] < 0.3 < 0.7 < want[-1]  # the outside terms pull it to the edges
+    assert want[0] < 0.3 and want[-1] > 0.7  # the outside terms pull it to the edges

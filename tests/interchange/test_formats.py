@@ -95,7 +95,7 @@ def test_a_nan_default_imports_as_default_nan_and_exports_back():
 
 
 @pytest.mark.parametrize("old, new, code, line, col", [
-    ("term: DARK Triangle 0.000 0.250 0.500", "term: DARK Function x", "unsupported-term", 6, 14),
+    ("term: DARK Triangle 0.000 0.250 0.500", "term: DARK Function y + 1", "bad-formula", 6, 23),
     ("then power is HIGH and", "then power is any and", "unsupported-hedge", 33, 38),
     ("activation: General", "activation: Sometimes", "unsupported", 32, 15),
     ("implication: Minimum", "implication: AlgebraicSum", "unsupported-operators", 31, 16),

@@ -1,13 +1,20 @@
-"""`function("...")` terms in the kernel: an encoded formula (lower.py `encode_formula`)
-evaluated with jax ops, elementwise over the batch (docs/semantics.md §5.2).
+"""`function("...")` and `membership("...")` terms in the kernel: an encoded formula
+evaluated with jax ops, elementwise (docs/semantics.md §2.2, §5.2).
 
 Part of the standalone core: imports only jax. A node is [op, value, args]: ["num", v, []],
 ["var", input index, []], [op, None, [a, b]] for + - * / ^ and neg, ["call", name, args].
+A function term's formula (lower.py `encode_formula`) reads the inputs by index; a
+membership term's (compiler/formula_keys.py) reads its variable's value, ["var", "x", []],
+and travels as its shape key: FORMULA_KEY, then the encoded tree as JSON.
 """
 
 from __future__ import annotations
 
+import json
+
 import jax.numpy as jnp
+
+FORMULA_KEY = "membership:"  # a membership term's shape key: this, then its formula as JSON
 
 
 def _c_round(x):
@@ -43,3 +50,29 @@ def eval_formula(node, x):
     vals = [eval_formula(a, x) for a in args]
     fn = FORMULA_FUNCTIONS[value] if op == "call" else FORMULA_OPS[op]
     return jnp.asarray(fn(*vals), x.dtype)
+
+
+def is_formula_key(shape) -> bool:
+    return isinstance(shape, str) and shape.startswith(FORMULA_KEY)
+
+
+def key_formula(shape: str) -> list:
+    """The encoded formula of a membership term's shape key."""
+    return json.loads(shape[len(FORMULA_KEY):])
+
+
+def _at(node, x):
+    op, value, args = node
+    if op == "num":
+        return jnp.full(jnp.shape(x), value, x.dtype)
+    if op == "var":
+        return x
+    vals = [_at(a, x) for a in args]
+    fn = FORMULA_FUNCTIONS[value] if op == "call" else FORMULA_OPS[op]
+    return jnp.asarray(fn(*vals), x.dtype)
+
+
+def eval_membership(node, x):
+    """A membership formula's degree at x (any shape): clamped to [0, 1], NaN read as 0."""
+    v = _at(node, x)
+    return jnp.where(jnp.isnan(v), 0, jnp.clip(v, 0, 1)).astype(x.dtype)

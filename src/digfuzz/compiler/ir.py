@@ -43,6 +43,7 @@ import numpy as np
 from ..contract.signature import Signature
 from ..dsl import vocabulary as voc
 from ..errors import CompileError, Diagnostic
+from .formula_ops import is_formula_key
 
 EXACT_AGGREGATIONS = ("max", "bounded_sum", "unbounded_sum", "normalized_sum")
 PIECEWISE_LINEAR = ("triangle", "trapezoid", "left_shoulder", "right_shoulder", "points")
@@ -243,7 +244,7 @@ def _problems(ir: IR):
         yield "an input universe is empty (lo >= hi)"
     term_ids = []
     for g, (shape, ids, var_ids) in enumerate(st["in_groups"]):
-        if shape not in voc.SHAPES:
+        if shape not in voc.SHAPES and not is_formula_key(shape):
             yield f"input group {g}: unknown shape {shape!r}"
         if len(ids) != len(var_ids) or any(not 0 <= v < n_in for v in var_ids):
             yield f"input group {g}: variable index out of range"

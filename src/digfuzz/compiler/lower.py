@@ -14,6 +14,7 @@ from ..dsl.expand import expand
 from ..dsl.formula import parse_formula
 from ..errors import CompileError, Diagnostic
 from ..span import NO_SPAN
+from .formula_keys import with_formula_keys
 from .ir import EXACT_AGGREGATIONS, IR, PIECEWISE_LINEAR, SUGENO_SHAPES, facts_used
 from .signature import signature_of
 
@@ -432,7 +433,7 @@ def _scale(var):
 
 
 def lower(ruleset: ast.RuleSet) -> IR:
-    rs = expand(ruleset)
+    rs = with_formula_keys(expand(ruleset))
     ops = operators(rs)
     rules = rs.rules
     in_terms = [(v_i, t) for v_i, v in enumerate(rs.inputs) for t in v.terms]

@@ -9,6 +9,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
+from .formula_ops import eval_membership, is_formula_key, key_formula  # core-import
+
 
 def _ratio(num, den):
     """num / den with a harmless denominator where den == 0 (the caller masks that case)."""
@@ -175,7 +177,24 @@ def _sugeno_only(x, p):
                      "functions")
 
 
-SHAPE_FUNCTIONS = {
+def _by_key(x, p):
+    raise ValueError("a membership term is evaluated under its formula key "
+                     "(compiler/formula_keys.py), not its shape name")
+
+
+class ShapeFunctions(dict):
+    """Shape name -> function; a membership term's formula key (formula_ops.FORMULA_KEY)
+    gives the function of its formula, evaluated at x - p[..., 0]: p[..., 0] is 0 on
+    the universe and the origin's offset in local coordinates (§5.3), so x is absolute."""
+
+    def __missing__(self, key):
+        if not is_formula_key(key):
+            raise KeyError(key)
+        tree = key_formula(key)
+        return lambda x, p: eval_membership(tree, x - p[..., 0])
+
+
+SHAPE_FUNCTIONS = ShapeFunctions({
     "triangle": triangle,
     "trapezoid": trapezoid,
     "left_shoulder": left_shoulder,
@@ -202,7 +221,8 @@ SHAPE_FUNCTIONS = {
     "constant": _sugeno_only,
     "linear": _sugeno_only,
     "function": _sugeno_only,
-}
+    "membership": _by_key,
+})
 
 
 # Which of a shape's parameters are positions on the universe (the rest are spreads,
@@ -221,7 +241,8 @@ def to_local(shape, p, origin):
     """The shape's parameters p (..., n) in coordinates relative to `origin` (y - origin);
     `points` holds (x, y) pairs, so its even entries are the positions."""
     n = p.shape[-1]
-    index = range(0, n, 2) if shape == "points" else POSITION_PARAMS.get(shape, ())
+    index = range(0, n, 2) if shape == "points" else (0,) if is_formula_key(shape) else \
+        POSITION_PARAMS.get(shape, ())
     mask = np.zeros(n, bool)
     mask[list(index)] = True
     return jnp.where(mask, p - origin, p)

@@ -28,6 +28,7 @@ from ..dsl import ast, vocabulary
 from ..dsl.expand import expand
 from . import reference_defuzz as rd
 from . import reference_math as rm
+from .formula_keys import with_formula_keys
 from .reference_formula import evaluate_formula
 
 NO_RULE_FIRED, SENSOR_FAULT, CLAMPED = 1, 2, 4
@@ -111,7 +112,7 @@ def topological_order(rules: Sequence[ast.Rule], facts: set[str]) -> tuple[int, 
 
 @functools.lru_cache(maxsize=256)
 def prepare(ruleset: ast.RuleSet) -> Plan:
-    rs = expand(ruleset)
+    rs = with_formula_keys(expand(ruleset))
     ops = _operators(rs)
     rules = rs.rules
     index: dict[int | str, int] = {}

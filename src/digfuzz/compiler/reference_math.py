@@ -2,13 +2,19 @@
 
 Plain Python floats and ``math``, one value at a time, written straight from
 docs/semantics.md §2-§4. It shares no code with the JAX kernel on purpose: the two
-are held to each other by differential tests, so a shared bug would go unseen.
+are held to each other by differential tests, so a shared bug would go unseen (a
+membership term's formula key is read with the kernel's decoder: a format, not arithmetic).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from functools import lru_cache
+
+from ..dsl.formula import MEMBERSHIP_VARIABLE, Node
+from ..dsl.formula_values import degree, evaluate_node
+from .formula_ops import is_formula_key, key_formula
 
 # --- membership functions (§2) --------------------------------------------------------------
 
@@ -179,7 +185,33 @@ def sigmoid_product(x: float, left: float, rising: float, falling: float,
     return sigmoid(x, rising, left) * sigmoid(x, falling, right)
 
 
-MEMBERSHIP = {
+def _node(encoded) -> Node:
+    op, value, args = encoded
+    return Node(op, tuple(_node(a) for a in args), value, 0)
+
+
+def _by_key(x: float, *params: float) -> float:
+    raise ValueError("a membership term is evaluated under its formula key "
+                     "(compiler/formula_keys.py), not its shape name")
+
+
+class Memberships(dict):
+    """Shape name -> function; a membership term's formula key gives its formula's degree
+    at x - origin (origin 0 on the universe, as the reference evaluates)."""
+
+    def __missing__(self, key):
+        if not is_formula_key(key):
+            raise KeyError(key)
+        return _formula_membership(key)
+
+
+@lru_cache(maxsize=256)
+def _formula_membership(key: str):
+    node = _node(key_formula(key))
+    return lambda x, origin: degree(evaluate_node(node, {MEMBERSHIP_VARIABLE: x - origin}))
+
+
+MEMBERSHIP = Memberships({
     "triangle": triangle, "trapezoid": trapezoid, "left_shoulder": left_shoulder,
     "right_shoulder": right_shoulder, "points": points, "singleton": singleton,
     "gaussian": gaussian, "bell": bell, "sigmoid": sigmoid, "s_shape": s_shape,
@@ -187,7 +219,8 @@ MEMBERSHIP = {
     "binary": binary, "cosine": cosine, "concave": concave, "spike": spike,
     "semi_ellipse": semi_ellipse, "arc": arc, "gaussian_product": gaussian_product,
     "sigmoid_difference": sigmoid_difference, "sigmoid_product": sigmoid_product,
-}
+    "membership": _by_key,
+})
 SUGENO_SHAPES = ("constant", "linear", "singleton", "function")
 PIECEWISE_LINEAR = ("triangle", "trapezoid", "left_shoulder", "right_shoulder", "points")
 

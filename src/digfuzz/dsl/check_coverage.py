@@ -38,6 +38,7 @@ import numpy as np
 
 from ..errors import DiagnosticSink
 from . import ast, extended_shapes
+from .formula_values import membership_degree
 from .check_rules import walk
 from .check_terms import Scope
 
@@ -94,6 +95,9 @@ def membership(term: ast.Term, x: np.ndarray) -> np.ndarray:
             return s if term.shape == "s_shape" else 1 - s
         if term.shape == "pi_shape":
             return s_shape(p[0], p[1], x) * (1 - s_shape(p[2], p[3], x))
+    if term.formula is not None:  # a membership formula of x
+        return np.array([membership_degree(term.formula, float(v)) for v in np.ravel(x)]
+                        ).reshape(np.shape(x))
     fn = extended_shapes.VALUE.get(term.shape)
     if fn is not None:
         return np.array([fn(float(v), *p) for v in np.ravel(x)]).reshape(np.shape(x))

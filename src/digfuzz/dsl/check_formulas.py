@@ -1,12 +1,19 @@
-"""Checks of `function("...")` terms: their formulas' syntax, at the character, and the
-names and calls they hold."""
+"""Checks of `function("...")` and `membership("...")` terms: their formulas' syntax, at
+the character, and the names and calls they hold; a membership formula that leaves [0, 1]
+on its universe draws a warning (its degrees are clamped)."""
 
 from __future__ import annotations
+
+import math
 
 from ..errors import DiagnosticSink
 from ..span import Span
 from . import ast
+from .check_numbers import usable_universe
 from .formula import FormulaError, parse_formula, problems
+from .formula_values import membership_value
+
+MEMBERSHIP_SAMPLES = 257  # points across the universe a membership formula is tried on
 
 
 def formula_error_span(term: ast.Term, offset: int) -> Span:
@@ -23,15 +30,32 @@ def formula_error_span(term: ast.Term, offset: int) -> Span:
 def check_formulas(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
     names = {v.name for v in ruleset.inputs}
     outputs = frozenset(v.name for v in ruleset.outputs)
-    terms = [t for v in ruleset.outputs for t in v.terms] + \
-        [t for ts in ruleset.termsets for t in ts.terms]
-    for term in terms:
-        if term.formula is None or term.shape != "function":
+    owned = [(t, v) for v in ruleset.inputs + ruleset.outputs for t in v.terms]
+    owned += [(t, None) for ts in ruleset.termsets for t in ts.terms]
+    for term, var in owned:
+        if term.formula is None or term.shape not in ("function", "membership"):
             continue
+        membership = term.shape == "membership"
         try:
-            found = problems(parse_formula(term.formula), names, outputs)
+            found = problems(parse_formula(term.formula), names, outputs, membership)
         except FormulaError as e:
             found = [e]
         for e in found:
             sink.error("bad-formula", f"term '{term.name}': {e.message}",
                        formula_error_span(term, e.offset), e.hint)
+        if membership and not found and var is not None and usable_universe(var.universe):
+            check_membership_range(term, var, sink)
+
+
+def check_membership_range(term: ast.Term, var, sink: DiagnosticSink) -> None:
+    """Where the formula's value on MEMBERSHIP_SAMPLES points of the universe leaves [0, 1]
+    (or is NaN): a warning naming the first such point; its degree there is clamped."""
+    lo, hi = var.universe.lo, var.universe.hi
+    for k in range(MEMBERSHIP_SAMPLES):
+        x = lo + (hi - lo) * k / (MEMBERSHIP_SAMPLES - 1)
+        v = membership_value(term.formula, x)
+        if math.isnan(v) or not 0.0 <= v <= 1.0:
+            sink.warning("membership-range", f"term '{term.name}' of '{var.name}' is {v!r} at "
+                         f"x = {x!r}, outside [0, 1]: its degrees are clamped to [0, 1] (NaN "
+                         "to 0)", term.span, "write a formula whose values lie in [0, 1]")
+            return

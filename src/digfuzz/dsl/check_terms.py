@@ -11,6 +11,7 @@ from . import ast, extended_shapes
 from .check_numbers import MAX_RESOLUTION, MIN_RESOLUTION, check_range_width, usable_universe
 from .check_numbers import ruleset_numbers, zero_term_problem
 from .expand import termset_terms
+from .formula import FORMULA_SHAPES
 from .names import check_names, did_you_mean
 from .vocabulary import (
     DEFUZZIFIERS, MAMDANI_DEFUZZIFIERS, OPERATOR_KEYS, S_NORMS, SHAPES, SUGENO_AGGREGATION, TSUKAMOTO,
@@ -107,8 +108,9 @@ def check_universe(var, sink: DiagnosticSink) -> bool:
 def shape_problem(term: ast.Term, n_inputs: int) -> tuple[str, str] | None:
     """(code, message) for a term whose parameters do not make a valid shape."""
     p, shape = term.params, SHAPES[term.shape]
-    if (term.shape == "function") != (term.formula is not None):
-        return "wrong-arity", (f"{term.shape} takes one formula string" if term.shape == "function"
+    if (term.shape in FORMULA_SHAPES) != (term.formula is not None):
+        return "wrong-arity", (f"{term.shape} takes one formula string"
+                               if term.shape in FORMULA_SHAPES
                                else f"{term.shape} takes numbers ({shape.params}), not a string")
     if term.formula is not None:
         return None
@@ -176,7 +178,9 @@ def check_term(term: ast.Term, var, n_inputs: int, sink: DiagnosticSink) -> bool
         return True
     if SHAPES[term.shape].kind == "sugeno" and isinstance(var, ast.InputVar):
         sink.error("sugeno-on-input", f"'{term.shape}' is an output-only shape (term '{term.name}' "
-                   f"of input '{var.name}')", term.span)
+                   f"of input '{var.name}')", term.span,
+                   'a membership function written as a formula of x is membership("...")'
+                   if term.shape == "function" else None)
         return False
     sup, u = support(term), var.universe
     if sup is not None and u.lo < u.hi and (sup[1] < u.lo or sup[0] > u.hi):

@@ -1,7 +1,9 @@
-"""`function("...")` terms: the formula language, parsed by its own lark grammar
-(formula.lark) into typed nodes; never `eval`. The kernel compiles the nodes to jax ops
-(compiler/formula_jax.py), the reference interpreter evaluates them in plain Python
-(compiler/reference_formula.py).
+"""`function("...")` and `membership("...")` terms: the formula language, parsed by its
+own lark grammar (formula.lark) into typed nodes; never `eval`. The kernel compiles the
+nodes to jax ops (compiler/formula_ops.py), the reference interpreter and the checker
+evaluate them in plain Python (dsl/formula_values.py). A function term is a Sugeno value
+and reads inputs by name; a membership term is a membership function of `x`, its
+variable's own value, clamped to [0, 1].
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ FUNCTIONS: dict[str, int] = {
     "eq": 2, "neq": 2, "lt": 2, "le": 2, "gt": 2, "ge": 2,
 }
 BINARY_OPS = ("add", "sub", "mul", "div", "pow")
+FORMULA_SHAPES = ("function", "membership")  # the shapes written with a formula string
+MEMBERSHIP_VARIABLE = "x"  # the one name a membership formula reads: its variable's value
 # Longer formulas are refused: the tree is walked recursively, one level per operation at
 # worst (1+1+1+...), far below Python's recursion limit at this length.
 MAX_FORMULA_CHARS = 400
@@ -104,12 +108,20 @@ def walk(node: Node):
         yield from walk(a)
 
 
-def problems(node: Node, names: set[str], outputs: frozenset[str] = frozenset()
-             ) -> list[FormulaError]:
-    """Unknown names and functions, wrong argument counts, in the order written."""
+def problems(node: Node, names: set[str], outputs: frozenset[str] = frozenset(),
+             membership: bool = False) -> list[FormulaError]:
+    """Unknown names and functions, wrong argument counts, in the order written. A
+    membership formula (membership=True) reads MEMBERSHIP_VARIABLE alone."""
     out = []
     for n in walk(node):
-        if n.op == "var" and n.value in outputs:
+        if membership and n.op == "var" and n.value != MEMBERSHIP_VARIABLE:
+            out.append(FormulaError(f"a membership formula reads only {MEMBERSHIP_VARIABLE} "
+                                    f"(its variable's own value), not '{n.value}'", n.offset,
+                                    f"write the membership degree as a formula of "
+                                    f"{MEMBERSHIP_VARIABLE}"))
+        elif membership and n.op == "var":
+            continue
+        elif n.op == "var" and n.value in outputs:
             out.append(FormulaError(f"the formula reads the output '{n.value}' (a chained "
                                     "engine)", n.offset, "a formula reads inputs only"))
         elif n.op == "var" and n.value not in names:

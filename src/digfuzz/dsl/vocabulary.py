@@ -50,6 +50,7 @@ SHAPES: dict[str, Shape] = {
         Shape("constant", 1, "sugeno", "c"),
         Shape("linear", None, "sugeno", "c0, c1, ..., cn (one per input, declaration order)"),
         Shape("function", None, "sugeno", '"formula" (a string: inputs by name, docs/language.md)'),
+        Shape("membership", None, "smooth", '"formula" (a string of x, the variable\'s value)'),
     )
 }
 

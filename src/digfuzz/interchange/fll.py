@@ -110,7 +110,9 @@ class FllReader:
         return ast.Range(number(parts[0], "range", ln.span, self.text),
                          number(parts[1], "range", ln.span, self.text), ln.span)
 
-    def term(self, ln: Line) -> ast.Term:
+    def term(self, ln: Line, membership: bool = False) -> ast.Term:
+        """One term line; a Function is a membership term where `membership` (an input's,
+        a Mamdani output's), else a Sugeno function term."""
         parts = ln.value.split()
         if len(parts) < 2:
             raise self.err("fll-syntax", "expected 'term: NAME Type parameters...'", ln.span)
@@ -123,7 +125,7 @@ class FllReader:
             raise self.err("unsupported-term", f"term '{name}': digfuzz has no {kind} shape",
                            kind_span, f"unsupported: {kind} term")
         if kind == "Function":
-            return self.function_term(name, ln, kind_span)
+            return self.function_term(name, ln, kind_span, membership)
         if kind == "Binary" and len(args) >= 2:
             args = [args[0], binary_direction(args[0], args[1]), *args[2:]]
         values = tuple(number(a, f"term '{name}'", ln.span, self.text) for a in args)
@@ -147,24 +149,16 @@ class FllReader:
                            f"{len(values)}", ln.span)
         return ast.Term(name, shape.digfuzz, shape.from_foreign(values), ln.span)
 
-    def input_term(self, ln: Line) -> ast.Term:
-        term = self.term(ln)
-        if term.shape == "function":
-            col = ln.span.col + ln.value.index("Function", len(term.name))
-            raise self.err("unsupported-term", f"term '{term.name}': a Function term on an input "
-                           "(digfuzz's function terms are Sugeno output values)",
-                           span_at(self.file, ln.span.line, col, len("Function")),
-                           "unsupported: Function membership term")
-        return term
-
-    def function_term(self, name: str, ln: Line, kind_span: Span) -> ast.Term:
+    def function_term(self, name: str, ln: Line, kind_span: Span, membership: bool) -> ast.Term:
         """fuzzylite's Function: the rest of the line is the formula, in digfuzz's own
-        formula language (the same operators and function names)."""
+        formula language (the same operators and function names); as a membership
+        function it reads `x`, the variable's value, as fuzzylite's does."""
         start = kind_span.col + len("Function") - ln.span.col
         text = ln.value[start:].strip()
         col = ln.span.col + start + (len(ln.value[start:]) - len(ln.value[start:].lstrip()))
         where = span_at(self.file, ln.span.line, col - 1, len(text) + 2)  # as if quoted
-        term = ast.Term(name, "function", (), ln.span, text, where)
+        term = ast.Term(name, "membership" if membership else "function", (), ln.span, text,
+                        where)
         try:
             parse_formula(text)
         except FormulaError as e:
@@ -188,7 +182,7 @@ class FllReader:
         name = self.name(sec.name, "input", sec.span)
         desc = sec.get("description")
         return ast.InputVar(name, self.universe(sec), description=desc.value if desc else None,
-                            terms=distinct_terms(tuple(self.input_term(ln) for ln in sec.lines
+                            terms=distinct_terms(tuple(self.term(ln, True) for ln in sec.lines
                                                        if ln.key == "term"), name, self.notes),
                             span=sec.span)
 
@@ -197,8 +191,11 @@ class FllReader:
                          "defuzzifier", "default", "lock-previous", "term"))
         name = self.name(sec.name, "output", sec.span)
         universe = self.universe(sec)
-        terms = distinct_terms(tuple(self.term(ln) for ln in sec.lines if ln.key == "term"), name,
-                               self.notes)
+        integral = sec.get("defuzzifier")
+        integral = integral is not None and integral.value.split()[:1] in \
+            [[k] for k in vocab.FLL_INTEGRAL]  # a Mamdani output: its Functions are memberships
+        terms = distinct_terms(tuple(self.term(ln, integral) for ln in sec.lines
+                                     if ln.key == "term"), name, self.notes)
         sugeno = is_sugeno(terms)
         agg_line = sec.get("aggregation")
         if agg_line is not None and agg_line.value == "NormalizedSum":
@@ -243,11 +240,6 @@ class FllReader:
                            ln.span if ln else sec.span)
         kind, *rest = ln.value.split()
         if kind in vocab.FLL_INTEGRAL:
-            if sugeno and any(t.value.split()[1:2] == ["Function"] for t in sec.lines
-                              if t.key == "term"):
-                raise self.err("unsupported-term", f"output '{name}': a Function term as a "
-                               f"membership function ({kind}): digfuzz's function terms are "
-                               "Sugeno values", ln.span, "unsupported: Function membership term")
             if sugeno:
                 raise self.err("fll-syntax", f"{kind} on the Takagi-Sugeno output '{name}'", ln.span)
             res = int(number(rest[0], "resolution", ln.span, self.text)) if rest else \
@@ -370,8 +362,8 @@ def binary_direction(start: str, direction: str) -> str:
 def _fll_term(t: ast.Term) -> str:
     if t.shape == "singleton":  # a Sugeno value, as fuzzylite's Constant
         return f"term: {t.name} Constant {spell(t.params[0])}"
-    if t.shape == "function":
-        return f"term: {t.name} Function {t.formula}"
+    if t.formula is not None:
+        return f"term: {t.name} Function {t.formula}"  # function and membership alike
     if t.shape == "linear":
         values = t.params[1:] + t.params[:1]
         return f"term: {t.name} Linear {' '.join(spell(v) for v in values)}"
