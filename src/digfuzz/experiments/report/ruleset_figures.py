@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...compiler.formula_keys import with_formula_keys
 from ...compiler.reference_math import SUGENO_SHAPES, membership
 from ...dsl import ast
 from ...dsl.expand import expand
@@ -45,8 +46,9 @@ class SurfaceSpec:
 
 
 def variables(ruleset) -> tuple[ast.InputVar | ast.OutputVar, ...]:
-    """Every input then every output of the ruleset, its term sets expanded to terms."""
-    rs = expand(ruleset)
+    """Every input then every output of the ruleset, its term sets expanded to terms (a
+    membership term under its formula key, which reference_math.membership evaluates)."""
+    rs = with_formula_keys(expand(ruleset))
     return (*rs.inputs, *rs.outputs)
 
 
