@@ -49,6 +49,11 @@ def test_one_input_read_twice_in_an_or_splits_and_a_repeated_atom_is_read_once()
                         "1 0 0, 2 (1) : 1", "1 2 0, 2 (1) : 1"]
 
 
+def test_is_any_drops_out_of_a_conjunct():
+    rs = system("rule 1: if (a is any and a is H) or c is M then y is Z")
+    assert rows(rs) == ["2 0 0, 1 (1) : 1", "0 0 1, 1 (1) : 1"]
+
+
 def test_a_flat_rule_stays_one_row():
     rs = system("rule 1: if a is L or b is H then y is Z", "or = probabilistic_sum")
     assert rows(rs) == ["1 2 0, 1 (1) : 2"]

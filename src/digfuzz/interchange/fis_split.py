@@ -9,7 +9,8 @@ Exact, bit for bit in each degree, when (all checked, each refusal named):
 * `and` is min and `or` is max: distributing min over max is exact on floats (both only
   select), and premises reach here in negation normal form, `not` on terms only (portable.py:
   De Morgan on min/max, 1 - x);
-* within a conjunct each input is read once, up to repeats of one atom (min(a, a) = a).
+* within a conjunct each input is read once, up to repeats of one atom (min(a, a) = a)
+  and `x is any` (1, which min leaves alone).
 What a FIS row cannot say in a conjunct (two terms of one input, a hedge other than `not`)
 stays an error naming it.
 """
@@ -95,6 +96,7 @@ def split_rows(r: ast.Rule, rs: ast.RuleSet, ops: dict) -> list[Row]:
     rows: list[Row] = []
     seen: set[tuple] = set()
     for atoms in found:
+        atoms = tuple(a for a in atoms if a.term is not None or a.hedges) or atoms  # min(d, 1) = d
         distinct = tuple(dict.fromkeys((a.var, a.term, a.hedges) for a in atoms))
         kept = tuple(next(a for a in atoms if (a.var, a.term, a.hedges) == key)
                      for key in distinct)
