@@ -4,7 +4,7 @@ Per row: clamp, find each partitioned input's pair of active terms by comparing 
 switch points, fuzzify those two (membership.trapezoid, the dense kernel's bits), take the
 2^d corners of each output's table (one gather of packed conclusion codes), the strength
 of each output term as the max of the corners concluding it (compare-select), and the
-centroid from the per-cell closed forms. Everything is elementwise over rows; rows are
+centroid from the closed forms (outputs.term_coefficients). Everything is elementwise over rows; rows are
 padded to whole tiles so no row runs in a vector loop's remainder, whatever N.
 """
 
@@ -19,8 +19,6 @@ from .plan import SparsePlan
 from .rules import CODE_BITS, NO_RULE, PER_WORD
 
 TILE = 16  # rows: every batch is padded to a multiple (no row in a scalar loop remainder)
-CHUNK = 4096
-SIXTH = 1 / 6  # rows per lax.map slice of a large batch (temporaries stay in cache)
 
 
 def _select(col, bounds, rows):
@@ -70,33 +68,27 @@ def term_strengths(table, words, degrees, n_terms, conjunction):
     return beta
 
 
-def cell_sums(cells, geometry, beta):
-    """(area, moment) of the aggregated set in local coordinates, left folds over cells.
-    With t in [0, 1] across a cell, a falling line 1 - t clipped at a and a rising line t
-    clipped at b: area = F0(a) + G0(b) - H0(m), moment = F1(a) + G1(b) - H0(m) / 2, m =
-    min(a, b, 1/2) (max(p, q) = p + q - min(p, q); min(a, b, 1 - t, t) is symmetric)."""
-    zero = jnp.zeros_like(beta[0]) if beta else None
+def cell_sums(overlaps, coefficients, beta):
+    """(area, moment) of the aggregated set in local coordinates: per term a polynomial in
+    its strength, less the overlap of each cell where two ramps meet (outputs.
+    term_coefficients); left folds in term order, then cell order."""
+    area_c, moment_c, overlap_c = coefficients
     area = moment = 0
-    for q, cell in enumerate(cells):
-        lo, width = geometry[q, 0], geometry[q, 1]
-        a = beta[cell.falling] if cell.falling >= 0 else zero
-        if cell.kind == "plateau":
-            cell_area, cell_moment = a, a / 2
-        else:
-            b = beta[cell.rising] if cell.rising >= 0 else zero
-            m = jnp.minimum(jnp.minimum(a, b), 0.5)
-            h = m - m * m
-            a2, b2 = a * a, b * b
-            cell_area = (a - 0.5 * a2) + (b - 0.5 * b2) - h
-            cell_moment = (0.5 * a - 0.5 * a2 + SIXTH * a2 * a) + (0.5 * b - SIXTH * b2 * b) - 0.5 * h
-        area = area + width * cell_area
-        moment = moment + width * (lo * cell_area + width * cell_moment)
+    for k, b in enumerate(beta):
+        area = area + b * (area_c[k, 0] + b * area_c[k, 1])
+        moment = moment + b * (moment_c[k, 0] + b * (moment_c[k, 1] + b * moment_c[k, 2]))
+    for q, (f, r) in enumerate(overlaps):
+        m = jnp.minimum(jnp.minimum(beta[f], beta[r]), 0.5)
+        h = m - m * m
+        area = area - overlap_c[q, 0] * h
+        moment = moment - overlap_c[q, 1] * h
     return area, moment
 
 
 def _rows(plan: SparsePlan):
     """The per-row function on a padded block x (B, n_inputs) -> (B, n_outputs)."""
     slot_of = {p.var: k for k, p in enumerate(plan.partitions)}
+    overlaps = {out.index: out.overlaps for out in plan.outputs}
 
     def rows(params, x):
         """x (n_inputs, B), columns contiguous -> list of (B,) outputs."""
@@ -122,10 +114,10 @@ def _rows(plan: SparsePlan):
             for k in slots:  # row-major pair cell
                 index = index * plan.partitions[k].n_pairs + active[k][0]
             words = jnp.take(params[f"t{o}"].T, index, axis=1)
-            n_terms = max([c.falling for c in out.cells] + [c.rising for c in out.cells]) + 1
             beta = term_strengths(out.table, words, [active[k][1:] for k in slots],
-                                  n_terms, plan.conjunction)
-            area, moment = cell_sums(out.cells, params[f"y{o}"], beta)
+                                  out.n_terms, plan.conjunction)
+            coefficients = (params[f"a{o}"], params[f"m{o}"], params[f"h{o}"])
+            area, moment = cell_sums(overlaps[o], coefficients, beta)
             fires = (area > 0) & live
             local = jnp.clip(moment / jnp.where(fires, area, 1), 0, ohi - olo)
             values.append(jnp.where(fires, jnp.clip(olo + local, olo, ohi), fallback))

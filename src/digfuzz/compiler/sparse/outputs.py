@@ -64,6 +64,35 @@ def _classify(ends, lo, width) -> OutputCell | None:
     return OutputCell(lo, width, "ramps", roles["falling"], roles["rising"])
 
 
+def term_coefficients(cells: tuple[OutputCell, ...], n_terms: int):
+    """The closed form summed per term: area = sum_k b_k (A1 + b_k A2) - sum_q Ha_q h_q and
+    moment = sum_k b_k (M1 + b_k (M2 + b_k M3)) - sum_q Hm_q h_q, b_k term k's strength,
+    h_q = m - m^2 with m = min(a, b, 1/2) over the cells q where both ramps are present.
+    Per cell of width w at lo, with t in [0, 1] across it: a plateau adds w b and
+    w b (lo + w / 2); a falling ramp clipped at a adds w (a - a^2/2) and w lo (a - a^2/2)
+    + w^2 (a/2 - a^2/2 + a^3/6); a rising ramp at b adds w (b - b^2/2) and w lo (b - b^2/2)
+    + w^2 (b/2 - b^3/6); max(p, q) = p + q - min(p, q) takes off the overlap min(a, b, t,
+    1 - t), of area m - m^2 and moment (m - m^2) / 2 in t. Returns (area (T, 2), moment
+    (T, 3), overlap (Q, 2), the overlapping cells' (falling, rising) terms)."""
+    area, moment = np.zeros((n_terms, 2)), np.zeros((n_terms, 3))
+    overlap, pairs = [], []
+    for c in cells:
+        w, lo = c.width, c.lo
+        if c.kind == "plateau":
+            area[c.falling, 0] += w
+            moment[c.falling, 0] += w * (lo + w / 2)
+            continue
+        for t, m2, m3 in ((c.falling, -w * lo / 2 - w * w / 2, w * w / 6),
+                          (c.rising, -w * lo / 2, -w * w / 6)):
+            if t != NONE:
+                area[t] += (w, -w / 2)
+                moment[t] += (w * lo + w * w / 2, m2, m3)
+        if c.falling != NONE and c.rising != NONE:
+            overlap.append((w, w * lo + w * w / 2))
+            pairs.append((c.falling, c.rising))
+    return area, moment, np.asarray(overlap, dtype=np.float64).reshape(-1, 2), tuple(pairs)
+
+
 def output_cells(xs, ys, yl, yr, lo: float, hi: float, term_names) -> tuple[OutputCell, ...] | str:
     """The cells of one exact output (term tables as the IR holds them), or why the sparse
     path cannot integrate it."""

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .inputs import InputPartition, input_partitions
-from .outputs import OutputCell, output_cells
+from .outputs import OutputCell, output_cells, term_coefficients
 from .rules import NO_RULE, OutputTable, output_table, premise_terms
 
 CONJUNCTIONS = ("min", "product")  # `and` operators the corners' strengths fold with
@@ -28,6 +28,12 @@ class SparseOutput:
     table: OutputTable | None  # None: no rule concludes it (it never fires)
     cells: tuple[OutputCell, ...]
     nan_default: bool
+    n_terms: int
+
+    @property
+    def overlaps(self) -> tuple[tuple[int, int], ...]:
+        """(falling, rising) terms of each cell where two ramps meet."""
+        return term_coefficients(self.cells, self.n_terms)[3]
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,7 +65,9 @@ class SparsePlan:
         for out in self.outputs:
             if out.table is not None:
                 params[f"t{out.index}"] = out.table.words
-            params[f"y{out.index}"] = f([[c.lo, c.width] for c in out.cells]).reshape(-1, 2)
+            area, moment, overlap, _ = term_coefficients(out.cells, out.n_terms)
+            params[f"a{out.index}"], params[f"m{out.index}"] = f(area), f(moment)
+            params[f"h{out.index}"] = f(overlap)
         return params
 
     def describe(self) -> str:
@@ -167,7 +175,7 @@ def plan(ir) -> SparsePlan | NotSparse:
                              ir.output_term_names[o])
         if isinstance(cells, str):
             return NotSparse(f"output {name!r}: {cells}")
-        outputs.append(SparseOutput(o, name, table, cells, bool(out.get("nan"))))
+        outputs.append(SparseOutput(o, name, table, cells, bool(out.get("nan")), out["n_terms"]))
     return SparsePlan(
         ir.n_inputs, ir.static["ops"]["and"], tuple(parts[v] for v in used), tuple(outputs),
         *(tuple(float(v) for v in p[k]) for k in ("in_lo", "in_hi", "out_lo", "out_hi",
