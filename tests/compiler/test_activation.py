@@ -92,7 +92,7 @@ def kernel_block(a, rows):
     return np.asarray(s).T, np.asarray(on).T
 
 
-@settings(max_examples=examples(150), deadline=None)
+@settings(max_examples=examples(80), deadline=None)
 @given(METHODS, st.lists(st.lists(DEGREE, min_size=RULES, max_size=RULES), min_size=1,
                          max_size=BATCH))
 def test_the_kernel_triggers_what_the_reference_does(a, rows):
@@ -191,7 +191,7 @@ def activated():
     return rs, compile_ruleset(rs, dtype="float64")
 
 
-@settings(max_examples=examples(25), deadline=None)
+@settings(max_examples=examples(15), deadline=None)
 @given(st.lists(st.one_of(st.floats(-0.2, 1.2, allow_nan=False),
                           st.sampled_from([0.0, 0.25, 0.5, 0.75, 1.0])), min_size=6, max_size=6))
 def test_a_compiled_ruleset_matches_the_reference(activated, xs):

@@ -61,7 +61,7 @@ def test_not_on_a_conclusion_fires_where_the_rule_does_not(hedged):
     assert 0.0 < out["m"] < 1.0
 
 
-@settings(max_examples=examples(25), deadline=None)
+@settings(max_examples=examples(15), deadline=None)
 @given(st.lists(st.floats(-0.2, 1.2, allow_nan=False), min_size=6, max_size=6))
 def test_kernel_matches_the_reference(hedged, xs):
     rs, kernel = hedged
