@@ -201,11 +201,11 @@ def test_carry_dump_and_obstacles_are_inside_the_20t_workspace(name, seed):
 
 # Closed loop at one seed. Strict: a fix shows as XPASS and its mark must go.
 KNOWN_FAILURES = {
-    "S-c@20t": "the lip's end lands on the stone's top corner, 2 cm above it with the teeth "
-               "0.25 m short of the face, and the soft 20 t boom does not push the bucket down "
-               "past it; with p3 at 10-11 MPa (M on the 20 t scale) the obstacle fact only "
-               "flickers, the back-off does not hold and the fourth flicker gives up (9 of "
-               "seeds 0-19 dig out; docs/runtime.md, dig out on hard stones)",
+    "S-c@20t": "the lip plate lands on the stone's top corner with the teeth 0.15-0.26 m short "
+               "of the face and rests there: the 20 t back-off leaves the target ahead of the "
+               "stalled tip, so the teeth never go down the face, and with p3 at 10-11 MPa (M on "
+               "the 20 t scale) the obstacle fact only flickers until the fourth flicker gives "
+               "up (9 of seeds 0-19 dig out; docs/runtime.md, dig out on hard stones)",
 }
 SEED = 0
 QUICK = ("S-b@20t", "T-2@20t")  # one of each kind in the default run; the rest under -m slow
