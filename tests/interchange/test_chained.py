@@ -134,3 +134,11 @@ OutputVariable: Inverse""")
         import_text(text + "  rule: if x is lo then Power is LOW\n"
                     "  rule: if Power is LOW then Inverse is HIGH\n", "s.fll", "fll")
     assert "Sugeno" in err.value.diagnostics[0].hint
+
+
+def test_a_read_term_concluded_under_an_activation_method_is_refused_by_name():
+    with pytest.raises(DslError) as err:
+        import_text(HEAD.replace("activation: General", "activation: Highest 2") + RULES,
+                    "h.fll", "fll")
+    d = err.value.diagnostics[0]
+    assert d.span.line == 35 and "activation method" in d.hint

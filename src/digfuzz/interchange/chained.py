@@ -72,10 +72,17 @@ def _check_read(key, first, node: ast.Is, rs: ast.RuleSet, outputs, source: str)
         raise _refuse("a Sugeno output read by a rule", f"'{out} is {term}': the rules of the "
                       f"Sugeno output '{out}' add up, and digfuzz's facts take the Mamdani "
                       "aggregation", node.span, source)
+    methods = [b.activation.method if b.activation else "general"
+               for b in rs.blocks for _ in b.rules]
     for j, rule in enumerate(rs.rules):
         for c in rule.conclusions:
             if (c.target, c.term) != key:
                 continue
+            if methods[j] != "general":
+                raise _refuse("an output read by a rule, concluded under an activation method",
+                              f"'{out} is {term}' is read by a rule and concluded here under "
+                              f"activation {methods[j]}: a fact is concluded in a general block",
+                              c.span, source)
             if j >= first:
                 line = rs.rules[first].span.line
                 raise _refuse("an output read before a rule concludes it",
