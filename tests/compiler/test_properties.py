@@ -180,7 +180,8 @@ def test_weight_zero_is_the_rule_removed(example, data):
 # --- the kernel's registries --------------------------------------------------------------------------
 
 UNIT = st.sampled_from([0.0, 1.0, 0.5, 0.9999999999999999, 1e-300]) | st.floats(0.0, 1.0)
-SHAPES = [s for s, spec in vocabulary.SHAPES.items() if spec.kind != "sugeno"]
+# membership("...") terms are formulas, drawn by tests/compiler/test_function_membership.py
+SHAPES = [s for s, spec in vocabulary.SHAPES.items() if spec.kind != "sugeno" and s != "membership"]
 
 
 @QUICK
