@@ -40,13 +40,10 @@ TOL64 = 1e-9  # of the output's width (docs/semantics.md)
 FIRING_FLOOR32 = 1e-6  # below it, whether a float32 output fires at all is a tie (§5.3)
 
 
-def run(rs, x, dtype="float64", jit=True):
-    """The sparse outputs; jit=False runs op by op (a drawn ruleset is used once, and the
-    ops' shapes recur across draws, so that is cheaper than compiling each)."""
+def run(rs, x, dtype="float64"):
     p = sparse.plan(lower(rs))
     assert isinstance(p, sparse.SparsePlan), p
-    fn = sparse.make_fn(p)
-    return np.asarray((jax.jit(fn) if jit else fn)(p.arrays(dtype), np.asarray(x, dtype)))
+    return np.asarray(jax.jit(sparse.make_fn(p))(p.arrays(dtype), np.asarray(x, dtype)))
 
 
 def dense(rs, x):
@@ -184,22 +181,44 @@ def float32_ok(got32, want, alpha, w):
     return both_nan | tie | (np.abs(got32 - want) <= bound)
 
 
-@settings(max_examples=examples(8))
-@given(drawn)
-def test_drawn_rulesets_match_the_reference(case):
+def check_against_reference(case):
     rs, x = case
     want, alpha = reference(rs, x)
-    assert_close(run(rs, x, jit=False), want, widths(rs), TOL64)
-    got32 = run(rs, x, "float32", jit=False).astype(np.float64)
+    assert_close(run(rs, x), want, widths(rs), TOL64)
+    got32 = run(rs, x, "float32").astype(np.float64)
     ok = float32_ok(got32, want, alpha, widths(rs))
     assert np.all(ok), np.abs(got32 - want)[~ok]
+
+
+@settings(max_examples=examples(4))
+@given(drawn)
+def test_drawn_rulesets_match_the_reference(case):
+    check_against_reference(case)
+
+
+@pytest.mark.slow
+@settings(max_examples=examples(60))
+@given(drawn)
+def test_drawn_rulesets_match_the_reference_long(case):
+    check_against_reference(case)
+
+
+def check_against_dense(case):
+    rs, x = case
+    assert_close(run(rs, x), dense(rs, x), widths(rs), TOL64)
 
 
 @settings(max_examples=examples(2))
 @given(drawn)
 def test_drawn_rulesets_match_the_dense_kernel(case):
-    rs, x = case
-    assert_close(run(rs, x), dense(rs, x), widths(rs), TOL64)
+    check_against_dense(case)
+
+
+@pytest.mark.slow
+@settings(max_examples=examples(20))
+@given(drawn)
+def test_drawn_rulesets_match_the_dense_kernel_long(case):
+    check_against_dense(case)
 
 
 @settings(max_examples=examples(20))
@@ -267,15 +286,15 @@ block m {
     assert np.isnan(got).any() and not np.isnan(got).all()  # rows where no rule fires: nan
 
 
-@pytest.mark.parametrize("dtype", ["float32", "float64"])
+@pytest.mark.parametrize("dtype", ["float32", pytest.param("float64", marks=pytest.mark.slow)])
 def test_a_row_gives_the_same_bits_in_any_batch(dig9, dtype):
     _, p, fn = dig9
     params = p.arrays(dtype)
-    x = dig9_rows(1000, seed=1).astype(dtype)
+    x = dig9_rows(300).astype(dtype)  # the batch other tests compile for
     whole = np.asarray(fn(params, x))
     part = np.asarray(fn(params, x[-17:]))  # not a whole tile: padded
     np.testing.assert_array_equal(part, whole[-17:])
-    for i in (0, 8, 11, 999):
+    for i in (0, 8, 11, 299):
         np.testing.assert_array_equal(np.asarray(fn(params, x[i:i + 1]))[0], whole[i])
 
 
@@ -284,9 +303,9 @@ def test_vmap_and_empty_batches(dig9):
     within float32 rounding, not the same bits."""
     _, p, fn = dig9
     params = p.arrays("float32")
-    x = dig9_rows(64).astype(np.float32).reshape(4, 16, 9)
-    mapped = np.asarray(jax.vmap(lambda b: sparse.make_fn(p)(params, b))(x))
-    np.testing.assert_allclose(mapped.reshape(64, 4), np.asarray(fn(params, x.reshape(64, 9))),
+    x = dig9_rows(300).astype(np.float32)
+    mapped = np.asarray(jax.vmap(lambda b: sparse.make_fn(p)(params, b))(x[:288].reshape(18, 16, 9)))
+    np.testing.assert_allclose(mapped.reshape(288, 4), np.asarray(fn(params, x))[:288],
                                rtol=0, atol=16 * EPS32 * 2)
     assert np.asarray(fn(params, np.zeros((0, 9), np.float32))).shape == (0, 4)
 
