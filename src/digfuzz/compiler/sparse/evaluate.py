@@ -4,8 +4,9 @@ Per row: clamp, find each partitioned input's pair of active terms by comparing 
 switch points, fuzzify those two (membership.trapezoid, the dense kernel's bits), take the
 2^d corners of each output's table (one gather of packed conclusion codes), the strength
 of each output term as the max of the corners concluding it (compare-select), and the
-centroid from the closed forms (outputs.term_coefficients). Everything is elementwise over rows; rows are
-padded to whole tiles so no row runs in a vector loop's remainder, whatever N.
+centroid from the closed forms (outputs.term_coefficients). Everything is elementwise
+over rows; rows are padded to whole tiles so no row runs in a vector loop's remainder,
+whatever N.
 """
 
 from __future__ import annotations
@@ -29,11 +30,17 @@ def _select(col, bounds, rows):
     return out
 
 
-def active_terms(col, table, bounds):
-    """(pair index int32, lower term's degree, upper term's degree) per row."""
+def pair_index(col, bounds):
+    """The pair j of active terms (int32): how many switch points are <= x."""
     pair = jnp.zeros(col.shape, jnp.int32)
     for k in range(bounds.shape[0]):
         pair = pair + (col >= bounds[k]).astype(jnp.int32)
+    return pair
+
+
+def active_terms(col, table, bounds):
+    """(pair index int32, lower term's degree, upper term's degree) per row."""
+    pair = pair_index(col, bounds)
     lower = jnp.stack([_select(col, bounds, table[:-1, i]) for i in range(4)], axis=-1)
     upper = jnp.stack([_select(col, bounds, table[1:, i]) for i in range(4)], axis=-1)
     return pair, trapezoid(col, lower), trapezoid(col, upper)
@@ -41,9 +48,7 @@ def active_terms(col, table, bounds):
 
 def ruspini_terms(col, bounds, peaks):
     """active_terms of Ruspini triangles: two selected peaks, two divisions."""
-    pair = jnp.zeros(col.shape, jnp.int32)
-    for k in range(bounds.shape[0]):
-        pair = pair + (col >= bounds[k]).astype(jnp.int32)
+    pair = pair_index(col, bounds)
     left, right = _select(col, bounds, peaks[:-1]), _select(col, bounds, peaks[1:])
     width = right - left
     return pair, (right - col) / width, (col - left) / width

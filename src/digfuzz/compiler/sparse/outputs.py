@@ -8,8 +8,8 @@ sparse path takes outputs whose every cell is one of
   plateau  one term at 1 across the cell (a trapezoid's top, a shoulder's flat end);
   empty    no term non-zero.
 Then the area and moment of max(min(a, falling), min(b, rising)) over a cell are
-polynomials in the two strengths (evaluate.cell_sums), exact as the closed form of
-exact.py is.
+polynomials in the two strengths, summed per term by term_coefficients (evaluate.
+cell_sums evaluates them): exact as the closed form of exact.py is.
 """
 
 from __future__ import annotations
