@@ -208,7 +208,7 @@ def check_against_dense(case):
     assert_close(run(rs, x), dense(rs, x), widths(rs), TOL64)
 
 
-@settings(max_examples=examples(2))
+@settings(max_examples=examples(1))  # dig9 and the partial table meet the dense kernel too
 @given(drawn)
 def test_drawn_rulesets_match_the_dense_kernel(case):
     check_against_dense(case)
