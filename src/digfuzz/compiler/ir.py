@@ -45,9 +45,9 @@ from ..dsl import vocabulary as voc
 from ..errors import CompileError, Diagnostic
 from .formula_ops import is_formula_key
 
-EXACT_AGGREGATIONS = ("max", "bounded_sum", "unbounded_sum", "normalized_sum")
-PIECEWISE_LINEAR = ("triangle", "trapezoid", "left_shoulder", "right_shoulder", "points")
-SUGENO_SHAPES = ("constant", "linear", "singleton", "function")
+EXACT_AGGREGATIONS = voc.EXACT_AGGREGATIONS
+PIECEWISE_LINEAR = voc.PIECEWISE_LINEAR
+SUGENO_SHAPES = voc.SUGENO_OUTPUT_SHAPES
 
 
 @dataclass

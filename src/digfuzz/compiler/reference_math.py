@@ -12,6 +12,7 @@ import math
 from collections.abc import Sequence
 from functools import lru_cache
 
+from ..dsl import vocabulary as voc
 from ..dsl.formula import MEMBERSHIP_VARIABLE, Node
 from ..dsl.formula_values import degree, evaluate_node
 from .formula_ops import is_formula_key, key_formula
@@ -221,8 +222,8 @@ MEMBERSHIP = Memberships({
     "sigmoid_difference": sigmoid_difference, "sigmoid_product": sigmoid_product,
     "membership": _by_key,
 })
-SUGENO_SHAPES = ("constant", "linear", "singleton", "function")
-PIECEWISE_LINEAR = ("triangle", "trapezoid", "left_shoulder", "right_shoulder", "points")
+SUGENO_SHAPES = voc.SUGENO_OUTPUT_SHAPES  # the classifications are the language's; the numbers are ours
+PIECEWISE_LINEAR = voc.PIECEWISE_LINEAR
 
 
 def membership(shape: str, params: Sequence[float], x: float) -> float:

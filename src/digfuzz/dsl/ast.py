@@ -188,9 +188,6 @@ class RoleDecl:
 
 # --- expressions -------------------------------------------------------------------------
 
-HEDGES = ("not", "very", "somewhat", "extremely", "seldom")
-
-
 @dataclass(frozen=True)
 class Is:
     """``var is [hedge...] term``; ``term`` None means ``var is [hedge...] any``.
@@ -243,6 +240,24 @@ class Or:
 
 
 Expr = Union[Is, FactRef, CounterCmp, Not, And, Or]
+
+
+def walk(expr: Expr):
+    """Every node of an expression, parents before children in source order, iteratively
+    (premises are deep enough to exhaust Python's recursion: docs/language.md, limits)."""
+    stack = [expr]
+    while stack:
+        node = stack.pop()
+        yield node
+        if isinstance(node, Not):
+            stack.append(node.operand)
+        elif isinstance(node, (And, Or)):
+            stack.extend(reversed(node.operands))
+
+
+def facts_read(expr: Expr) -> set[str]:
+    """The fact and event names an expression reads."""
+    return {node.name for node in walk(expr) if isinstance(node, FactRef)}
 
 
 # --- rules, blocks, operators, the ruleset -------------------------------------------------

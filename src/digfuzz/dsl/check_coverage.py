@@ -39,7 +39,6 @@ import numpy as np
 from ..errors import DiagnosticSink
 from . import ast, extended_shapes
 from .formula_values import membership_degree
-from .check_rules import walk
 from .check_terms import Scope
 
 MAX_POINTS = 20_000  # points of one grid
@@ -229,7 +228,7 @@ def _grid_indices(sizes: list[int]) -> tuple[list[np.ndarray], int, bool]:
 
 
 def premise_inputs(exprs, scope: Scope) -> list[str]:
-    found = {n.var for e in exprs for n in walk(e) if isinstance(n, ast.Is)}
+    found = {n.var for e in exprs for n in ast.walk(e) if isinstance(n, ast.Is)}
     return [v for v in scope.inputs if v in found]
 
 
@@ -261,7 +260,7 @@ class Premise:
 
 def premise_of(rule: ast.Rule, scope: Scope, order: dict[str, int]) -> Premise:
     nodes, terms, step = 0, {}, True
-    for node in walk(rule.premise):
+    for node in ast.walk(rule.premise):
         nodes += 1
         if isinstance(node, ast.Is):
             names = terms.setdefault(node.var, set())

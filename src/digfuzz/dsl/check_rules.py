@@ -13,18 +13,6 @@ from .names import closest_keyword, did_you_mean
 from .vocabulary import HEDGES, MAX_GAP_TICKS
 
 
-def walk(expr):
-    """Every node of an expression, iteratively (depth is capped, but stay flat anyway)."""
-    stack = [expr]
-    while stack:
-        node = stack.pop()
-        yield node
-        if isinstance(node, ast.Not):
-            stack.append(node.operand)
-        elif isinstance(node, (ast.And, ast.Or)):
-            stack.extend(reversed(node.operands))
-
-
 def swallowed_declaration(name: str, scope: Scope) -> str | None:
     """A hint where `name` follows a typo of `fact`/`event` among the labels of a uniform
     term set: `uniform` takes every name after it, so `fcat hot` on the next line is two
@@ -62,7 +50,7 @@ def hedge_hint(node: ast.Is) -> str | None:
 
 
 def check_expr(expr, scope: Scope, sink: DiagnosticSink, used: set[tuple[str, str | None]]) -> None:
-    for node in walk(expr):
+    for node in ast.walk(expr):
         if isinstance(node, ast.Is):
             if node.var not in scope.inputs:
                 if node.var in scope.outputs:
@@ -191,7 +179,7 @@ def fact_graph(ruleset: ast.RuleSet, scope: Scope) -> dict[str, set[str]]:
     """fact -> facts its concluding rules read (an edge means 'needs')."""
     graph: dict[str, set[str]] = {f: set() for f in scope.facts}
     for rule in ruleset.rules:
-        reads = {n.name for n in walk(rule.premise) if isinstance(n, ast.FactRef)}
+        reads = ast.facts_read(rule.premise)
         for c in rule.conclusions:
             if c.target in graph:
                 graph[c.target] |= reads & graph.keys()

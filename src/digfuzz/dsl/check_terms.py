@@ -14,9 +14,10 @@ from .expand import termset_terms
 from .formula import FORMULA_SHAPES
 from .names import check_names, did_you_mean
 from .vocabulary import (
-    DEFUZZIFIERS, MAMDANI_DEFUZZIFIERS, OPERATOR_KEYS, S_NORMS, SHAPES, SUGENO_AGGREGATION, TSUKAMOTO,
-    TSUKAMOTO_SHAPES, output_defuzzifiers,
+    DEFUZZIFIERS, MAMDANI_DEFUZZIFIERS, OPERATOR_KEYS, S_NORMS, SHAPES, SUGENO_AGGREGATION,
+    SUGENO_OUTPUT_SHAPES, TSUKAMOTO, TSUKAMOTO_SHAPES, output_defuzzifiers,
 )
+from .vocabulary import output_kind as voc_output_kind
 
 
 @dataclass
@@ -248,15 +249,15 @@ def check_termsets(ruleset: ast.RuleSet, n_inputs: int, sink: DiagnosticSink) ->
 
 
 def output_kind(var: ast.OutputVar, terms: dict[str, ast.Term], sink: DiagnosticSink) -> str:
-    kinds = {t.name: ("sugeno" if SHAPES[t.shape].kind == "sugeno" or t.shape == "singleton"
-                      else "mamdani") for t in terms.values() if t.shape in SHAPES}
-    found = set(kinds.values())
-    if len(found) > 1:
-        sug = sorted(n for n, k in kinds.items() if k == "sugeno")
+    known = [t for t in terms.values() if t.shape in SHAPES]
+    kind = voc_output_kind(t.shape for t in known)
+    if kind is None:
+        sug = sorted(t.name for t in known if t.shape in SUGENO_OUTPUT_SHAPES)
         sink.error("mixed-output-kinds", f"output '{var.name}' mixes Sugeno terms ({', '.join(sug)}) "
                    "with membership-function terms", var.span,
                    "use only constant/linear/singleton terms, or only membership functions")
-    return "sugeno" if found == {"sugeno"} else "mamdani"
+        return "mamdani"
+    return kind
 
 
 def check_output(var: ast.OutputVar, kind: str, ruleset_defuzz: str | None,

@@ -16,11 +16,12 @@ from functools import lru_cache
 from ..errors import Diagnostic, DslSyntaxError
 from ..span import Span
 from .names import char_problem, closest_keyword, difference, fold, name_problem
+from .vocabulary import HEDGES as HEDGE_WORDS
 from .vocabulary import ITEM_KEYWORDS
 
 DECLARATIONS = ("INCLUDE", "MACHINE", "ROLE", "OPERATORS", "TERMS", "INPUT", "OUTPUT", "FACT",
                 "EVENT", "COUNTER", "BLOCK")
-HEDGES = ("NOT", "VERY", "SOMEWHAT", "EXTREMELY", "SELDOM")
+HEDGES = tuple(h.upper() for h in HEDGE_WORDS)  # the grammar's token names
 
 # What may follow `from [s0, s1]` on an input or output, where a name is the unit.
 SCALE_FOLLOWERS = ("sensor", "drives", "uses", "default", "defuzzifier")

@@ -7,6 +7,8 @@ names; a test asserts that they do.
 
 from __future__ import annotations
 
+import enum
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 
@@ -54,6 +56,23 @@ SHAPES: dict[str, Shape] = {
     )
 }
 
+# Shapes that make an output Sugeno: the output-only values, and `singleton`, a constant on an
+# output (on an input, a piecewise-linear spike of kind "linear").
+SUGENO_OUTPUT_SHAPES = tuple(n for n, s in SHAPES.items() if s.kind == "sugeno") + ("singleton",)
+# The membership shapes an output integrates in closed form (the rest go on its grid).
+PIECEWISE_LINEAR = tuple(n for n, s in SHAPES.items()
+                         if s.kind == "linear" and n not in SUGENO_OUTPUT_SHAPES)
+
+
+def output_kind(shapes: Iterable[str]) -> str | None:
+    """"sugeno" when every term shape is a Sugeno value, "mamdani" when none is, None when
+    the two are mixed (an error the checker reports; no later stage sees such an output)."""
+    sugeno = {shape in SUGENO_OUTPUT_SHAPES for shape in shapes}
+    if sugeno == {True}:
+        return "sugeno"
+    return "mamdani" if sugeno <= {False} else None
+
+
 HEDGES = ("not", "very", "somewhat", "extremely", "seldom")
 
 # A block's activation method (fuzzylite's), general first: the default, every rule triggered.
@@ -92,6 +111,8 @@ EXACT_IMPLICATIONS = ("min", "product")
 MAMDANI_DEFUZZIFIERS = ("centroid", "bisector", "mean_of_maximum", "smallest_of_maximum",
                         "largest_of_maximum")
 SUGENO_DEFUZZIFIERS = ("weighted_average", "weighted_sum")
+# Aggregations whose piecewise-linear Mamdani sets the kernel defuzzifies in closed form.
+EXACT_AGGREGATIONS = ("max", "bounded_sum", "unbounded_sum", "normalized_sum")
 DEFUZZIFIERS = MAMDANI_DEFUZZIFIERS + SUGENO_DEFUZZIFIERS
 # An output's own `defuzzifier tsukamoto` (never the ruleset-wide setting): the weighted
 # average over rules of each concluded term's inverse at the rule's strength (semantics.md
@@ -116,6 +137,15 @@ OPERATOR_KEYS: dict[str, tuple[tuple[str, ...] | None, str | int]] = {
 }
 
 COUNTER_OPS = (">=", ">", "<=", "<", "==")
+
+class Status(enum.IntFlag):
+    """The status bits of one output in one row (docs/semantics.md §8), as the kernel and
+    the reference interpreter report them."""
+
+    NO_RULE_FIRED = 1  # the output took its no-rule-fired value (§7)
+    SENSOR_FAULT = 2  # the row had a non-finite input: every output is faulted (§1.1)
+    CLAMPED = 4  # an input was clamped onto its universe this tick (§1.2)
+
 
 EVENT_THRESHOLD = 0.5  # default `above` of events and counters
 RESET_THRESHOLD = 0.5  # a counter resets in a tick where its reset degree is >= this

@@ -16,17 +16,6 @@ from .build import is_sugeno
 from .common import fail
 
 
-def _walk(expr: ast.Expr):
-    stack = [expr]
-    while stack:
-        node = stack.pop()
-        yield node
-        if isinstance(node, ast.Not):
-            stack.append(node.operand)
-        elif isinstance(node, (ast.And, ast.Or)):
-            stack.extend(reversed(node.operands))
-
-
 def _taken(rs: ast.RuleSet) -> set[str]:
     names = {rs.name} | {b.name for b in rs.blocks} | {f.name for f in rs.facts}
     for v in rs.inputs + rs.outputs:
@@ -46,7 +35,7 @@ def _reads(rs: ast.RuleSet, outputs) -> dict[tuple[str, str], tuple[int, ast.Is]
     """(output, term) -> (index of the first rule reading it, that premise), in rule order."""
     found: dict[tuple[str, str | None], tuple[int, ast.Is]] = {}
     for i, rule in enumerate(rs.rules):
-        for node in _walk(rule.premise):
+        for node in ast.walk(rule.premise):
             if isinstance(node, ast.Is) and node.var in outputs:
                 found.setdefault((node.var, node.term), (i, node))
     return found

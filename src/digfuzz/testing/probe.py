@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..dsl import ast
-from ..dsl.check_rules import walk
 
 
 @dataclass
@@ -243,7 +242,7 @@ def dependencies(ruleset: ast.RuleSet, e: ast.Expect) -> tuple[list[str], list[s
         if counter.reset is not None:
             exprs.append(counter.reset)
     while exprs:
-        for node in walk(exprs.pop()):
+        for node in ast.walk(exprs.pop()):
             if isinstance(node, ast.Is):
                 inputs.add(node.var)
             elif isinstance(node, ast.CounterCmp):
@@ -263,7 +262,7 @@ def counter_limits(ruleset: ast.RuleSet) -> dict[str, int]:
     exprs = [r.premise for r in ruleset.rules] + [c.reset for c in ruleset.counters if c.reset]
     exprs += [e.premise for e in ruleset.expects if e.premise is not None]
     for expr in exprs:
-        for node in walk(expr):
+        for node in ast.walk(expr):
             if isinstance(node, ast.CounterCmp) and node.counter in top:
                 top[node.counter] = max(top[node.counter], node.value + 1)
     for e in ruleset.expects:

@@ -23,7 +23,6 @@ from hypothesis import strategies as st
 
 from ..dsl import ast, expand
 from ..dsl.check_coverage import HEDGE_FN, axis_points, membership
-from ..dsl.check_rules import walk
 
 FOCUS_GRID = 401
 
@@ -37,7 +36,7 @@ def _atoms(exprs, ruleset: ast.RuleSet) -> list[ast.Is]:
             concluders.setdefault(c.target, []).append(rule.premise)
     out, seen, todo = [], set(), list(exprs)
     while todo:
-        for node in walk(todo.pop()):
+        for node in ast.walk(todo.pop()):
             if isinstance(node, ast.Is):
                 out.append(node)
             elif isinstance(node, ast.FactRef) and node.name not in seen:

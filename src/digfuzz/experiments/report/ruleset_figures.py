@@ -14,9 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from ...compiler.formula_keys import with_formula_keys
-from ...compiler.reference_math import SUGENO_SHAPES, membership
+from ...compiler.reference_math import membership
 from ...dsl import ast
 from ...dsl.expand import expand
+from ...dsl.vocabulary import SUGENO_OUTPUT_SHAPES
 from ..plots import agg_pyplot, save_figure
 
 CURVE_POINTS = 401  # samples of a membership function across its universe
@@ -63,7 +64,7 @@ def plot_membership(var, path):
         colour = f"C{k % 10}"
         if term.shape in STEM_SHAPES:
             ax.vlines(term.params[0], 0.0, 1.0, colors=colour, lw=2, label=term.name)
-        elif term.shape in SUGENO_SHAPES:
+        elif term.shape in SUGENO_OUTPUT_SHAPES:
             skipped.append(term.name)
         else:
             ys = np.array([membership(term.shape, term.params, float(x)) for x in xs])
