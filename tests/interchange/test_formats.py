@@ -277,5 +277,7 @@ def test_fll_function_terms_import_as_formulas_and_export_back():
         fll(text.replace("2 * ambient ^ 2", "2 * ambient ^ * 2"))
     assert position(e.value) == ("bad-formula", line, len("  term: k Function 2 * ambient ^ ") + 1)
     with pytest.raises(DslError) as e:
-        fll(text.replace("sin(ambient)", "sin(power)"))
-    assert "reads the output 'power'" in e.value.first.message
+        fll(text.replace("sin(ambient)", "sin(gain)"))
+    assert "the formula of output 'gain' reads 'gain' itself" in e.value.first.message
+    assert fll(text.replace("sin(ambient)", "sin(power)")).ruleset.outputs[1].terms[0].formula \
+        == "2 * ambient ^ 2 + sin(power)"  # an output declared before its own

@@ -2,7 +2,8 @@
 evaluated with jax ops, elementwise (docs/semantics.md §2.2, §5.2).
 
 Part of the standalone core: imports only jax. A node is [op, value, args]: ["num", v, []],
-["var", input index, []], [op, None, [a, b]] for + - * / ^ and neg, ["call", name, args].
+["var", input index, []], ["out", output index, []] (an output declared before
+the term's own, its value in this tick), [op, None, [a, b]] for + - * / ^ and neg, ["call", name, args].
 A function term's formula (lower.py `encode_formula`) reads the inputs by index; a
 membership term's (compiler/formula_keys.py) reads its variable's value, ["var", "x", []],
 and travels as its shape key: FORMULA_KEY, then the encoded tree as JSON.
@@ -40,14 +41,17 @@ FORMULA_OPS = {"add": jnp.add, "sub": jnp.subtract, "mul": jnp.multiply, "div": 
                "pow": jnp.power, "neg": jnp.negative}
 
 
-def eval_formula(node, x):
-    """The formula's value per row: x (N, n_inputs) clamped inputs -> (N,)."""
+def eval_formula(node, x, outputs=()):
+    """The formula's value per row: x (N, n_inputs) clamped inputs, outputs the (N,) values
+    of the outputs declared before this one, in this tick -> (N,)."""
     op, value, args = node
     if op == "num":
         return jnp.full(x.shape[:1], value, x.dtype)
     if op == "var":
         return x[:, value]
-    vals = [eval_formula(a, x) for a in args]
+    if op == "out":
+        return jnp.asarray(outputs[value], x.dtype)
+    vals = [eval_formula(a, x, outputs) for a in args]
     fn = FORMULA_FUNCTIONS[value] if op == "call" else FORMULA_OPS[op]
     return jnp.asarray(fn(*vals), x.dtype)
 

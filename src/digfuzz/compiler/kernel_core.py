@@ -319,8 +319,9 @@ def to_universe(value, lo, hi):
     return jnp.clip(lo + value, lo, hi)
 
 
-def eval_output(out, o, params, alpha, xc, ops, trace_sets):
-    """(value, fires, traced set or None) of output o; alpha (R, N), xc (N, n_inputs).
+def eval_output(out, o, params, alpha, xc, ops, trace_sets, earlier=()):
+    """(value, fires, traced set or None) of output o; alpha (R, N), xc (N, n_inputs),
+    earlier the final values of outputs 0..o-1 in this tick (what its formulas may read).
     Mamdani sets are built and defuzzified in the output's local coordinates y - lo, so
     float32 rounding is relative to the universe's width wherever it lies (§5.3)."""
     lo, hi = params["out_lo"][o], params["out_hi"][o]
@@ -329,7 +330,7 @@ def eval_output(out, o, params, alpha, xc, ops, trace_sets):
     method = out["defuzzifier"]
     if out["kind"] == "sugeno":
         w = term_strengths(out, alpha, out["aggregation"]).T
-        z = {k: eval_formula(node, xc) for k, node in out.get("formulas", ())}
+        z = {k: eval_formula(node, xc, earlier) for k, node in out.get("formulas", ())}
         value, fires = sugeno(w, params[f"o{o}_coef"], xc, method, lo, hi, z)
         return value, fires, None
     if method == "tsukamoto":
@@ -463,7 +464,7 @@ def make_step(static, trace_sets=False):
                 traced = None
             else:
                 value, fires, traced = eval_output(out, o, params, strengths, xc,
-                                                   static["ops"], trace_sets)
+                                                   static["ops"], trace_sets, tuple(values))
             fallback = state["hold"][:, o] if out["hold"] else \
                 jnp.asarray(jnp.nan, dtype) if out.get("nan") else params["out_default"][o]
             ok = fires & live

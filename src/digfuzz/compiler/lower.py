@@ -362,18 +362,25 @@ def sugeno_coef(term, n_inputs):
     return row
 
 
-def encode_formula(node, input_index: dict[str, int]) -> list:
-    """A formula tree as the kernel's static [op, value, args] lists (formula_ops.py)."""
+def encode_formula(node, input_index: dict[str, int],
+                   output_index: dict[str, int] | None = None) -> list:
+    """A formula tree as the kernel's static [op, value, args] lists (formula_ops.py): an
+    input as ["var", input index], an earlier output (the checker's rule) as ["out", its
+    index]."""
+    outputs = output_index or {}
+    if node.op == "var" and node.value not in input_index:
+        return ["out", outputs[node.value], []]
     value = input_index[node.value] if node.op == "var" else node.value
-    return [node.op, value, [encode_formula(a, input_index) for a in node.args]]
+    return [node.op, value, [encode_formula(a, input_index, outputs) for a in node.args]]
 
 
 COMBINE = {"bounded_sum": "bounded_sum", "max": "max"}  # how an aggregation combines; else "sum"
 
 
-def lower_output(o, out, ops, conclusions, params, input_names):
+def lower_output(o, out, ops, conclusions, params, input_names, output_names=()):
     n_inputs = len(input_names)
     input_index = {name: k for k, name in enumerate(input_names)}
+    output_index = {name: k for k, name in enumerate(output_names[:o])}
     if out.default is None:
         _fail(f"output {out.name!r} has no default", out.span, "missing-default")
     kind = output_kind(out, ops)
@@ -387,8 +394,13 @@ def lower_output(o, out, ops, conclusions, params, input_names):
         spec["aggregation"] = ops["sugeno_aggregation"]
         spec["combine"] = COMBINE.get(ops["sugeno_aggregation"], "sum")
         params[f"o{o}_coef"] = np.asarray([sugeno_coef(t, n_inputs) for t in out.terms])
-        spec["formulas"] = [[k, encode_formula(parse_formula(t.formula), input_index)]
-                            for k, t in enumerate(out.terms) if t.shape == "function"]
+        try:
+            spec["formulas"] = [[k, encode_formula(parse_formula(t.formula), input_index,
+                                                    output_index)]
+                                for k, t in enumerate(out.terms) if t.shape == "function"]
+        except KeyError as e:  # the checker refuses it; an unchecked ruleset lands here
+            _fail(f"a formula of output {out.name!r} reads {e.args[0]!r}, not an input nor "
+                  "an output declared before it", out.span, "bad-formula")
     elif kind == "exact":
         xs, ys, yl, yr = exact_tables(out.terms)
         params.update({f"o{o}_x": xs, f"o{o}_y": ys, f"o{o}_yl": yl, f"o{o}_yr": yr})
@@ -481,7 +493,8 @@ def lower(ruleset: ast.RuleSet) -> IR:
             exprs.append(lower_expr(c.reset, names))
         counters.append([find_rule(c.rule, rules, c.span, index), reset])
 
-    outputs = [lower_output(o, out, ops, out_concl[o], params, [v.name for v in rs.inputs])
+    outputs = [lower_output(o, out, ops, out_concl[o], params, [v.name for v in rs.inputs],
+                            [v.name for v in rs.outputs])
                for o, out in enumerate(rs.outputs)]
     activations, params["activation_thr"] = lower_activations(rs.blocks)
     params.update({

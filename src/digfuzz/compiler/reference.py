@@ -331,7 +331,7 @@ def evaluate(ruleset: ast.RuleSet | Plan, row: Mapping[str, float], state: dict 
 
     outputs, status = {}, []
     for k, op in enumerate(plan.outputs):
-        value = _output_value(plan, op, alphas, triggered, x)
+        value = _output_value(plan, op, alphas, triggered, {**x, **outputs})  # §5.2
         bits = CLAMPED if clamped else 0
         if value is None:
             value = _fallback(op, state["hold"][k])

@@ -10,7 +10,7 @@ from ..errors import DiagnosticSink
 from ..span import Span
 from . import ast
 from .check_numbers import usable_universe
-from .formula import FormulaError, parse_formula, problems
+from .formula import FormulaError, OutputReads, parse_formula, problems
 from .formula_values import membership_value
 
 MEMBERSHIP_SAMPLES = 257  # points across the universe a membership formula is tried on
@@ -30,14 +30,16 @@ def formula_error_span(term: ast.Term, offset: int) -> Span:
 def check_formulas(ruleset: ast.RuleSet, sink: DiagnosticSink) -> None:
     names = {v.name for v in ruleset.inputs}
     outputs = frozenset(v.name for v in ruleset.outputs)
-    owned = [(t, v) for v in ruleset.inputs + ruleset.outputs for t in v.terms]
-    owned += [(t, None) for ts in ruleset.termsets for t in ts.terms]
-    for term, var in owned:
+    owned = [(t, v, OutputReads()) for v in ruleset.inputs for t in v.terms]
+    owned += [(t, v, OutputReads(v.name, frozenset(o.name for o in ruleset.outputs[:k])))
+              for k, v in enumerate(ruleset.outputs) for t in v.terms]
+    owned += [(t, None, OutputReads()) for ts in ruleset.termsets for t in ts.terms]
+    for term, var, reads in owned:
         if term.formula is None or term.shape not in ("function", "membership"):
             continue
         membership = term.shape == "membership"
         try:
-            found = problems(parse_formula(term.formula), names, outputs, membership)
+            found = problems(parse_formula(term.formula), names, outputs, membership, reads)
         except FormulaError as e:
             found = [e]
         for e in found:

@@ -108,10 +108,19 @@ def walk(node: Node):
         yield from walk(a)
 
 
+class OutputReads(NamedTuple):
+    """Which outputs a function term's formula may read: those declared before its own
+    output `owner` (their value in this tick); every other output is refused by name."""
+
+    owner: str | None = None  # None: a term not on an output (a term set's)
+    earlier: frozenset[str] = frozenset()
+
+
 def problems(node: Node, names: set[str], outputs: frozenset[str] = frozenset(),
-             membership: bool = False) -> list[FormulaError]:
+             membership: bool = False, reads: OutputReads = OutputReads()) -> list[FormulaError]:
     """Unknown names and functions, wrong argument counts, in the order written. A
-    membership formula (membership=True) reads MEMBERSHIP_VARIABLE alone."""
+    membership formula (membership=True) reads MEMBERSHIP_VARIABLE alone; a function
+    formula reads inputs and the outputs in `reads.earlier`."""
     out = []
     for n in walk(node):
         if membership and n.op == "var" and n.value != MEMBERSHIP_VARIABLE:
@@ -121,9 +130,10 @@ def problems(node: Node, names: set[str], outputs: frozenset[str] = frozenset(),
                                     f"{MEMBERSHIP_VARIABLE}"))
         elif membership and n.op == "var":
             continue
+        elif n.op == "var" and n.value in reads.earlier:
+            continue
         elif n.op == "var" and n.value in outputs:
-            out.append(FormulaError(f"the formula reads the output '{n.value}' (a chained "
-                                    "engine)", n.offset, "a formula reads inputs only"))
+            out.append(_late_output(str(n.value), n.offset, reads))
         elif n.op == "var" and n.value not in names:
             known = ", ".join(sorted(names)) or "none"
             out.append(FormulaError(f"unknown input '{n.value}' in the formula", n.offset,
@@ -136,3 +146,16 @@ def problems(node: Node, names: set[str], outputs: frozenset[str] = frozenset(),
             out.append(FormulaError(f"{n.value} takes {k} argument{'s' * (k != 1)}, got "
                                     f"{len(n.args)}", n.offset))
     return out
+
+
+def _late_output(name: str, offset: int, reads: OutputReads) -> FormulaError:
+    hint = "a formula reads inputs and the outputs declared before its own"
+    if reads.owner is None:
+        return FormulaError(f"the formula reads the output '{name}' outside an output",
+                            offset, "a term set's formula reads inputs only")
+    if name == reads.owner:
+        return FormulaError(f"the formula of output '{name}' reads '{name}' itself", offset,
+                            hint)
+    return FormulaError(f"the formula of output '{reads.owner}' reads the output '{name}', "
+                        f"declared after '{reads.owner}'", offset,
+                        f"{hint}: declare '{name}' before '{reads.owner}'")
