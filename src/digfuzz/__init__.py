@@ -43,13 +43,16 @@ def load(path, *, include_root=None, machine=None):
     return _load(path, include_root=include_root, machine=machine)
 
 
-def compile(ruleset, **options):  # noqa: A001 - the verb users expect
+def compile(ruleset, *, dtype="float32", trace_sets=False, use_sparse=True):  # noqa: A001 - the verb users expect
     """Compile a checked RuleSet to a jit-compiled Kernel (digfuzz.compiler.compile_ruleset).
 
     Args:
         ruleset: a checked RuleSet from `digfuzz.load` / `digfuzz.parse` (or a lowered IR).
-        **options: dtype="float32" (default) or "float64" (needs JAX_ENABLE_X64=1);
-            trace_sets=True to trace each output's aggregated set.
+        dtype: "float32" (default) or "float64" (needs JAX_ENABLE_X64=1).
+        trace_sets: also trace each output's aggregated set on its grid.
+        use_sparse: let `step_array` take the sparse path where the ruleset allows it
+            (partitioned inputs, rule tables, closed-form cells: docs/semantics.md §10);
+            `kernel.evaluation` says which path it takes and why.
 
     Returns:
         A Kernel: `kernel(x)` -> dict output name -> (N,) array; `kernel.step(state, x)` ->
@@ -63,4 +66,4 @@ def compile(ruleset, **options):  # noqa: A001 - the verb users expect
     """
     from .compiler import compile_ruleset
 
-    return compile_ruleset(ruleset, **options)
+    return compile_ruleset(ruleset, dtype=dtype, trace_sets=trace_sets, use_sparse=use_sparse)

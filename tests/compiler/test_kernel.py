@@ -271,15 +271,31 @@ def test_rows_of_a_chunked_batch_equal_single_calls_bit_for_bit():
         assert np.array_equal(np.asarray(trace["rules"])[j], np.asarray(t1["rules"])[0]), j
 
 
-def test_step_array_gives_the_outputs_and_state_of_step(table64):
+def _step_and_step_array(kernel):
     x = np.random.default_rng(12).random((37, 2))
     x[5, 1] = np.nan
-    state = table64.init_state(37)
-    want_state, want, _ = table64.step(state, x)
-    got_state, got = table64.step_array(state, x)
+    state = kernel.init_state(37)
+    return kernel.step(state, x)[:2], kernel.step_array(state, x)
+
+
+def test_step_array_on_the_dense_path_gives_the_bits_of_step():
+    kernel = compile_ruleset(grid_table(), dtype="float64", use_sparse=False)
+    assert kernel.evaluation.startswith("dense: ")
+    (want_state, want), (got_state, got) = _step_and_step_array(kernel)
     np.testing.assert_array_equal(np.asarray(got[:, 0]), np.asarray(want["y"]))
     for key in want_state:
         np.testing.assert_array_equal(np.asarray(got_state[key]), np.asarray(want_state[key]))
+
+
+def test_step_array_on_the_sparse_path_gives_the_values_of_step(table64):
+    assert table64.evaluation == "sparse"  # a 3x3 table over uniform partitions
+    (want_state, want), (got_state, got) = _step_and_step_array(table64)
+    bound = 1e-9 * 2.0  # float64: 1e-9 of the output's width (semantics.md §10)
+    np.testing.assert_allclose(np.asarray(got[:, 0]), np.asarray(want["y"]), rtol=0, atol=bound)
+    assert np.isfinite(np.asarray(got)).all()  # the NaN row took its default, as in step
+    for key in want_state:
+        np.testing.assert_allclose(np.asarray(got_state[key]), np.asarray(want_state[key]),
+                                   rtol=0, atol=bound)
 
 
 # --- tiny strengths: the set keeps its shape however small the strength ----------------------

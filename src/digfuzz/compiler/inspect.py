@@ -5,6 +5,7 @@ from __future__ import annotations
 import jax
 import numpy as np
 
+from . import sparse
 from .ir import IR
 from .lower import lower
 
@@ -35,13 +36,11 @@ def _table(name: str, arr) -> str:
 
 
 def _rearm_gap_text(ir: IR, c: int) -> str:
-    """Counter c's re-arm level and gap, always printed (an IR from before them: R = T, 0)."""
+    """Counter c's re-arm level and gap, always printed."""
     p = ir.params
-    rearm = p["counter_rearm"][c] if "counter_rearm" in p else p["counter_thr"][c]
-    gap = p["counter_gap"][c] if "counter_gap" in p else 0
-    repeat = int(p["counter_repeat"][c]) if "counter_repeat" in p else 0
+    repeat = int(p["counter_repeat"][c])
     again = f" repeat {repeat} ticks" if repeat else ""
-    return f" rearm below {float(rearm):g} gap {int(gap)} ticks{again}"
+    return f" rearm below {float(p['counter_rearm'][c]):g} gap {int(p['counter_gap'][c])} ticks{again}"
 
 
 def ir_text(ruleset_or_ir) -> str:
@@ -87,6 +86,9 @@ def ir_text(ruleset_or_ir) -> str:
             lines.append(f"  crossing pairs {out['pairs']}")
         for key in sorted(k for k in ir.params if k.startswith(f"o{o}_")):
             lines.append(_table(key, ir.params[key]))
+    path = sparse.plan(ir)  # what Kernel.step_array runs (docs/semantics.md §10)
+    lines.append(path.describe() if isinstance(path, sparse.SparsePlan)
+                 else f"step_array: dense ({path.reason})")
     return "\n".join(lines)
 
 

@@ -15,9 +15,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import CompileError, Diagnostic, KernelInputError
-from . import kernel_core
 from ..contract.signature import Signature
+from ..errors import CompileError, Diagnostic, KernelInputError
+from . import kernel_core, sparse
 from .ir import IR
 from .lower import lower, refresh_structure
 from .signature import signature_of_ir
@@ -104,6 +104,8 @@ class Kernel:
     params: dict
     static: dict
     _step: object = field(repr=False)
+    # How `step_array` evaluates: the sparse path's plan, or why the ruleset stays dense.
+    path: sparse.SparsePlan | sparse.NotSparse = sparse.NotSparse("not planned")
 
     @property
     def input_names(self) -> tuple[str, ...]:
@@ -277,16 +279,37 @@ class Kernel:
                              for o, (mu, grid) in trace["sets"].items()}
         return state, named, trace
 
+    @property
+    def evaluation(self) -> str:
+        """How `step_array` evaluates: "sparse", or "dense: <why the sparse path does not
+        apply>" (docs/semantics.md §10)."""
+        if isinstance(self.path, sparse.SparsePlan):
+            return "sparse"
+        return f"dense: {self.path.reason}"
+
     @functools.cached_property
     def _fast(self):
+        if isinstance(self.path, sparse.SparsePlan):
+            fn = sparse.make_fn(self.path)
+            params = jax.device_put(self.path.arrays(DTYPES[self.dtype]))
+
+            def run(_, state, x):
+                y = fn(params, x)
+                live = jnp.all(jnp.isfinite(x), axis=1)  # a faulted row keeps its state (§1.1)
+                return {**state, "hold": jnp.where(live[:, None], y, state["hold"])}, y, {}
+
+            return jax.jit(run)
         core = kernel_core.make_step(self.static)
         return jax.jit(chunked(lambda p, s, x: core(p, s, x)[:2] + ({},), CHUNK))
 
     def step_array(self, state, x):
         """The hot path: one tick without the trace (writing the trace costs more than
-        computing the outputs on large batches) and no per-call dict building. Same bits as
-        `step`; faulted (NaN / ±inf) rows likewise take the no-rule-fired value and keep
-        their state (the status bits are only in `step`'s trace).
+        computing the outputs on large batches) and no per-call dict building. Faulted
+        (NaN / ±inf) rows take the no-rule-fired value and keep their state, as in `step`
+        (the status bits are only in `step`'s trace). On the dense path the same bits as
+        `step`; on the sparse path (`evaluation == "sparse"`: partitioned inputs, rule
+        tables, closed-form cells, docs/semantics.md §10) the same values to within the
+        kernel's rounding bound (§5.3), and per row the same bits whatever the batch.
 
         Args:
             state: `init_state(N)` or the state a previous step returned for the same N rows.
@@ -374,7 +397,10 @@ class Kernel:
         ir.static = static
         ir.validate()
         step = self._step if static == self.static else jit_step(static, self.trace_sets)
-        return Kernel(ir, self.dtype, self.trace_sets, cast_params(merged, self.dtype), static, step)
+        path = self.path if isinstance(self.path, sparse.NotSparse) and \
+            self.path.reason == SPARSE_OFF else sparse.plan(ir)  # the numbers decide it too
+        return Kernel(ir, self.dtype, self.trace_sets, cast_params(merged, self.dtype), static,
+                      step, path)
 
 
 class Tick:
@@ -551,13 +577,15 @@ def jit_step(static: dict, trace_sets: bool, chunk: int = CHUNK):
     return jax.jit(chunked(kernel_core.make_step(static, trace_sets), chunk))
 
 
-def compile_ruleset(ruleset, dtype="float32", trace_sets=False) -> Kernel:
+def compile_ruleset(ruleset, dtype="float32", trace_sets=False, *, use_sparse=True) -> Kernel:
     """Lower a checked RuleSet (or take an IR) and build its jit-compiled kernel.
 
     Args:
         ruleset: a checked `dsl.ast.RuleSet` (from `digfuzz.load` / `digfuzz.parse`) or an IR.
         dtype: "float32" (default) or "float64" (needs JAX_ENABLE_X64=1); a numpy dtype works.
         trace_sets: also trace each output's aggregated set on its grid (trace["sets"]).
+        use_sparse: let `step_array` take the sparse path where the ruleset allows it
+            (`kernel.evaluation` says which path and why); False keeps it dense.
 
     Returns:
         A Kernel: `kernel(x)` for outputs, `kernel.step(state, x)` for a tick with state and
@@ -571,4 +599,8 @@ def compile_ruleset(ruleset, dtype="float32", trace_sets=False) -> Kernel:
     dtype = resolve_dtype(dtype)
     ir = ruleset if isinstance(ruleset, IR) else lower(ruleset)
     params = cast_params(ir.params, dtype)
-    return Kernel(ir, dtype, trace_sets, params, ir.static, jit_step(ir.static, trace_sets))
+    path = sparse.plan(ir) if use_sparse else sparse.NotSparse(SPARSE_OFF)
+    return Kernel(ir, dtype, trace_sets, params, ir.static, jit_step(ir.static, trace_sets), path)
+
+
+SPARSE_OFF = "compiled with use_sparse=False"

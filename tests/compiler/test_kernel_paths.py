@@ -1,0 +1,36 @@
+"""Which path `Kernel.step_array` takes (docs/semantics.md §10): the sparse one where the
+plan applies, chosen again when `with_params` changes the numbers, dense on request, and
+named by `kernel.evaluation` and `explain --stage ir`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from digfuzz.compiler import compile_ruleset
+from digfuzz.compiler.inspect import ir_text
+from tests.compiler.test_kernel import grid_table
+
+
+def test_an_eligible_ruleset_runs_sparse_and_explain_says_so():
+    kernel = compile_ruleset(grid_table(), dtype="float64")
+    assert kernel.evaluation == "sparse"
+    assert "sparse: 2 partitioned inputs, 1 outputs" in ir_text(kernel.ir)
+
+
+def test_use_sparse_false_keeps_it_dense_through_with_params():
+    kernel = compile_ruleset(grid_table(), dtype="float64", use_sparse=False)
+    assert kernel.evaluation == "dense: compiled with use_sparse=False"
+    assert kernel.with_params({}).evaluation == kernel.evaluation
+
+
+def test_with_params_plans_again_from_the_new_numbers():
+    kernel = compile_ruleset(grid_table(), dtype="float64")
+    p = np.array(kernel.ir.params["in_p0"])
+    p[0] = (0.0, 0.0, 0.7)  # a's S now reaches past L's foot: S, M and L overlap at 0.6
+    moved = kernel.with_params({"in_p0": p})
+    assert moved.evaluation.startswith("dense: ") and "'a'" in moved.evaluation
+    assert "step_array: dense (" in ir_text(moved.ir)
+    x = np.random.default_rng(3).random((9, 2))
+    _, want, _ = moved.step(moved.init_state(9), x)
+    _, got = moved.step_array(moved.init_state(9), x)
+    np.testing.assert_array_equal(np.asarray(got[:, 0]), np.asarray(want["y"]))  # dense: bits
