@@ -85,14 +85,14 @@ def test_a_formula_reads_this_ticks_value_of_an_earlier_output(ruleset_and_kerne
     assert float(np.asarray(y["w"])[0]) == pytest.approx(abs(4.0 - 3.0) + 5.0)
 
 
-def test_a_nan_output_read_by_a_formula_gives_nan_where_its_rule_fires(ruleset_and_kernel):
-    """a = -2: `a is hi` is 0, n has no value (default nan); w's u has weight 0 and k fires
-    only with b mid, so at b = 2 w is k's -1 and u's NaN value does not leak in."""
+def test_a_nan_output_read_by_a_formula_makes_the_reading_output_nan(ruleset_and_kernel):
+    """a = -2: `a is hi` is 0, so n has no value (default nan); at b = 2 k fires for w and
+    u, which reads n, has weight 0: 0 * NaN is NaN, so w is NaN on both sides, not k's -1."""
     rs, kernel = ruleset_and_kernel
     _, y, _ = kernel.step(kernel.init_state(1), np.asarray([[-2.0, 2.0]]))
     _, out, _ = ref.evaluate(rs, {"a": -2.0, "b": 2.0})
     assert math.isnan(float(np.asarray(y["n"])[0])) and math.isnan(out["n"])
-    assert same(float(np.asarray(y["w"])[0]), out["w"])
+    assert math.isnan(float(np.asarray(y["w"])[0])) and math.isnan(out["w"])
 
 
 def refusal(text: str):

@@ -72,9 +72,32 @@ def evaluate(example: Path):
     n_in = len(rs.inputs)
     kernel = compile_ruleset(rs, dtype="float64")
     x = np.ascontiguousarray(rows[:, :n_in])
+    if held(rs):
+        out, status = replay(kernel, rs, x)
+        return rs, names, rows, out, status
     _, y, trace = kernel.step(kernel.init_state(len(x)), x)
     out = np.stack([np.asarray(y[v.name]) for v in rs.outputs], axis=1)
     return rs, names, rows, out, np.asarray(trace["status"])
+
+
+def held(rs) -> bool:
+    from digfuzz.dsl import ast
+
+    return any(v.default == ast.HOLD for v in rs.outputs)
+
+
+def replay(kernel, rs, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rows one tick each, state carried, as fuzzylite evaluated its file: a held output
+    (lock-previous) keeps the previous row's value where no rule fires. The held values start
+    at NaN, fuzzylite's value before its first row (digfuzz's hold starts at the midpoint)."""
+    state = dict(kernel.init_state(1))
+    state["hold"] = np.full(np.shape(state["hold"]), np.nan)
+    out, status = [], []
+    for row in x:
+        state, y, trace = kernel.step(state, row[None, :])
+        out.append([float(np.asarray(y[v.name])[0]) for v in rs.outputs])
+        status.append(np.asarray(trace["status"])[0])
+    return np.asarray(out, np.float64), np.asarray(status)
 
 
 def compare(example: Path, root: Path) -> Outcome:
@@ -91,14 +114,16 @@ def compare(example: Path, root: Path) -> Outcome:
     for k, var in enumerate(rs.outputs):
         want = rows[:, n_in + k]
         nan = np.isnan(want)
-        fired = (status[:, k] & NO_RULE_FIRED) == 0
-        if np.any(nan != ~fired):
-            why.append(f"{var.name}: fuzzylite's nan and digfuzz's no_rule_fired disagree on "
-                       f"{int(np.sum(nan != ~fired))} rows")
+        # no value: no rule fired (a held output carries a value on) or a NaN formula value
+        none = np.isnan(out[:, k]) if var.default == "hold" else \
+            ((status[:, k] & NO_RULE_FIRED) != 0) | np.isnan(out[:, k])
+        if np.any(nan != none):
+            why.append(f"{var.name}: fuzzylite's nan and digfuzz's no value disagree on "
+                       f"{int(np.sum(nan != none))} rows")
         if var.default == "nan" and np.any(nan != np.isnan(out[:, k])):
             why.append(f"{var.name}: fuzzylite's nan and digfuzz's nan disagree on "
                        f"{int(np.sum(nan != np.isnan(out[:, k])))} rows")
-        both = ~nan & fired
+        both = ~nan & ~none
         if not np.any(both):
             continue
         got, ref = out[both, k], want[both]

@@ -33,7 +33,7 @@ def test_there_are_the_61_examples(outcomes):
 def test_every_example_matches_or_names_what_digfuzz_lacks(outcomes):
     assert [o for o in outcomes if o.verdict.startswith("mismatch")] == []
     assert all(o.verdict == "match" or o.verdict.startswith("unsupported: ") for o in outcomes)
-    assert sum(o.verdict == "match" for o in outcomes) >= 51
+    assert sum(o.verdict == "match" for o in outcomes) == 61
 
 
 def test_the_documented_table_is_the_measured_one(outcomes):
