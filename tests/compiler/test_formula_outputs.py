@@ -75,7 +75,7 @@ def test_kernel_and_reference_agree_over_ticks(ruleset_and_kernel, ticks):
 def test_a_formula_reads_this_ticks_value_of_an_earlier_output(ruleset_and_kernel):
     """At a = 3, b = 0 only `a is hi` fires: h holds its previous value (3 after the first
     tick, where a is lo), m falls to its default 5, n = h * a - m / (1 + b)."""
-    rs, kernel = ruleset_and_kernel
+    _, kernel = ruleset_and_kernel
     state = kernel.init_state(1)
     state, _, _ = kernel.step(state, np.asarray([[-2.0, 0.0]]))
     _, y, _ = kernel.step(state, np.asarray([[3.0, 0.0]]))
@@ -129,3 +129,21 @@ def test_the_same_formula_reads_the_output_once_it_is_declared_first():
     rs = parse_checked("\n".join(lines) + "\n")
     _, out, _ = ref.evaluate(rs, {"a": 0.25})
     assert out["z"] == pytest.approx(0.25 + 1.0)
+
+
+def test_the_standalone_module_reads_earlier_outputs_like_the_kernel(ruleset_and_kernel,
+                                                                     tmp_path):
+    import importlib.util
+
+    from digfuzz.compiler.lower import lower
+    from digfuzz.compiler.module import write_module
+
+    rs, kernel = ruleset_and_kernel
+    path = write_module(lower(rs), tmp_path / "chain.py", dtype="float64")
+    spec = importlib.util.spec_from_file_location("chain", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    x = np.asarray([[3.0, 0.0], [-1.0, 2.0], [0.5, 1.0], [2.0, 3.5]])
+    got, want = module.evaluate(x), kernel(x)
+    for name in NAMES:
+        np.testing.assert_array_equal(np.asarray(got[name]), np.asarray(want[name]))

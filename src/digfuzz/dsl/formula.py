@@ -116,8 +116,11 @@ class OutputReads(NamedTuple):
     earlier: frozenset[str] = frozenset()
 
 
+NO_OUTPUTS = OutputReads()
+
+
 def problems(node: Node, names: set[str], outputs: frozenset[str] = frozenset(),
-             membership: bool = False, reads: OutputReads = OutputReads()) -> list[FormulaError]:
+             membership: bool = False, reads: OutputReads = NO_OUTPUTS) -> list[FormulaError]:
     """Unknown names and functions, wrong argument counts, in the order written. A
     membership formula (membership=True) reads MEMBERSHIP_VARIABLE alone; a function
     formula reads inputs and the outputs in `reads.earlier`."""
@@ -128,9 +131,7 @@ def problems(node: Node, names: set[str], outputs: frozenset[str] = frozenset(),
                                     f"(its variable's own value), not '{n.value}'", n.offset,
                                     f"write the membership degree as a formula of "
                                     f"{MEMBERSHIP_VARIABLE}"))
-        elif membership and n.op == "var":
-            continue
-        elif n.op == "var" and n.value in reads.earlier:
+        elif n.op == "var" and (membership or n.value in reads.earlier):
             continue
         elif n.op == "var" and n.value in outputs:
             out.append(_late_output(str(n.value), n.offset, reads))
