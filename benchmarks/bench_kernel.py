@@ -62,12 +62,12 @@ def peak_rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def time_compile(ruleset, dtype="float32"):
-    """(kernel, seconds to lower + trace + XLA-compile one batch shape)."""
+def time_compile(ruleset, dtype="float32", use_sparse=True):
+    """(kernel, seconds to lower + trace + XLA-compile one batch shape of `step`)."""
     from digfuzz.compiler import compile_ruleset
 
     t0 = time.perf_counter()
-    kernel = compile_ruleset(ruleset, dtype=dtype)
+    kernel = compile_ruleset(ruleset, dtype=dtype, use_sparse=use_sparse)
     x = np.zeros((1, len(kernel.input_names)), dtype=dtype)
     kernel._step.lower(kernel.params, kernel.init_state(1), x).compile()
     return kernel, time.perf_counter() - t0
@@ -167,14 +167,19 @@ def sparse_rows(name, ruleset, sizes, min_time, calls, dtype="float32"):
     one = np.zeros((1, len(ruleset.inputs)), dtype)
     fn.lower(params, one).compile()
     compile_s = time.perf_counter() - t0
-    kernel, dense_compile_s = time_compile(ruleset, dtype)
+    from digfuzz.compiler import compile_ruleset
+
+    kernel, dense_compile_s = time_compile(ruleset, dtype, use_sparse=False)
+    fast = compile_ruleset(ruleset, dtype=dtype)  # step_array on the sparse path
     sparse_row = {"system": name, "path": "sparse fn", "compile_s": round(compile_s, 3)}
+    pieces_row = {"system": name, "path": "step_array (sparse, 2^18-row calls)"}
     dense_row = {"system": name, "path": "dense step_array", "compile_s": round(dense_compile_s, 3)}
     rng = np.random.default_rng(0)
     for n in sizes:
         x = jax.device_put(rng.random((n, len(ruleset.inputs))).astype(dtype))
         state = kernel.init_state(n)
         for row, call in ((sparse_row, lambda x=x: fn(params, x)),
+                          (pieces_row, lambda x=x, state=state: fast.step_array(state, x)),
                           (dense_row, lambda x=x, state=state: kernel.step_array(state, x))):
             wall, cpu = rates(call, n, min_time)
             row[f"evals_per_s@{n}"], row[f"evals_per_cpu_s@{n}"] = round(wall), round(cpu)
@@ -186,9 +191,11 @@ def sparse_rows(name, ruleset, sizes, min_time, calls, dtype="float32"):
     s1 = kernel.init_state(1)
     sparse_row["p50_us"], sparse_row["p99_us"] = (round(v, 1) for v in call_latency(
         lambda: fn(params, x1), calls))
+    pieces_row["p50_us"], pieces_row["p99_us"] = (round(v, 1) for v in call_latency(
+        lambda: fast.step_array(s1, x1), calls))
     dense_row["p50_us"], dense_row["p99_us"] = (round(v, 1) for v in call_latency(
         lambda: kernel.step_array(s1, x1), calls))
-    return [sparse_row, dense_row]
+    return [sparse_row, pieces_row, dense_row]
 
 
 def sparse_profile(ruleset, n, reps=10, dtype="float32"):

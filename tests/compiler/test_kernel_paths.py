@@ -34,3 +34,20 @@ def test_with_params_plans_again_from_the_new_numbers():
     _, want, _ = moved.step(moved.init_state(9), x)
     _, got = moved.step_array(moved.init_state(9), x)
     np.testing.assert_array_equal(np.asarray(got[:, 0]), np.asarray(want["y"]))  # dense: bits
+
+
+def test_a_batch_above_the_piece_size_runs_in_pieces_with_the_same_rows(monkeypatch):
+    from digfuzz.compiler import kernel as kernel_mod
+
+    monkeypatch.setattr(kernel_mod, "SPARSE_PIECE", 64)  # read when step_array is called
+    kernel = compile_ruleset(grid_table(), dtype="float64")
+    x = np.random.default_rng(5).random((64 * 3 + 21, 2))
+    x[70, 0] = np.inf  # a faulted row inside the second piece keeps its state
+    state, y = kernel.step_array(kernel.init_state(len(x)), x)
+    for lo in (0, 64, 128, 192):
+        part = x[lo:lo + 64]
+        want_state, want = kernel.step_array(kernel.init_state(len(part)), part)
+        np.testing.assert_array_equal(np.asarray(y[lo:lo + 64]), np.asarray(want))
+        np.testing.assert_array_equal(np.asarray(state["hold"][lo:lo + 64]),
+                                      np.asarray(want_state["hold"]))
+    assert np.asarray(state["hold"])[70, 0] == np.asarray(kernel.init_state(1)["hold"])[0, 0]

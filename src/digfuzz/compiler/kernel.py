@@ -290,15 +290,7 @@ class Kernel:
     @functools.cached_property
     def _fast(self):
         if isinstance(self.path, sparse.SparsePlan):
-            fn = sparse.make_fn(self.path)
-            params = jax.device_put(self.path.arrays(DTYPES[self.dtype]))
-
-            def run(_, state, x):
-                y = fn(params, x)
-                live = jnp.all(jnp.isfinite(x), axis=1)  # a faulted row keeps its state (§1.1)
-                return {**state, "hold": jnp.where(live[:, None], y, state["hold"])}, y, {}
-
-            return jax.jit(run)
+            return _sparse_step(self.path, DTYPES[self.dtype])
         core = kernel_core.make_step(self.static)
         return jax.jit(chunked(lambda p, s, x: core(p, s, x)[:2] + ({},), CHUNK))
 
@@ -509,6 +501,30 @@ class Tick:
         return self
 
 
+def _sparse_step(plan: sparse.SparsePlan, dtype):
+    """step_array's function on the sparse path: (params, state, x) -> (state, y, {}). A
+    batch above SPARSE_PIECE rows runs as calls of that many rows (the same bits per row)."""
+    fn = sparse.make_fn(plan)
+    params = jax.device_put(plan.arrays(dtype))
+
+    def keep_faulted(x, y, hold):  # a faulted row keeps its state (semantics.md §1.1)
+        return jnp.where(jnp.all(jnp.isfinite(x), axis=1)[:, None], y, hold)
+
+    whole = jax.jit(lambda x, hold: (y := fn(params, x), keep_faulted(x, y, hold)))
+    piece, hold_of = jax.jit(lambda x: fn(params, x)), jax.jit(keep_faulted)
+
+    def run(_, state, x):
+        n = x.shape[0]
+        if n <= SPARSE_PIECE:
+            y, hold = whole(x, state["hold"])
+        else:
+            y = jnp.concatenate([piece(x[i:i + SPARSE_PIECE]) for i in range(0, n, SPARSE_PIECE)])
+            hold = hold_of(x, y, state["hold"])
+        return {**state, "hold": hold}, y, {}
+
+    return run
+
+
 def _int_codec(dtype: np.dtype):
     """int32 <-> the kernel's float dtype, exactly: the bits for float32, the value for
     float64 (every int32 is a float64)."""
@@ -526,6 +542,9 @@ def _host_int_codec(dtype: np.dtype):
 
 CHUNK = 2048  # rows per slice of a large batch: keeps each slice's temporaries in cache
 TILE = 16  # every batch is padded to a multiple of this many rows (see `chunked`)
+# Rows per call of a large batch on the sparse path: one call over 10^6 rows streams its
+# temporaries through memory; calls of 2^18 ran dig9 1.5x faster (benchmarks/README.md).
+SPARSE_PIECE = 1 << 18
 
 
 def _pad_rows(a, pad):
