@@ -95,6 +95,38 @@ def test_a_nan_output_read_by_a_formula_makes_the_reading_output_nan(ruleset_and
     assert math.isnan(float(np.asarray(y["w"])[0])) and math.isnan(out["w"])
 
 
+INPUTS, EARLIER = ("a", "b"), ("y0", "y1")
+LEAF = st.sampled_from(INPUTS + EARLIER) | st.sampled_from(("0.5", "2", "3"))
+FORMULA = st.recursive(LEAF, lambda inner: st.tuples(inner, st.sampled_from("+-*/"), inner).map(
+    lambda t: f"({t[0]} {t[1]} {t[2]})") | inner.map(lambda t: f"fabs({t})"), max_leaves=5)
+VALUES = st.lists(st.integers(-3 * GRID, 3 * GRID).map(lambda k: k / GRID), min_size=4,
+                  max_size=4)
+
+
+@settings(max_examples=examples(10), deadline=None)
+@given(FORMULA, st.lists(VALUES, min_size=4, max_size=4))
+def test_drawn_formulas_of_inputs_and_earlier_outputs_evaluate_alike(text, rows):
+    """The kernel's ["out", j] nodes read the j-th earlier output's column, the reference
+    the output by name; the two agree on every drawn formula and row (NaN with NaN)."""
+    import jax
+    import jax.numpy as jnp
+
+    from digfuzz.compiler.formula_ops import eval_formula
+    from digfuzz.compiler.lower import encode_formula
+    from digfuzz.compiler.reference_formula import evaluate_node
+    from digfuzz.dsl.formula import parse_formula
+
+    node = parse_formula(text)
+    encoded = encode_formula(node, {n: i for i, n in enumerate(INPUTS)},
+                             {n: j for j, n in enumerate(EARLIER)})
+    table = np.asarray(rows, np.float64)
+    x, outs = jnp.asarray(table[:, :2]), tuple(jnp.asarray(table[:, k]) for k in (2, 3))
+    got = np.asarray(jax.jit(lambda v, o: eval_formula(encoded, v, o))(x, outs))
+    for i, row in enumerate(rows):
+        want = evaluate_node(node, dict(zip(INPUTS + EARLIER, row)))
+        assert same(float(got[i]), want), (text, row, float(got[i]), want)
+
+
 def refusal(text: str):
     with pytest.raises(DslError) as info:
         parse_checked(text)
