@@ -279,6 +279,15 @@ class Kernel:
                              for o, (mu, grid) in trace["sets"].items()}
         return state, named, trace
 
+    @functools.cached_property
+    def fn(self):
+        """The pure dense step, `fn(params, state, x) -> (state, outputs, trace)` with
+        outputs an (N, n_outputs) array: no shape checks, no padding, nothing cached. Jit,
+        vmap or differentiate it, e.g. `jax.grad` of an output with respect to
+        `params["in_p0"]` (term parameters; docs/semantics.md §11); pass `kernel.params`
+        or a pytree of the same structure and dtype."""
+        return kernel_core.make_step(self.static)
+
     @property
     def evaluation(self) -> str:
         """How `step_array` evaluates: "sparse", or "dense: <why the sparse path does not
