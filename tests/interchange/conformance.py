@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-NO_RULE_FIRED = 1
+from digfuzz.compiler.status import NO_RULE_FIRED
 
 # |digfuzz - fuzzylite| allowed on one output value, as a fraction of the output's range:
 # fuzzylite integrates on 1000 midpoints, digfuzz in closed form (piecewise-linear sets);

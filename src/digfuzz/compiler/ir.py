@@ -45,10 +45,6 @@ from ..dsl import vocabulary as voc
 from ..errors import CompileError, Diagnostic
 from .formula_ops import is_formula_key
 
-EXACT_AGGREGATIONS = voc.EXACT_AGGREGATIONS
-PIECEWISE_LINEAR = voc.PIECEWISE_LINEAR
-SUGENO_SHAPES = voc.SUGENO_OUTPUT_SHAPES
-
 
 @dataclass
 class IR:

@@ -24,8 +24,9 @@ from .membership import (INVERSE_FUNCTIONS, SHAPE_FUNCTIONS, apply_hedges,  # co
                          to_local)  # core-import
 from .norms import IMPLICATIONS, S_NORMS, T_NORMS, fold, fold_axis  # core-import
 
-NO_RULE_FIRED, SENSOR_FAULT, CLAMPED = 1, 2, 4
-RESET_THRESHOLD = 0.5
+from .status import CLAMPED, NO_RULE_FIRED, SENSOR_FAULT  # core-import
+
+RESET_THRESHOLD = 0.5  # vocabulary.RESET_THRESHOLD: a core file imports no dsl (a test keeps them equal)
 # state "since": ticks since a counter last counted, saturating here; it also means "no
 # gap running" (at the start and after a reset), since every allowed gap is far below it.
 SINCE_NONE = int(np.iinfo(np.int32).max)

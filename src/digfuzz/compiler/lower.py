@@ -15,7 +15,7 @@ from ..dsl.formula import parse_formula
 from ..errors import CompileError, Diagnostic
 from ..span import NO_SPAN
 from .formula_keys import with_formula_keys
-from .ir import EXACT_AGGREGATIONS, IR, PIECEWISE_LINEAR, SUGENO_SHAPES, facts_used
+from .ir import IR, facts_used
 from .signature import signature_of
 
 
@@ -330,11 +330,12 @@ def find_rule(ref, rules, span, index=None):
 
 def output_kind(out: ast.OutputVar, ops) -> str:
     shapes = {t.shape for t in out.terms}
-    if shapes and shapes <= set(SUGENO_SHAPES):
+    kind = voc.output_kind(shapes)
+    if shapes and kind == "sugeno":
         return "sugeno"
-    if shapes & set(SUGENO_SHAPES):
+    if kind is None:
         _fail(f"output {out.name!r} mixes Sugeno and Mamdani terms", out.span, "mixed-output")
-    if shapes <= set(PIECEWISE_LINEAR) and ops["aggregation"] in EXACT_AGGREGATIONS and \
+    if shapes <= set(voc.PIECEWISE_LINEAR) and ops["aggregation"] in voc.EXACT_AGGREGATIONS and \
             ops["implication"] in voc.EXACT_IMPLICATIONS and out.defuzzifier != voc.TSUKAMOTO \
             and out.grid is None:
         return "exact"

@@ -16,7 +16,7 @@ import numpy as np
 from .ir import IR
 from .signature import signature_of_ir
 
-CORE_FILES = ("norms.py", "membership.py", "exact.py", "defuzz.py", "formula_ops.py",
+CORE_FILES = ("status.py", "norms.py", "membership.py", "exact.py", "defuzz.py", "formula_ops.py",
               "kernel_core.py")
 _HERE = Path(__file__).resolve().parent
 

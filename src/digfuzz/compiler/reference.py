@@ -30,9 +30,9 @@ from . import reference_defuzz as rd
 from . import reference_math as rm
 from .formula_keys import with_formula_keys
 from .reference_formula import evaluate_formula
+from .status import CLAMPED, NO_RULE_FIRED, SENSOR_FAULT
 
-NO_RULE_FIRED, SENSOR_FAULT, CLAMPED = 1, 2, 4
-EXACT_AGGREGATIONS = ("max", "bounded_sum", "unbounded_sum", "normalized_sum")
+EXACT_AGGREGATIONS = vocabulary.EXACT_AGGREGATIONS
 
 
 @dataclass(frozen=True)
@@ -65,7 +65,7 @@ def _operators(rs: ast.RuleSet) -> dict[str, str | int]:
 
 
 def _output_plan(var: ast.OutputVar, ops: Mapping[str, str | int]) -> OutputPlan:
-    sugeno = bool(var.terms) and all(t.shape in rm.SUGENO_SHAPES for t in var.terms)
+    sugeno = bool(var.terms) and vocabulary.output_kind(t.shape for t in var.terms) == "sugeno"
     kind = vocabulary.SUGENO_DEFUZZIFIERS if sugeno else vocabulary.MAMDANI_DEFUZZIFIERS
     if var.defuzzifier is not None:
         how = var.defuzzifier
@@ -79,16 +79,6 @@ def _output_plan(var: ast.OutputVar, ops: Mapping[str, str | int]) -> OutputPlan
     return OutputPlan(var, sugeno, how, exact, {t.name: t for t in var.terms})
 
 
-def _facts_used(e: ast.Expr) -> set[str]:
-    if isinstance(e, ast.FactRef):
-        return {e.name}
-    if isinstance(e, ast.Not):
-        return _facts_used(e.operand)
-    if isinstance(e, (ast.And, ast.Or)):
-        return set().union(*(_facts_used(o) for o in e.operands))
-    return set()
-
-
 def topological_order(rules: Sequence[ast.Rule], facts: set[str]) -> tuple[int, ...]:
     """Rules concluding a fact before rules reading it; ties keep source order (Kahn,
     always taking the lowest ready index)."""
@@ -97,7 +87,7 @@ def topological_order(rules: Sequence[ast.Rule], facts: set[str]) -> tuple[int, 
         for c in r.conclusions:
             if c.target in facts:
                 concluders.setdefault(c.target, set()).add(i)
-    needs = [set().union(*(concluders.get(f, set()) for f in _facts_used(r.premise))) - {i}
+    needs = [set().union(*(concluders.get(f, set()) for f in ast.facts_read(r.premise))) - {i}
              for i, r in enumerate(rules)]
     done: list[int] = []
     left = set(range(len(rules)))

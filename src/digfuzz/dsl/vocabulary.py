@@ -7,7 +7,6 @@ names; a test asserts that they do.
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -137,15 +136,6 @@ OPERATOR_KEYS: dict[str, tuple[tuple[str, ...] | None, str | int]] = {
 }
 
 COUNTER_OPS = (">=", ">", "<=", "<", "==")
-
-class Status(enum.IntFlag):
-    """The status bits of one output in one row (docs/semantics.md §8), as the kernel and
-    the reference interpreter report them."""
-
-    NO_RULE_FIRED = 1  # the output took its no-rule-fired value (§7)
-    SENSOR_FAULT = 2  # the row had a non-finite input: every output is faulted (§1.1)
-    CLAMPED = 4  # an input was clamped onto its universe this tick (§1.2)
-
 
 EVENT_THRESHOLD = 0.5  # default `above` of events and counters
 RESET_THRESHOLD = 0.5  # a counter resets in a tick where its reset degree is >= this
