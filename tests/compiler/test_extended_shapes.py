@@ -10,7 +10,7 @@ import math
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from digfuzz.compiler import compile_ruleset
@@ -18,6 +18,7 @@ from digfuzz.compiler import membership as km
 from digfuzz.compiler import reference as ref
 from digfuzz.compiler import reference_math as rm
 from digfuzz.dsl import check, extended_shapes, format_ruleset, parse, parse_checked
+from digfuzz.dsl.check_numbers import SMALLEST_NORMAL
 from tests.profile import examples
 from tests.strategies import EXTENDED_SHAPES, membership_terms, universes
 
@@ -66,6 +67,10 @@ def test_every_family_is_in_all_three_registries():
         st.floats(u.lo - 2, u.hi + 2, allow_nan=False), min_size=24, max_size=24)))))
 def test_kernel_reference_and_checker_agree(example):
     term, xs = example
+    # A subnormal literal is a checker error (number-underflow), and the kernel reads a
+    # subnormal x as 0 (semantics.md §1.2): compare at the numbers each side actually sees.
+    assume(all(v == 0 or abs(v) >= SMALLEST_NORMAL for v in term.params))
+    xs = [0.0 if abs(v) < SMALLEST_NORMAL else v for v in xs]
     xs = xs + [term.params[0], term.params[-1]]  # edges, where a family switches branch
     k = kernel_value(term.shape, term.params, xs)  # one length: no recompiling per example
     r = np.array([rm.membership(term.shape, term.params, x) for x in xs])
@@ -171,3 +176,18 @@ block k {{ rule: if x is a then y is p
     np.testing.assert_allclose(np.asarray(y["y"]), want, atol=1e-9)
     product = parse_checked(rs_text := format_ruleset(rs).replace(implication, "product"))
     assert compile_ruleset(product, dtype="float64").static["outputs"][0]["kind"] == "exact", rs_text
+
+
+def test_a_subnormal_input_is_read_as_0_by_kernel_and_reference():
+    """XLA's CPU code reads subnormal operands as 0; the reference's clamp step does the
+    same (semantics.md §1.2), so a step family agrees at x = -5e-324 (a found case)."""
+    rs = parse_checked("ruleset r\ninput x in [-1, 1] { a = rectangle(0, 1)  b = ramp(-1, 0) }\n"
+                       "output y in [0, 1] default 0 { z = triangle(0, 0.5, 1) }\n"
+                       "block k { rule: if x is a then y is z\n rule: if x is b then y is z }")
+    kernel = compile_ruleset(rs, dtype="float64")
+    xs = np.array([[-5e-324], [-1e-310], [5e-324], [0.0]])
+    _, y, trace = kernel.step(kernel.init_state(len(xs)), xs)
+    for row, (v,) in enumerate(xs):
+        _, want, want_trace = ref.evaluate(rs, {"x": float(v)})
+        assert float(np.asarray(y["y"])[row]) == pytest.approx(want["y"], abs=1e-12)
+        np.testing.assert_array_equal(np.asarray(trace["rules"])[row], want_trace["rules"])

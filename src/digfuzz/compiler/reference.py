@@ -25,6 +25,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from ..dsl import ast, vocabulary
+from ..dsl.check_numbers import SMALLEST_NORMAL
 from ..dsl.expand import expand
 from . import reference_defuzz as rd
 from . import reference_math as rm
@@ -229,7 +230,7 @@ def _clamp_inputs(rs: ast.RuleSet, row: Mapping[str, float]) -> tuple[dict[str, 
         return raw, True, False
     x, clamped = {}, False
     for v in rs.inputs:
-        u = raw[v.name]
+        u = 0.0 if abs(raw[v.name]) < SMALLEST_NORMAL else raw[v.name]  # §1.2: read as 0
         c = min(max(u, v.universe.lo), v.universe.hi)
         clamped |= c != u
         x[v.name] = c
