@@ -40,17 +40,23 @@ def pressures(force, machine: Machine) -> tuple[np.ndarray, np.ndarray]:
 
     Pushing: the rod side sits at back pressure; pulling: the head side does. Clipped at relief.
     """
+    head, rod = pressure_lists(force, machine)
+    return np.array(head), np.array(rod)
+
+
+def pressure_lists(force, machine: Machine) -> tuple[list[float], list[float]]:
+    """`pressures` as plain lists of floats (the sensors' per-tick path)."""
     pb, relief = machine.p_back, machine.relief
     head, rod = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
     for i, cyl in enumerate(machine.cylinders):
         f = float(force[i])
         if f >= 0.0:
-            head[i], rod[i] = (f + pb * cyl.area_rod) / cyl.area_head, pb
+            h, r = (f + pb * cyl.area_rod) / cyl.area_head, pb
         else:
-            head[i], rod[i] = pb, (pb * cyl.area_head - f) / cyl.area_rod
-        head[i] = min(max(head[i], 0.0), relief)
-        rod[i] = min(max(rod[i], 0.0), relief)
-    return np.array(head), np.array(rod)
+            h, r = pb, (pb * cyl.area_head - f) / cyl.area_rod
+        head[i] = min(max(h, 0.0), relief)
+        rod[i] = min(max(r, 0.0), relief)
+    return head, rod
 
 
 def joint_torque_limits(theta, machine: Machine) -> list[tuple[float, float]]:

@@ -14,8 +14,17 @@ import numpy as np
 from .config import LAB, Machine
 
 
+_FLAT = (list, tuple)
+
+
 def _planar(theta) -> tuple[float, float, float]:
     """Accept (th2, th3, th4) or the full (th1..th4)."""
+    kind = type(theta)
+    if (kind in _FLAT or kind is np.ndarray and theta.ndim == 1) and len(theta) in (3, 4):
+        try:  # the per-step callers: no array round trip
+            return float(theta[-3]), float(theta[-2]), float(theta[-1])
+        except TypeError:
+            pass
     t = np.asarray(theta, dtype=float).ravel()
     if t.size == 4:
         t = t[1:]

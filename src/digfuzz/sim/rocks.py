@@ -77,37 +77,47 @@ class Rock:
         self.pull = 0.0  # low-passed anchor force, N
         self.peak_pull = 0.0
         self.freed = False
+        # bound once: BulletClient's __getattr__ costs as much as the call, every physics step
+        self._get_pose = client.getBasePositionAndOrientation
+        self._apply = client.applyExternalForce
+        self._constraint_state = client.getConstraintState
+        self._weight = [0.0, 0.0, spec.mass * 9.81]  # what the soil bears of an anchored rock
 
     def position(self) -> np.ndarray:
-        return np.asarray(self.client.getBasePositionAndOrientation(self.body)[0])
+        return np.asarray(self._get_pose(self.body)[0])
 
-    def physics_step(self, dt: float, surface_z: float, held: bool = False) -> None:
+    def raw_position(self) -> tuple[float, float, float]:
+        """`position` as pybullet's tuple of floats (the per-physics-step read)."""
+        return self._get_pose(self.body)[0]
+
+    def physics_step(self, dt: float, surface_z: float, held: bool = False, pos=None) -> None:
         """Soil support/drag and the anchor check for one step of `dt`. `held`: the forces are
         held over several physics steps (fast mode); the drag then takes the decay it would have
-        over dt, m (1 - exp(-k dt / m)) / dt, so a long step cannot overshoot."""
-        c, spec = self.client, self.spec
-        pos = c.getBasePositionAndOrientation(self.body)[0]
+        over dt, m (1 - exp(-k dt / m)) / dt, so a long step cannot overshoot. `pos`: the rock's
+        `raw_position` when the caller has just read it."""
+        spec = self.spec
+        if pos is None:
+            pos = self._get_pose(self.body)[0]
         h = 2.0 * spec.half_height
         embedded = min(max((surface_z - (pos[2] - spec.half_height)) / h, 0.0), 1.0)  # fraction in soil
         if self.anchor is not None:  # the soil bears the weight: the anchor feels only the bucket
-            c.applyExternalForce(self.body, -1, [0.0, 0.0, spec.mass * 9.81], pos, pybullet.WORLD_FRAME)
+            self._apply(self.body, -1, self._weight, pos, pybullet.WORLD_FRAME)
         elif embedded > 0.0:
             # a freed rock rests half-buried and is dragged by the soil it moves through
-            vel = c.getBaseVelocity(self.body)[0]
+            vel = self.client.getBaseVelocity(self.body)[0]
             k = SOIL_DRAG * spec.size[0] * spec.size[0] * embedded
             if held:
                 k = spec.mass * -math.expm1(-k * dt / spec.mass) / dt
             up = spec.mass * 9.81 * min(1.0, 2.0 * embedded)
-            c.applyExternalForce(self.body, -1, [-k * vel[0], -k * vel[1], up - k * vel[2]], pos,
-                                 pybullet.WORLD_FRAME)
+            self._apply(self.body, -1, [-k * vel[0], -k * vel[1], up - k * vel[2]], pos, pybullet.WORLD_FRAME)
         if self.anchor is not None:
-            f = c.getConstraintState(self.anchor)  # on the rock; the bucket's load is its opposite
+            f = self._constraint_state(self.anchor)  # on the rock; the bucket's load is its opposite
             mag = effective_pull(-f[0], -f[1], -f[2], self.lateral)
             a = dt / (ANCHOR_TAU + dt)
             self.pull += a * (mag - self.pull)
             self.peak_pull = max(self.peak_pull, self.pull)
             if self.pull > spec.breakout:
-                c.removeConstraint(self.anchor)
+                self.client.removeConstraint(self.anchor)
                 self.anchor = None
                 self.freed = True
 

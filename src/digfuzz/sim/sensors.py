@@ -32,12 +32,25 @@ def sigma_vector(machine: Machine, noise: NoiseConfig) -> np.ndarray:
 
 def read_sensors(force: np.ndarray, q, qd, machine: Machine, noise: NoiseConfig, sigma: np.ndarray,
                  rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Pressures from the actuator forces plus angles and rates, with one seeded noise draw."""
-    p_head, p_rod = hydraulics.pressures(force, machine)
-    exact = np.concatenate([p_head, p_rod, q, qd])
-    noisy = exact + sigma * rng.standard_normal(14) if noise.enabled else exact
-    # a transducer cannot read below zero; relief is the physical ceiling
-    p = np.clip(noisy[:6], 0.0, machine.relief)
-    if noise.pressure_scale != 1.0:
-        p = p * noise.pressure_scale
-    return p[:3], p[3:], noisy[6:10], noisy[10:]
+    """Pressures from the actuator forces plus angles and rates, with one seeded noise draw.
+
+    Plain floats element by element (the same roundings as the vector form, exact + sigma z,
+    then the clip): it runs every control step."""
+    p_head, p_rod = hydraulics.pressure_lists(force, machine)
+    exact = [*p_head, *p_rod, *(float(v) for v in q), *(float(v) for v in qd)]
+    if len(exact) != 14:
+        raise ValueError(f"read_sensors needs 3 forces and 4 angles and rates, got {len(exact)} values")
+    if noise.enabled:
+        z = rng.standard_normal(14).tolist()
+        noisy = [e + s * w for e, s, w in zip(exact, sigma.tolist() if isinstance(sigma, np.ndarray) else sigma, z)]
+    else:
+        noisy = exact
+    # a transducer cannot read below zero; relief is the physical ceiling (np.clip's order:
+    # NaN and -0.0 pass the lower bound untouched)
+    relief, scale = machine.relief, noise.pressure_scale
+    p = []
+    for v in noisy[:6]:
+        v = 0.0 if v < 0.0 else v
+        v = relief if v > relief else v
+        p.append(v * scale if scale != 1.0 else v)
+    return np.array(p[:3]), np.array(p[3:]), np.array(noisy[6:10]), np.array(noisy[10:])

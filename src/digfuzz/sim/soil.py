@@ -55,15 +55,21 @@ def get_soil(name: str, overrides=()) -> SoilParams:
 ALPHA_MIN, ALPHA_MAX = math.radians(20.0), math.radians(90.0)
 
 
+@functools.lru_cache(maxsize=16)
+def _plane_tables(phi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The candidate failure-plane angles beta, cot(beta) and cot(beta + phi): the same for every rake."""
+    beta = np.linspace(math.radians(1.0), math.pi / 2 - 1e-3, 4000)
+    return beta, 1.0 / np.tan(beta), 1.0 / np.tan(np.minimum(beta + phi, math.pi - 1e-6))
+
+
 @functools.lru_cache(maxsize=4096)
 def _n_factors_cached(alpha_mrad: int, phi: float, delta: float) -> tuple[float, float, float, float, float]:
     alpha = alpha_mrad * 1e-3
-    beta = np.linspace(math.radians(1.0), math.pi / 2 - 1e-3, 4000)
+    beta, cot_b, cot_bp = _plane_tables(phi)
     cot_a = 1.0 / math.tan(alpha)
-    cot_b = 1.0 / np.tan(beta)
-    cot_bp = 1.0 / np.tan(np.minimum(beta + phi, math.pi - 1e-6))
     d = math.cos(alpha + delta) + math.sin(alpha + delta) * cot_bp
-    ng = np.where(d > 1e-9, (cot_a + cot_b) / (2.0 * np.where(d > 1e-9, d, 1.0)), np.inf)
+    admissible = d > 1e-9
+    ng = np.where(admissible, (cot_a + cot_b) / (2.0 * np.where(admissible, d, 1.0)), np.inf)
     k = int(np.argmin(ng))
     if not math.isfinite(ng[k]):
         raise ValueError("no admissible failure plane (rake + soil-tool friction too steep)")
@@ -137,7 +143,7 @@ class Ground:
         self.h = np.zeros(int(round(2 * x_max / cell)) + 1)
 
     def index(self, x: float) -> int:
-        return int(round((x - self.x0) / self.cell))
+        return int(round(float(x - self.x0) / self.cell))  # Python's round: numpy scalars' is slow
 
     def height(self, x: float, y: float = 0.0) -> float:
         if abs(y) > self.corridor:

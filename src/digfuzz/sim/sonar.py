@@ -126,6 +126,16 @@ def sensor_frames(origins: np.ndarray, swing_angle: float, cfg: SonarConfig) -> 
     return np.stack([_frame(_chord(o, cfg)) for o in origins])
 
 
+def boresights(origins, swing_angle: float, cfg: SonarConfig) -> list[tuple[float, float]]:
+    """Each transducer's boresight (x, y) (the first column of its ``sensor_frames`` frame), for
+    ``origins`` a list of (x, y, z)."""
+    if cfg.aim == "tangent":
+        return [_tangent(swing_angle, cfg)] * len(origins)
+    if cfg.aim != "chord":
+        raise ValueError(f"sonar aim must be 'chord' or 'tangent', not {cfg.aim!r}")
+    return [_chord(o, cfg) for o in origins]
+
+
 def _tangent(swing_angle: float, cfg: SonarConfig) -> tuple[float, float]:
     sign = 1.0 if cfg.direction == "swing+" else -1.0
     return -sign * math.sin(swing_angle), sign * math.cos(swing_angle)
@@ -162,6 +172,33 @@ def true_range(client, origin: np.ndarray, rot: np.ndarray, dirs: np.ndarray, cf
     starts = base + world * cfg.min_range
     ends = base + world * cfg.max_range
     hits = client.rayTestBatch(starts.tolist(), ends.tolist())
+    return _nearest_echo(hits, world, cfg, ignore_body)
+
+
+def cast(client, origins, aims, dirs, cfg: SonarConfig, ignore_body: int) -> float | None:
+    """`true_range` for transducers at ``origins`` (a list of (x, y, z)) framed by ``_frame`` of
+    their ``aims`` (``boresights``), ``dirs`` a list of (x, y, z) rays: the ray arithmetic on
+    plain floats, term for term as the frame product (its zero terms included), once a sonar
+    cycle."""
+    lo, hi = cfg.min_range, cfg.max_range
+    world, starts, ends = [], [], []
+    for (ox, oy, oz), (fx, fy) in zip(origins, aims):
+        for d0, d1, d2 in dirs:
+            wx = d0 * fx + d1 * -fy + d2 * 0.0
+            wy = d0 * fy + d1 * fx + d2 * 0.0
+            wz = d0 * 0.0 + d1 * 0.0 + d2 * 1.0
+            world.append((wx, wy, wz))
+            starts.append((ox + wx * lo, oy + wy * lo, oz + wz * lo))
+            ends.append((ox + wx * hi, oy + wy * hi, oz + wz * hi))
+    hits = client.rayTestBatch(starts, ends)
+    for h in hits:
+        if h[0] >= 0 and h[0] != ignore_body:
+            return _nearest_echo(hits, np.array(world), cfg, ignore_body)
+    return None
+
+
+def _nearest_echo(hits, world: np.ndarray, cfg: SonarConfig, ignore_body: int) -> float | None:
+    """The nearest valid echo of a rayTestBatch answer for the rays ``world`` (n, 3), or None."""
     body = np.array([h[0] for h in hits])
     ok = (body >= 0) & (body != ignore_body)
     if not ok.any():
@@ -192,6 +229,7 @@ class Sonar:
     def __init__(self, cfg: SonarConfig):
         self.cfg = cfg
         self.dirs = cone_directions(cfg)
+        self._dirs = [tuple(d) for d in self.dirs.tolist()]
         self.reset()
 
     def reset(self) -> None:
@@ -208,9 +246,10 @@ class Sonar:
             return self.cfg.max_range, False
         if t + 1e-9 >= self.next_t:
             self.next_t += 1.0 / self.cfg.rate_hz
-            origin = origin_fn()
-            rot = sensor_frames(np.asarray(origin), swing_angle, self.cfg)
-            self.truth = true_range(client, np.asarray(origin), rot, self.dirs, self.cfg, ignore_body)
+            origins = np.asarray(origin_fn(), dtype=float)
+            origins = (origins[None] if origins.ndim == 1 else origins).tolist()
+            self.truth = cast(client, origins, boresights(origins, swing_angle, self.cfg), self._dirs, self.cfg,
+                              ignore_body)
             self.output = self.pending  # one-cycle latency
             self.pending = corrupt(self.truth, self.cfg, rng)
         return self.output

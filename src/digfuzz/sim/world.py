@@ -40,7 +40,7 @@ class World:
         self.fill_volume = 0.0
         self.dumped_volume = 0.0
         self.dump_points: list[tuple[float, float, float]] = []
-        self.soil_force = np.zeros(3)
+        self._soil_force = (0.0, 0.0, 0.0)  # N, world frame: the tool force of the last physics step
         lateral = rocks_mod.passive_coefficient(self.soil.phi) if self.soil else 1.0
         self.rocks = [rocks_mod.Rock(client, spec, robot.body, BUCKET, lateral) for spec in config.rocks]
         self.obstacles = [(spec, scene.build(client, spec)) for spec in config.obstacles]
@@ -71,6 +71,11 @@ class World:
     def fill(self) -> float:
         return self.fill_volume / self.bucket.capacity
 
+    @property
+    def soil_force(self) -> np.ndarray:
+        """The soil's force on the bucket tip in the last physics step (N, world frame)."""
+        return np.array(self._soil_force)
+
     # --- per physics step --------------------------------------------------------------------
     def before_physics_step(self, states, dt: float):
         """External forces for one physics (actuation) step, from this step's pybullet joint
@@ -93,8 +98,8 @@ class World:
                 self._apply(self.robot.body, BUCKET, [0.0, 0.0, -weight], [cr * c1, cr * s1, cz],
                             pybullet.WORLD_FRAME)
         for rock in self.rocks:
-            p = rock.position()
-            rock.physics_step(dt, self.ground.height(p[0], p[1]), self._held)
+            p = rock.raw_position()
+            rock.physics_step(dt, self.ground.height(p[0], p[1]), self._held, p)
         self.last_soil_torque = torque
         return torque
 
@@ -103,14 +108,14 @@ class World:
         ahead = LOOKAHEAD if v_r >= 0 else -LOOKAHEAD
         depth = self.ground.height(x + ahead * c1, y + ahead * s1) - z
         if depth <= 0.0:
-            self.soil_force[:] = 0.0
+            self._soil_force = (0.0, 0.0, 0.0)
             return None
         surcharge = self.soil.gamma * self.fill_volume / (self.bucket.width * self.lk)
         # blade = tip -> pivot = -lk (cos pitch, sin pitch) in the dig plane
         f_r, f_z, _ = tool_force(depth, v_r, v_z, -self.lk * cp, -self.lk * sp, self.bucket.width,
                                  self._edge, self.soil, surcharge)
         force = [f_r * c1, f_r * s1, f_z]
-        self.soil_force[:] = force
+        self._soil_force = (force[0], force[1], f_z)
         self._apply(self.robot.body, BUCKET, force, [x, y, z], pybullet.WORLD_FRAME)
         return self._tip_torques(q, f_r, f_z)
 
@@ -140,11 +145,12 @@ class World:
         if q is None:
             q = [s[0] for s in self.client.getJointStates(self.robot.body, (0, 1, 2, 3))]
         r, z, pitch = fk(q, self.machine)
-        tip = np.array([r * math.cos(q[0]), r * math.sin(q[0]), z])
+        q0 = float(q[0])
+        tip = (r * math.cos(q0), r * math.sin(q0), z)  # plain floats: once per control step
         surface = self.ground.height(tip[0], tip[1])
         self._soil_active = self.soil is not None and tip[2] < surface + NEAR_GROUND
         if not self._soil_active:
-            self.soil_force[:] = 0.0
+            self._soil_force = (0.0, 0.0, 0.0)
         if self.soil is not None and self._tip_prev is not None and tip[2] < surface:
             if abs(tip[1]) <= self.ground.corridor:
                 cut = self.ground.cut(self._tip_prev[0], tip[0], tip[2], tip[1], self.bucket.width)
@@ -154,7 +160,7 @@ class World:
             self.fill_volume = min(self.bucket.capacity, self.fill_volume + cut)  # excess spills aside
         elif tip[2] > surface + NEAR_GROUND and self.fill_volume > 0.0:
             self._dump(pitch, tip, 1.0 / self.config.control_hz)
-        self._tip_prev = (float(tip[0]), float(tip[1]), float(tip[2]))
+        self._tip_prev = tip
         self._update_obstacles()
         if self._watch:
             near = self.clearance < NEAR_CONTACT
@@ -164,7 +170,7 @@ class World:
                 near = bool(self.client.getClosestPoints(self.robot.body, rock.body, NEAR_CONTACT, BUCKET, -1))
             self.near_contact = near
 
-    def _dump(self, pitch: float, tip: np.ndarray, dt: float) -> None:
+    def _dump(self, pitch: float, tip: tuple[float, float, float], dt: float) -> None:
         chord_down = -math.sin(pitch)  # > 0: the open tip end points down
         mouth_down = math.cos(pitch)  # the mouth faces -z_bucket; > 0 means it faces down
         tilt = max(chord_down - 0.5, mouth_down + 0.2, 0.0)
@@ -212,7 +218,7 @@ class World:
                           "position": pos, "displacement": float(np.linalg.norm(pos - start)),
                           "anchor_force": rock.pull, "peak_anchor_force": rock.peak_pull,
                           "breakout": rock.spec.breakout})
-        return {"fill": self.fill, "dumped_volume": self.dumped_volume, "soil_force": self.soil_force.copy(),
+        return {"fill": self.fill, "dumped_volume": self.dumped_volume, "soil_force": self.soil_force,
                 "rocks": rocks, "contacts": list(self.contacts), "contact_count": self.contact_count,
                 "min_clearance": self.min_clearance, "clearance": self.clearance,
                 "dump_points": list(self.dump_points[-1:])}
