@@ -237,7 +237,8 @@ class ExcavatorEnv:
         self.sonar.reset()
         self.t = 0.0
         self._q, self._qd = self.robot.joint_state()
-        self.arms = self.robot.moment_arms(self._q)
+        self._q, self._qd = self._q.tolist(), self._qd.tolist()  # plain floats between ticks
+        self.arms = self.robot.moment_arm_list(self._q)
         self._obs = self._observe()
         return self._obs
 
@@ -249,13 +250,11 @@ class ExcavatorEnv:
         if self.config.physics == "fast":
             self._choose_stepping()
         self.robot.begin_control_period(v_cmd, swing, self.arms, self._q)
-        world_step, robot_step, dt = self.world.before_physics_step, self.robot.physics_step, self.dt
-        for _ in range(self.substeps):
-            robot_step(dt, world_step)
+        self.robot.physics_steps(self.substeps, self.dt, self.world.before_physics_step)
         self.robot.end_control_period()
-        self.t += self.substeps * dt
-        self._q, self._qd = self.robot.period_state()
-        self.arms = self.robot.moment_arms(self._q)
+        self.t += self.substeps * self.dt
+        self._q, self._qd = self.robot.period_lists()
+        self.arms = self.robot.moment_arm_list(self._q)
         self.world.after_control_step(self.t, self._q)
         self._obs = self._observe(period_mean=True)
         return self._obs
@@ -283,12 +282,12 @@ class ExcavatorEnv:
     def _observe(self, period_mean: bool = False) -> Observation:
         q, qd = self._q, self._qd
         servo = self.robot.servo
-        force = servo.force_mean.copy() if period_mean else servo.force.copy()
+        force = servo.force_mean if period_mean else servo.force  # read_sensors only reads it
         p_head, p_rod, th, thd = read_sensors(force, q, qd, self.machine, self.config.noise, self._sigma, self.rng)
         r, z, _ = kinematics.fk(q, self.machine)
-        tip = np.array([r * math.cos(q[0]), r * math.sin(q[0]), z])
-        rng_, valid = self.sonar.update(self.t, self.client, self.sonar_origins, float(q[0]),
-                                        self.robot.body, self.rng)
+        q0 = q[0]
+        tip = np.array([r * math.cos(q0), r * math.sin(q0), z])
+        rng_, valid = self.sonar.update(self.t, self.client, self.sonar_origins, q0, self.robot.body, self.rng)
         return Observation(t=self.t, p_head=p_head, p_rod=p_rod, theta=th, theta_dot=thd, tip=tip,
                            tip_rz=np.array([r, z]), sonar_range=float(rng_), sonar_valid=bool(valid),
                            fill=float(self.world.fill))
@@ -320,10 +319,12 @@ class ExcavatorEnv:
         return np.array(out)
 
     def info(self) -> dict:
-        q, _ = self.robot.joint_state()
+        q = self._q  # the joint state at the end of the last step (nothing moved the bodies since)
         r, z, _ = kinematics.fk(q, self.machine)
+        q0 = q[0]
         truth = {
-            "t": self.t, "theta": q, "tip": kinematics.tip_world(q, self.machine), "tip_rz": np.array([r, z]),
+            "t": self.t, "theta": np.array(q), "tip": np.array([r * math.cos(q0), r * math.sin(q0), z]),
+            "tip_rz": np.array([r, z]),
             "cyl_force": self.robot.servo.force.copy(), "stalled": self.robot.servo.stalled.copy(),
             "sonar_true_range": self.sonar.truth,
         }

@@ -101,23 +101,30 @@ class Excavator:
         self.begin_control_period(np.zeros(3), ("velocity", 0.0), arms)
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
-        states = self.client.getJointStates(self.body, JOINTS)
+        states = self._get_states(self.body, JOINTS)
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
     def period_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Joint angles and rates at the end of the last step (fast: the read the step made)."""
-        if not self.fast:
-            return self.joint_state()
-        states = self._states
-        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+        q, qd = self.period_lists()
+        return np.array(q), np.array(qd)
+
+    def period_lists(self) -> tuple[list[float], list[float]]:
+        """`period_state` as lists of floats (the env's per-tick read)."""
+        states = self._states if self.fast else self._get_states(self.body, JOINTS)
+        return [s[0] for s in states], [s[1] for s in states]
 
     def moment_arms(self, theta) -> np.ndarray:
-        """hydraulics.moment_arm of the three cylinders, on plain floats (once per control step)."""
+        """hydraulics.moment_arm of the three cylinders."""
+        return np.array(self.moment_arm_list(theta))
+
+    def moment_arm_list(self, theta) -> list[float]:
+        """`moment_arms` as a list, on plain floats (once per control step)."""
         out = []
         for j, (g_lo, ratio, lo, a2b2, two_ab, rab) in enumerate(self._arm_terms):
             g = g_lo + ratio * (theta[j + 1] - lo)
             out.append(rab * math.sin(g) / math.sqrt(a2b2 - two_ab * math.cos(g)))
-        return np.array(out)
+        return out
 
     def _links(self, theta):
         """(mass, COM (r, z), own inertia about y) of boom, arm, bucket, and the joint points."""
@@ -200,33 +207,44 @@ class Excavator:
         `world_step(q, qd, dt)` applies the external (soil, payload, rock) forces for this step
         from the same joint state. In the fast mode one call is one actuation step (`_fast_step`).
         """
+        self.physics_steps(1, dt, world_step)
+
+    def physics_steps(self, n: int, dt: float, world_step=None) -> None:
+        """`physics_step` n times (a control period's worth): the reference servo's loop runs
+        at 1 kHz, so the period's constants are read once here."""
         if self.fast:
-            self._fast_step(dt, world_step)
+            for _ in range(n):
+                self._fast_step(dt, world_step)
             return
-        states = self._get_states(self.body, JOINTS)
-        if world_step is not None:
-            world_step(states, dt)
-        torques = [0.0, 0.0, 0.0, 0.0]
+        body, get_states, set_torques, step = self.body, self._get_states, self._set_torques, self._step
         err, f_sum, stalled, last = self._err, self._f_sum, self._stalled, self._last
-        for i, (v_cmd, arm, kp, kv, push, pull) in enumerate(self._period):
-            dv = v_cmd - arm * states[i + 1][1]
-            e = err[i] + dv * dt
-            f = kp * e + kv * dv  # valve + oil column toward the integrated flow reference
-            if f > push or f < -pull:  # relief opens: saturate, and hold the reference there
-                f = push if f > push else -pull
-                e = (f - kv * dv) / kp
-                stalled[i] = True
-            err[i] = e
-            last[i] = f
-            f_sum[i] += f
-            torques[i + 1] = f * arm
+        cylinders = [(i, i + 1, v_cmd, arm, kp, kv, push, -pull)
+                     for i, (v_cmd, arm, kp, kv, push, pull) in enumerate(self._period)]
         is_vel, value, gain, tau_max = self._swing
-        tau = gain * (value - states[0][1]) if is_vel else value
-        torques[0] = tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)
-        self._tau_swing = torques[0]
-        self._set_torques(self.body, JOINTS, pybullet.TORQUE_CONTROL, forces=torques)
-        self._step()
-        self._n += 1
+        torque_control = pybullet.TORQUE_CONTROL
+        for _ in range(n):
+            states = get_states(body, JOINTS)
+            if world_step is not None:
+                world_step(states, dt)
+            torques = [0.0, 0.0, 0.0, 0.0]
+            for i, j, v_cmd, arm, kp, kv, push, neg_pull in cylinders:
+                dv = v_cmd - arm * states[j][1]
+                e = err[i] + dv * dt
+                f = kp * e + kv * dv  # valve + oil column toward the integrated flow reference
+                if f > push or f < neg_pull:  # relief opens: saturate, and hold the reference there
+                    f = push if f > push else neg_pull
+                    e = (f - kv * dv) / kp
+                    stalled[i] = True
+                err[i] = e
+                last[i] = f
+                f_sum[i] += f
+                torques[j] = f * arm
+            tau = gain * (value - states[0][1]) if is_vel else value
+            tau = tau_max if tau > tau_max else (-tau_max if tau < -tau_max else tau)
+            torques[0] = self._tau_swing = tau
+            set_torques(body, JOINTS, torque_control, forces=torques)
+            step()
+            self._n += 1
 
     def end_control_period(self) -> None:
         """Publish the period's forces to `servo` (last value, mean, stall flags)."""

@@ -110,6 +110,12 @@ def tip_state(q, qd, machine: Machine = LAB) -> tuple[float, float, float, float
 
     Runs every physics step for the soil force, hence no numpy.
     """
+    return tip_terms(q, qd, machine)[:5]
+
+
+def tip_terms(q, qd, machine: Machine = LAB) -> tuple[float, ...]:
+    """`tip_state` followed by the cosines and sines of the boom, arm and bucket angles
+    (cb, sb, ca, sa, ck, sk), for the tip force's joint torques in the same physics step."""
     r0, z0 = machine.boom_pivot
     lb, la, lk = machine.lengths
     pb, wb = q[1], qd[1]
@@ -120,7 +126,7 @@ def tip_state(q, qd, machine: Machine = LAB) -> tuple[float, float, float, float
     z = z0 + lb * sb + la * sa + lk * sk
     dr = -(lb * sb * wb + la * sa * wa + lk * sk * wk)
     dz = lb * cb * wb + la * ca * wa + lk * ck * wk
-    return r, z, pk, dr, dz
+    return r, z, pk, dr, dz, cb, sb, ca, sa, ck, sk
 
 
 def link_point(q, machine: Machine, link: str, offset) -> tuple[float, float, float]:

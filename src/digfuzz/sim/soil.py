@@ -159,6 +159,15 @@ class Ground:
         i0, i1 = max(i0, 0), min(i1, self.h.size - 1)
         if i1 < i0:
             return 0.0
+        if i1 - i0 < 2:  # one or two cells (a control step's sweep): floats, the same roundings
+            h = self.h
+            removed = 0.0
+            for i in range(i0, i1 + 1):
+                r = h[i] - z
+                r = r if r > 0.0 or r != r else 0.0  # np.clip(r, 0, None): -0.0 -> 0.0, NaN stays
+                h[i] = h[i] - r
+                removed = r if i == i0 else removed + r
+            return float(removed * self.cell * width)
         seg = self.h[i0:i1 + 1]
         removed = np.clip(seg - z, 0.0, None)
         self.h[i0:i1 + 1] = seg - removed

@@ -14,7 +14,7 @@ import pybullet
 
 from . import rocks as rocks_mod
 from . import scene
-from .kinematics import fk, tip_state
+from .kinematics import fk, tip_terms
 from .soil import Ground, get_soil, tool_force
 
 BUCKET = 3
@@ -56,6 +56,13 @@ class World:
         self.machine = m
         self._edge = m.plate_thickness  # the cutting edge, for the bearing term
         self._apply = client.applyExternalForce
+        # per-step constants (each the same product the force formulas had inline)
+        self._body = robot.body
+        self._half_chord = 0.5 * self.lk
+        self._mouth = 0.4 * self.bucket.depth
+        self._payload_gamma = self.soil.gamma if self.soil else 15e3
+        self._blade_area = self.bucket.width * self.lk
+        self._neg_lk = -self.lk
         # joint torques (boom, arm, bucket) of this step's soil force: the fast servo carries them
         # at the commanded speed (docs/simulator.md, "Fast actuation")
         self._soil_torque = [0.0, 0.0, 0.0]
@@ -80,54 +87,63 @@ class World:
     def before_physics_step(self, states, dt: float):
         """External forces for one physics (actuation) step, from this step's pybullet joint
         states. Returns the soil's joint torques on boom, arm, bucket (N m), or None without soil."""
-        if not (self._soil_active or self.fill_volume > 0.0 or self.rocks):
+        soil_on, fill = self._soil_active, self.fill_volume
+        if not (soil_on or fill > 0.0 or self.rocks):
             return None  # free air: nothing to apply
         torque = None
-        if self._soil_active or self.fill_volume > 0.0:
+        if soil_on or fill > 0.0:
             q = [st[0] for st in states]
-            r, z, pitch, dr, dz = tip_state(q, [st[1] for st in states], self.machine)
+            r, z, pitch, dr, dz, *trig = tip_terms(q, [st[1] for st in states], self.machine)
             c1, s1 = math.cos(q[0]), math.sin(q[0])
-            cp, sp = math.cos(pitch), math.sin(pitch)
-            if self._soil_active:
-                torque = self._apply_soil(r, z, cp, sp, dr, dz, c1, s1, q)
-            if self.fill_volume > 0.0:  # payload weight at the cavity centre
+            cp, sp = trig[4], trig[5]  # cos, sin of the bucket angle = the pitch
+            if soil_on:
+                torque = self._apply_soil(r, z, cp, sp, dr, dz, c1, s1, trig)
+            if fill > 0.0:  # payload weight at the cavity centre
                 # cavity centre: half-way along the chord, 0.4 depth toward the mouth (-z_bucket)
-                cr = r - 0.5 * self.lk * cp + 0.4 * self.bucket.depth * sp
-                cz = z - 0.5 * self.lk * sp - 0.4 * self.bucket.depth * cp
-                weight = self.fill_volume * (self.soil.gamma if self.soil else 15e3)
-                self._apply(self.robot.body, BUCKET, [0.0, 0.0, -weight], [cr * c1, cr * s1, cz],
-                            pybullet.WORLD_FRAME)
+                half, mouth = self._half_chord, self._mouth
+                cr = r - half * cp + mouth * sp
+                cz = z - half * sp - mouth * cp
+                weight = fill * self._payload_gamma
+                self._apply(self._body, BUCKET, [0.0, 0.0, -weight], [cr * c1, cr * s1, cz], pybullet.WORLD_FRAME)
+        height, held = self.ground.height, self._held
         for rock in self.rocks:
             p = rock.raw_position()
-            rock.physics_step(dt, self.ground.height(p[0], p[1]), self._held, p)
+            rock.physics_step(dt, height(p[0], p[1]), held, p)
         self.last_soil_torque = torque
         return torque
 
-    def _apply_soil(self, r, z, cp, sp, v_r, v_z, c1, s1, q):
+    def _apply_soil(self, r, z, cp, sp, v_r, v_z, c1, s1, trig):
         x, y = r * c1, r * s1
         ahead = LOOKAHEAD if v_r >= 0 else -LOOKAHEAD
         depth = self.ground.height(x + ahead * c1, y + ahead * s1) - z
         if depth <= 0.0:
             self._soil_force = (0.0, 0.0, 0.0)
             return None
-        surcharge = self.soil.gamma * self.fill_volume / (self.bucket.width * self.lk)
+        soil = self.soil
+        surcharge = soil.gamma * self.fill_volume / self._blade_area
         # blade = tip -> pivot = -lk (cos pitch, sin pitch) in the dig plane
-        f_r, f_z, _ = tool_force(depth, v_r, v_z, -self.lk * cp, -self.lk * sp, self.bucket.width,
-                                 self._edge, self.soil, surcharge)
+        f_r, f_z, _ = tool_force(depth, v_r, v_z, self._neg_lk * cp, self._neg_lk * sp, self.bucket.width,
+                                 self._edge, soil, surcharge)
         force = [f_r * c1, f_r * s1, f_z]
         self._soil_force = (force[0], force[1], f_z)
-        self._apply(self.robot.body, BUCKET, force, [x, y, z], pybullet.WORLD_FRAME)
-        return self._tip_torques(q, f_r, f_z)
+        self._apply(self._body, BUCKET, force, [x, y, z], pybullet.WORLD_FRAME)
+        return self._trig_torques(trig, f_r, f_z)
 
     def _tip_torques(self, q, f_r: float, f_z: float) -> list[float]:
         """Joint torques (boom, arm, bucket) of a dig-plane force (f_r, f_z) at the tip: J^T f."""
-        lb, la, lk = self.machine.lengths
         pb = q[1]
         pa = pb - q[2]
         pk = pa - q[3]
-        kr, kz = lk * math.sin(pk), lk * math.cos(pk)
-        ar, az = la * math.sin(pa) + kr, la * math.cos(pa) + kz
-        br, bz = lb * math.sin(pb) + ar, lb * math.cos(pb) + az
+        trig = (math.cos(pb), math.sin(pb), math.cos(pa), math.sin(pa), math.cos(pk), math.sin(pk))
+        return self._trig_torques(trig, f_r, f_z)
+
+    def _trig_torques(self, trig, f_r: float, f_z: float) -> list[float]:
+        """`_tip_torques` from (cb, sb, ca, sa, ck, sk) of the joint angles (kinematics.tip_terms)."""
+        lb, la, lk = self.machine.lengths
+        cb, sb, ca, sa, ck, sk = trig
+        kr, kz = lk * sk, lk * ck
+        ar, az = la * sa + kr, la * ca + kz
+        br, bz = lb * sb + ar, lb * cb + az
         out = self._soil_torque
         out[0] = -f_r * br + f_z * bz
         out[1] = f_r * ar - f_z * az
