@@ -7,6 +7,7 @@ no pybullet, so the runtime may import it.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -35,11 +36,11 @@ class Cylinder:
     ratio: float
     v_max: float  # m/s, flow limit: pump flow / head area
 
-    @property
+    @functools.cached_property  # read every control step by the pressure sensors
     def area_head(self) -> float:
         return self.count * math.pi * self.bore**2 / 4.0
 
-    @property
+    @functools.cached_property
     def area_rod(self) -> float:  # annulus
         return self.count * math.pi * (self.bore**2 - self.rod**2) / 4.0
 

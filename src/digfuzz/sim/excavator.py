@@ -323,14 +323,15 @@ class Excavator:
         n = self._sub
         delta, fbar, limit, q0, share = self._delta, self._fbar, self._limit, self._q0, self._share
         targets, forces = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
-        for i, (v_cmd, arm, *_unused) in enumerate(self._period):
+        resp, virt, at_relief, period = self._resp, self._virt, self._at_relief, self._period
+        for i, (v_cmd, arm, _k, _c, _push, _pull) in enumerate(period):
             # the motor's speed: the unloaded reference piston's response to the command
-            (p11, p12, p21, p22, g1, g2), z = self._resp[i], self._virt[i]
+            (p11, p12, p21, p22, g1, g2), z = resp[i], virt[i]
             e0 = z[0]
             z[0], z[1] = p11 * e0 + p12 * z[1] + g1 * v_cmd, p21 * e0 + p22 * z[1] + g2 * v_cmd
             targets[i] = (v_cmd - (z[0] - e0) / dt) / arm  # its mean speed over the step
         soil = world_step(states, dt) if world_step is not None else None
-        for i, (v_cmd, arm, k, c, push, pull) in enumerate(self._period):
+        for i, (v_cmd, arm, k, c, push, pull) in enumerate(period):
             q0[i] = states[i + 1][0]
             v_now = arm * states[i + 1][1]
             # the soil's part of this step's cylinder force: carried at the commanded speed (its
@@ -345,7 +346,7 @@ class Excavator:
             f_top = f_line if abs(f_line) >= abs(load) else load
             cap = push if f_top >= 0.0 else pull
             mag = abs(f_top) + c * V_SLACK
-            self._at_relief[i] = mag >= cap
+            at_relief[i] = mag >= cap
             limit[i] = cap if mag >= cap else mag
             forces[i] = limit[i] * arm / n  # pybullet: max impulse = force x the whole step
         self._set_motors(self.body, CYLINDER_JOINTS, pybullet.VELOCITY_CONTROL, targetVelocities=targets,
@@ -357,15 +358,15 @@ class Excavator:
         self._set_torques(self.body, (0,), pybullet.TORQUE_CONTROL, forces=[tau])
         self._step()
         self._states = states = self._get_states(self.body, JOINTS)
-        err, last, f_sum, stalled = self._err, self._last, self._f_sum, self._stalled
-        for i, (v_cmd, arm, k, c, push, pull) in enumerate(self._period):
+        err, last, f_sum, stalled, decay = self._err, self._last, self._f_sum, self._stalled, self._decay
+        for i, (v_cmd, arm, k, c, push, pull) in enumerate(period):
             dx = arm * (states[i + 1][0] - q0[i])
             f = states[i + 1][3] * n / arm  # pybullet reports the last substep's impulse / whole step
             d = delta[i] + v_cmd * dt - dx
             saturated = abs(f) >= SATURATED * limit[i]
             if not saturated:  # the oil column settles on the (non-soil) load it carries
                 target = (f - share[i]) / k
-                d = target + (d - target) * self._decay[i]
+                d = target + (d - target) * decay[i]
             f_ref = k * d + c * (v_cmd - dx / dt) + share[i]
             if f_ref > push:  # relief open: hold the flow reference at the boundary (anti-windup)
                 d -= (f_ref - push) / k
@@ -376,7 +377,7 @@ class Excavator:
             # the pressure the period shows: the mean force over the step, by the trapezoid of
             # the motor force read at its two ends (pybullet gives only the last substep's)
             f_sum[i] += 0.5 * (f + f_prev)
-            if saturated and self._at_relief[i]:
+            if saturated and at_relief[i]:
                 stalled[i] = True
         self._n += 1
 

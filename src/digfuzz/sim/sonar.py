@@ -233,6 +233,7 @@ class Sonar:
         self.reset()
 
     def reset(self) -> None:
+        self._scene = None  # (client, ignore_body, number of bodies, whether any can echo)
         self.next_t = 0.0
         self.pending = (self.cfg.max_range, False)  # measured last cycle, reported now
         self.output = (self.cfg.max_range, False)
@@ -246,10 +247,33 @@ class Sonar:
             return self.cfg.max_range, False
         if t + 1e-9 >= self.next_t:
             self.next_t += 1.0 / self.cfg.rate_hz
-            origins = np.asarray(origin_fn(), dtype=float)
-            origins = (origins[None] if origins.ndim == 1 else origins).tolist()
-            self.truth = cast(client, origins, boresights(origins, swing_angle, self.cfg), self._dirs, self.cfg,
-                              ignore_body)
+            if self._can_echo(client, ignore_body):
+                origins = np.asarray(origin_fn(), dtype=float)
+                origins = (origins[None] if origins.ndim == 1 else origins).tolist()
+                self.truth = cast(client, origins, boresights(origins, swing_angle, self.cfg), self._dirs, self.cfg,
+                                  ignore_body)
+            else:  # every ray would miss or meet the machine itself: the cast's answer, None
+                self.truth = None
             self.output = self.pending  # one-cycle latency
             self.pending = corrupt(self.truth, self.cfg, rng)
         return self.output
+
+    def _can_echo(self, client, ignore_body: int) -> bool:
+        """Whether any body but ``ignore_body`` has a collision shape, checked again whenever
+        the number of bodies changes."""
+        n = client.getNumBodies()
+        scene = self._scene
+        if scene is None or scene[0] is not client or scene[1] != ignore_body or scene[2] != n:
+            self._scene = scene = (client, ignore_body, n, echo_bodies(client, ignore_body))
+        return scene[3]
+
+
+def echo_bodies(client, ignore_body: int) -> bool:
+    """Whether a ray can return anything but ``ignore_body``: some other body with a collision
+    shape on its base or a link (visual-only bodies, the ground slab and targets, have none)."""
+    for i in range(client.getNumBodies()):
+        uid = client.getBodyUniqueId(i)
+        if uid != ignore_body and any(client.getCollisionShapeData(uid, link)
+                                      for link in range(-1, client.getNumJoints(uid))):
+            return True
+    return False
