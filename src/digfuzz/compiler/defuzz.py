@@ -17,7 +17,7 @@ def midpoint_grid(lo, hi, size, dtype):
     return lo + (k + 0.5) * (hi - lo) / size
 
 
-def _bisector(mu, grid, step, total):
+def _grid_bisector(mu, grid, step, total):
     """Smallest y where the integral of the step function mu (one cell per grid point)
     reaches half the total."""
     cum = jnp.cumsum(mu, axis=-1) * step
@@ -30,7 +30,7 @@ def _bisector(mu, grid, step, total):
     return grid[k] - step / 2 + jnp.clip(frac, 0, step)
 
 
-def _maxima(mu, grid):
+def _grid_maxima(mu, grid):
     # Exactly the grid points at the maximum (docs/semantics.md §5.1): the samples are
     # computed directly, so there is no reconstruction error to tolerate.
     top = jnp.max(mu, axis=-1, keepdims=True)
@@ -51,9 +51,9 @@ def grid_defuzzify(mu, grid, method, lo, hi):
     if method == "centroid":
         value = jnp.sum(mu * grid, axis=-1) * step / safe_total
     elif method == "bisector":
-        value = _bisector(mu, grid, step, safe_total)
+        value = _grid_bisector(mu, grid, step, safe_total)
     else:
-        mom, som, lom = _maxima(mu, grid)
+        mom, som, lom = _grid_maxima(mu, grid)
         value = {"mean_of_maximum": mom, "smallest_of_maximum": som,
                  "largest_of_maximum": lom}[method]
     value = jnp.where(fires, jnp.clip(value, lo, hi), (lo + hi) / 2)
