@@ -10,6 +10,7 @@ import pytest
 
 from digfuzz.compiler import exact, kernel_core
 from digfuzz.compiler.lower import cell_layout, exact_tables, overlapping_pairs
+from digfuzz.compiler.static import Output
 from digfuzz.dsl import ast as A
 
 LO, HI = -1.0, 1.0
@@ -85,11 +86,11 @@ def test_closed_form_matches_dense_integration(aggregation, implication):
     n_rows, n_concl = 24, 9
     concl_terms = rng.integers(0, len(terms), n_concl)
     alpha = rng.uniform(0, 1, (n_rows, n_concl)) * (rng.uniform(size=(n_rows, n_concl)) < 0.7)
-    out = {"n_terms": len(terms), "conclusions": [[r, int(t)] for r, t in enumerate(concl_terms)]}
     combine = {"max": "max", "bounded_sum": "bounded_sum"}.get(aggregation, "sum")
-    spec = {"implication": implication, "combine": combine, "aggregation": aggregation,
-            "pairs": overlapping_pairs(tables[0], tables[2], tables[3]) if combine == "max" else [],
-            "outer": True}
+    out = Output("exact", "centroid", False, False, 2, len(terms),
+                 tuple((r, int(t)) for r, t in enumerate(concl_terms)), combine, aggregation)
+    pairs = overlapping_pairs(tables[0], tables[2], tables[3]) if combine == "max" else ()
+    spec = exact.ExactSpec(implication, combine, pairs, True, aggregation)
 
     @jax.jit
     def run(alpha):
@@ -114,8 +115,7 @@ def test_a_crossing_of_two_clipped_terms_is_exact():
     # Two triangles cross at y = 0 with heights 0.5; clipped at 0.4 and 0.8.
     terms = [A.Term("a", "triangle", (-1.0, -0.5, 0.5)), A.Term("b", "triangle", (-0.5, 0.5, 1.0))]
     tables = tuple(np.asarray(t) for t in exact_tables(terms))
-    spec = {"implication": "min", "combine": "max", "aggregation": "max",
-            "pairs": [[0, 1]], "outer": False}
+    spec = exact.ExactSpec("min", "max", ((0, 1),), False, "max")
     iv = jax.jit(lambda s: exact.intervals(tables, np.asarray([0, 1]), s, spec, np.float64(LO),
                                            np.float64(HI)))(np.asarray([[0.4, 0.8]]))
     y = LO + (np.arange(1_000_000) + 0.5) * 2e-6
@@ -132,8 +132,8 @@ def test_cell_fast_path_matches_dense_integration(implication):
     rng = np.random.default_rng(7 if implication == "min" else 8)
     terms = chained_terms(rng, 5)
     tables = exact_tables(terms)
-    spec = {"implication": implication, "cells": cell_layout(*tables, LO, HI)}
-    assert len(spec["cells"]["terms"][0]) <= 3
+    spec = exact.ExactSpec(implication, cells=cell_layout(*tables, LO, HI))
+    assert len(spec.cells.terms[0]) <= 3
     n_rows = 32
     beta = rng.uniform(0, 1, (len(terms), n_rows)) * (rng.uniform(size=(len(terms), n_rows)) < 0.8)
     tab = tuple(np.asarray(t) for t in tables)

@@ -169,13 +169,13 @@ output y in [0, 1] default 0 {{ p = triangle(0, 0.2, 0.6)  q = trapezoid(0.3, 0.
 block k {{ rule: if x is a then y is p
   rule: if x is b then y is q }}""")
     kernel = compile_ruleset(rs, dtype="float64")
-    assert kernel.static["outputs"][0]["kind"] == "grid"  # exact only for min and product
+    assert kernel.static.outputs[0].kind == "grid"  # exact only for min and product
     xs = np.linspace(0.05, 0.95, 8)
     _, y, _ = kernel.step(kernel.init_state(len(xs)), xs[:, None])
     want = [ref.evaluate(rs, {"x": float(v)})[1]["y"] for v in xs]
     np.testing.assert_allclose(np.asarray(y["y"]), want, atol=1e-9)
     product = parse_checked(rs_text := format_ruleset(rs).replace(implication, "product"))
-    assert compile_ruleset(product, dtype="float64").static["outputs"][0]["kind"] == "exact", rs_text
+    assert compile_ruleset(product, dtype="float64").static.outputs[0].kind == "exact", rs_text
 
 
 def test_a_subnormal_input_is_read_as_0_by_kernel_and_reference():

@@ -122,7 +122,7 @@ def compiled():
 
 
 def test_membership_outputs_are_on_the_grid(compiled):
-    assert [o["kind"] for o in compiled[1].static["outputs"]] == ["grid", "grid"]
+    assert [o.kind for o in compiled[1].static.outputs] == ["grid", "grid"]
 
 
 @settings(max_examples=examples(6), deadline=None)

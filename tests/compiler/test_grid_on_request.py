@@ -27,7 +27,7 @@ def test_the_grid_on_request_matches_the_reference_and_nears_the_exact_form():
     rs = parse_checked(TEXT.replace("DEFUZZ_EXACT", "centroid").replace("DEFUZZ", "centroid 200"))
     assert parse(format_ruleset(rs)) == rs and rs.outputs[0].grid == 200
     kernel = compile_ruleset(rs, dtype="float64")
-    assert [o["kind"] for o in kernel.static["outputs"]] == ["grid", "exact"]
+    assert [o.kind for o in kernel.static.outputs] == ["grid", "exact"]
     xs = np.linspace(0, 1, 9)
     _, y, _ = kernel.step(kernel.init_state(len(xs)), xs[:, None])
     want = [ref.evaluate(rs, {"x": float(v)})[1]["y"] for v in xs]

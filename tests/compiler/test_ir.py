@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 
+import jax
 import numpy as np
 import pytest
 
 from digfuzz.compiler import lower
 from digfuzz.compiler.inspect import ir_text
+from digfuzz.compiler.ir import IR
+from digfuzz.compiler.static import (And, Counter, FactIs, Is, Not, Or, Static, from_json,
+                                     to_json)
 from digfuzz.dsl import ast as A
 from digfuzz.errors import CompileError
 from tests.compiler.test_kernel import grid_table, rule, ruleset
@@ -32,14 +37,14 @@ def test_lowering_tables(chained):
     np.testing.assert_array_equal(ir.params["weights"], [1.0, 1.0, 0.5])
     np.testing.assert_array_equal(ir.params["event_thr"], [0.3])
     st = ir.static
-    assert st["exprs"][1] == ["is", 2, ["very"]]
-    assert st["exprs"][3] == ["not", ["fact", 0]]  # the counter's reset, after the rules
-    assert st["levels"] == [[1, 2], [0]] and st["order"] == [1, 2, 0]
-    assert st["facts_after"] == [[0], []]
-    assert st["counters"] == [[2, 3]] and st["event_rules"] == [[2]]
-    out = st["outputs"][0]
-    assert out["kind"] == "exact" and out["conclusions"] == [[0, 2]]
-    assert out["pairs"] == [[0, 1], [1, 2]]  # only neighbours of a partition overlap
+    assert st.premises[1] == Is(2, ("very",))
+    assert st.counters == (Counter(2, Not(FactIs(0))),) and st.event_rules == ((2,),)
+    assert st.levels == ((1, 2), (0,)) and st.order == (1, 2, 0)
+    assert st.facts_after == ((0,), ())
+    out = st.outputs[0]
+    assert out.kind == "exact" and out.conclusions == ((0, 2),)
+    assert out.aggregation == st.ops.aggregation == "max"
+    assert out.pairs == ((0, 1), (1, 2))  # only neighbours of a partition overlap
 
 
 def test_ir_text_names_everything(chained):
@@ -50,29 +55,50 @@ def test_ir_text_names_everything(chained):
 
 def broken(ir, edit):
     bad = copy.deepcopy(ir)
-    edit(bad)
-    return bad
+    edited = edit(bad)  # a new IR (static edits) or None (params edited in place)
+    return edited if isinstance(edited, IR) else bad
+
+
+def static(**fields):
+    """An edit replacing fields of the IR's Static."""
+    return lambda ir: replace(ir, static=replace(ir.static, **fields))
+
+
+def premise(r, node):
+    return lambda ir: static(premises=ir.static.premises[:r] + (node,)
+                             + ir.static.premises[r + 1:])(ir)
+
+
+def output(**fields):
+    return lambda ir: static(outputs=(replace(ir.static.outputs[0], **fields),))(ir)
 
 
 BREAKS = {
-    "term index": lambda ir: ir.static["exprs"][1].__setitem__(1, 99),
-    "hedge": lambda ir: ir.static["exprs"][1].__setitem__(2, ["loudly"]),
-    "fact index": lambda ir: ir.static["exprs"][0].__setitem__(1, 5),
-    "op code": lambda ir: ir.static["exprs"].__setitem__(0, ["xor", []]),
-    "operator": lambda ir: ir.static["ops"].__setitem__("and", "maybe"),
+    "term index": premise(1, Is(99, ("very",))),
+    "hedge": premise(1, Is(2, ("loudly",))),
+    "fact index": premise(0, FactIs(5)),
+    "op code": premise(0, ("xor", [])),
+    "empty or": premise(0, Or(())),
+    "deep fact index": premise(0, And((Is(0), Not(Or((Is(1), FactIs(7))))))),
+    "operator": lambda ir: static(ops=replace(ir.static.ops, conjunction="maybe"))(ir),
     "weights shape": lambda ir: ir.params.__setitem__("weights", np.ones(2)),
     "non-finite": lambda ir: ir.params["weights"].__setitem__(0, np.nan),
     "universe": lambda ir: ir.params["in_hi"].__setitem__(0, -1.0),
     "unsorted": lambda ir: ir.params["o0_x"].__setitem__(0, [0.5, 0.0, 1.0]),
     "membership": lambda ir: ir.params["o0_y"].__setitem__((0, 1), 2.0),
-    "cycle": lambda ir: ir.static.__setitem__("levels", [[0, 1, 2]]),
-    "order": lambda ir: ir.static.__setitem__("order", [0, 1, 2]),
-    "missing rule": lambda ir: ir.static.__setitem__("levels", [[1], [0]]),
-    "conclusion": lambda ir: ir.static["outputs"][0].__setitem__("conclusions", [[7, 0]]),
-    "defuzzifier": lambda ir: ir.static["outputs"][0].__setitem__("defuzzifier", "weighted_sum"),
-    "counter": lambda ir: ir.static["counters"][0].__setitem__(0, 9),
-    "pair": lambda ir: ir.static["outputs"][0].__setitem__("pairs", [[0, 0]]),
-    "group": lambda ir: ir.static["in_groups"][0][2].__setitem__(0, 5),
+    "cycle": static(levels=((0, 1, 2),)),
+    "order": static(order=(0, 1, 2)),
+    "missing rule": static(levels=((1,), (0,))),
+    "conclusion": output(conclusions=((7, 0),)),
+    "defuzzifier": output(defuzzifier="weighted_sum"),
+    "aggregation": output(aggregation="most"),
+    "kind": output(kind="fuzzy"),
+    "counter": static(counters=(Counter(9, Not(FactIs(0))),)),
+    "counter reset": static(counters=(Counter(2, Not(FactIs(3))),)),
+    "pair": output(pairs=((0, 0),)),
+    "group": lambda ir: static(in_groups=(replace(ir.static.in_groups[0], inputs=(5, 0, 0)),)
+                               + ir.static.in_groups[1:])(ir),
+    "rearm missing": lambda ir: ir.params.pop("counter_rearm"),
     "gap shape": lambda ir: ir.params.__setitem__("counter_gap", np.zeros(2)),
     "gap negative": lambda ir: ir.params["counter_gap"].__setitem__(0, -1.0),
     "gap fraction": lambda ir: ir.params["counter_gap"].__setitem__(0, 2.5),
@@ -118,5 +144,35 @@ def test_missing_default_is_a_compile_error():
 
 def test_grid_table_lowers_to_one_structure():
     ir = lower(grid_table())
-    assert len(ir.static["levels"]) == 1 and ir.n_rules == 9
-    assert {e[0] for e in ir.static["exprs"]} == {"and"}
+    assert len(ir.static.levels) == 1 and ir.n_rules == 9
+    assert {type(p) for p in ir.static.premises} == {And}
+
+
+def test_static_is_hashable_and_equal_for_two_lowerings(chained):
+    again = lower(ruleset(
+        [rule(A.FactRef("f"), ("y", "L"), number=1),
+         rule(A.Is("a", "L", ("very",)), "f", number=2),
+         rule(A.Is("b", "S"), "e", number=3, weight=0.5)],
+        facts=(A.FactDecl("f"),), events=(A.EventDecl("e", 0.3),),
+        counters=(A.CounterDecl("c", 3, 0.5, A.Not(A.FactRef("f"))),)))
+    assert again.static is not chained.static
+    assert again.static == chained.static and hash(again.static) == hash(chained.static)
+    assert {chained.static: 1}[again.static] == 1
+    assert again.static != lower(grid_table()).static
+    assert from_json(to_json(chained.static)) == chained.static  # what a module embeds
+    rules = jax.jit(lambda st, x: x * st.n_rules, static_argnums=0)  # a static jit argument
+    assert float(rules(chained.static, 2.0)) == float(rules(again.static, 2.0)) == 6.0
+    assert rules._cache_size() == 1  # equal structures share one trace
+    with pytest.raises(AttributeError):
+        chained.static.outputs[0].kind = "grid"  # frozen
+
+
+def test_an_ir_of_the_old_dict_layout_is_a_compile_error(chained):
+    old = {"ops": {"and": "min"}, "exprs": [["is", 0, []]], "n_rules": 1, "outputs": []}
+    with pytest.raises(CompileError) as err:
+        replace(chained, static=old)
+    assert err.value.first.code == "invalid-ir" and "older layout" in err.value.first.message
+    assert isinstance(chained.static, Static)
+    with pytest.raises(CompileError):
+        IR(chained.name, old, chained.params, chained.input_names, chained.output_names,
+           chained.input_term_names, chained.output_term_names, chained.rule_labels)

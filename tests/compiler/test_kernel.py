@@ -71,7 +71,7 @@ def test_table_outputs_match_dense_integration(table64):
     for row in range(16):
         a = np.asarray(trace["rules"][row])
         beta = [0.0, 0.0, 0.0]
-        for r, (_, t) in zip(range(9), table64.ir.static["outputs"][0]["conclusions"]):
+        for r, (_, t) in zip(range(9), table64.ir.static.outputs[0].conclusions):
             beta[t] = max(beta[t], a[r])
         assert float(out["y"][row]) == pytest.approx(centroid_dense(beta, terms), abs=1e-7)
 
@@ -144,7 +144,7 @@ def test_facts_chain_in_topological_order():
                   rule(A.Is("a", "L"), "f", number=2)],
                  facts=(A.FactDecl("f"),))
     k = compile_ruleset(rs, dtype="float64")
-    assert k.ir.static["order"] == [1, 0]
+    assert k.ir.static.order == (1, 0)
     _, _, trace = k.step(k.init_state(1), np.asarray([[0.75, 0.0]]))
     np.testing.assert_allclose(np.asarray(trace["rules"][0]), [0.5, 0.5])
     np.testing.assert_allclose(np.asarray(trace["facts"][0]), [0.5])
@@ -205,7 +205,7 @@ def test_smooth_output_uses_the_grid():
     rs = ruleset([rule(A.Is("a", "S"), ("y", "n")), rule(A.Is("a", "L"), ("y", "p"))],
                  outputs=outs, ops=(("resolution", 401),))
     k = compile_ruleset(rs, dtype="float64", trace_sets=True)
-    assert k.ir.static["outputs"][0]["kind"] == "grid"
+    assert k.ir.static.outputs[0].kind == "grid"
     _, out, trace = k.step(k.init_state(1), np.asarray([[0.2, 0.0]]))
     mu, grid = np.asarray(trace["sets"]["y"]["mu"][0]), np.asarray(trace["sets"]["y"]["grid"])
     assert grid.shape == (401,) and grid[0] == pytest.approx(-1 + 1 / 401)

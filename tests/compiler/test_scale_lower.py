@@ -16,6 +16,7 @@ import pytest
 from digfuzz.cli import main
 from digfuzz.compiler import compile_ruleset, lower
 from digfuzz.compiler.reference import evaluate
+from digfuzz.compiler.static import CellLayout
 from digfuzz.dsl import load, parse_checked
 from digfuzz.errors import CompileError
 
@@ -59,8 +60,8 @@ def test_a_1500_fact_chain_compiles_and_explains(chain_file, tmp_path):
     assert rc == 0 and "internal error" not in err, err
     assert (tmp_path / "chain.py").stat().st_size > 0
     ir = lower(load(chain_file))
-    assert len(ir.static["levels"]) == 1501  # one fact per level
-    assert ir.static["order"][:2] == [1500, 1499] and ir.static["order"][-1] == 0
+    assert len(ir.static.levels) == 1501  # one fact per level
+    assert ir.static.order[:2] == (1500, 1499) and ir.static.order[-1] == 0
 
 
 def test_the_chain_agrees_with_the_reference_on_a_row(chain_file):
@@ -107,8 +108,8 @@ def test_the_1500_fact_chain_kernel_matches_the_reference(chain_file):
 def scalar_pairs(xs, yl, yr):
     lo = np.where(yl > 0, -np.inf, xs[:, 0])
     hi = np.where(yr > 0, np.inf, xs[:, -1])
-    return [[a, b] for a in range(len(xs)) for b in range(a + 1, len(xs))
-            if max(lo[a], lo[b]) < min(hi[a], hi[b])]
+    return tuple((a, b) for a in range(len(xs)) for b in range(a + 1, len(xs))
+                 if max(lo[a], lo[b]) < min(hi[a], hi[b]))
 
 
 def scalar_line(xs, ys, yl, yr, mid):
@@ -138,9 +139,9 @@ def scalar_layout(xs, ys, yl, yr, lo, hi):
         terms.append([t for t, _ in active])
         lines.append([line for _, line in active])
     width = max([len(a) for a in terms] + [1])
-    cells = {"lo": sources[:-1], "hi": sources[1:],
-             "lines": [a + [n_t * (k + 1)] * (width - len(a)) for a in lines],
-             "terms": [a + [n_t] * (width - len(a)) for a in terms]}
+    cells = CellLayout(tuple(sources[:-1]), tuple(sources[1:]),
+                       tuple(tuple(a + [n_t] * (width - len(a))) for a in terms),
+                       tuple(tuple(a + [n_t * (k + 1)] * (width - len(a))) for a in lines))
     return lowering.order_monotone(cells, xs, ys)
 
 
@@ -178,6 +179,6 @@ def test_twenty_thousand_output_labels_lower_without_quadratic_work():
     ruleset = parse_checked(f"ruleset r\nterms big = uniform {labels}\n"
                             "input x in [0, 1] uses big\noutput y in [0, 1] default 0 uses big\n"
                             "block b {\n" + rules + "}\n", "labels.fz")
-    out = lower(ruleset).static["outputs"][0]
-    assert len(out["pairs"]) == 19_999 and out["cells"]["monotone"]
-    assert len(out["cells"]["lo"]) == 19_999  # one cell between each two peaks
+    out = lower(ruleset).static.outputs[0]
+    assert len(out.pairs) == 19_999 and out.cells.monotone
+    assert len(out.cells.lo) == 19_999  # one cell between each two peaks

@@ -53,6 +53,6 @@ def test_new_overlaps_are_a_new_structure(counted):
     xs = np.asarray(kernel.ir.params["o0_x"]).copy()
     xs[0] = [-1.0, -1.0, 0.5]  # S now reaches into L's support: a new crossing pair
     wider = kernel.with_params({"o0_x": xs})
-    assert [0, 2] in wider.static["outputs"][0]["pairs"]
+    assert (0, 2) in wider.static.outputs[0].pairs
     wider(x)
     assert counted["n"] == 2

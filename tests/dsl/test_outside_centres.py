@@ -81,7 +81,7 @@ block k {{ rule: if x is a then y is hi
   rule: if x is b then y is lo
   rule: if x is c then y is mid }}""")
     kernel = compile_ruleset(rs, dtype="float64")
-    assert kernel.static["outputs"][0]["kind"] == "grid"
+    assert kernel.static.outputs[0].kind == "grid"
     xs = np.linspace(0.0, 1.0, 9)
     _, y, _ = kernel.step(kernel.init_state(len(xs)), xs[:, None])
     want = [ref.evaluate(rs, {"x": float(v)})[1]["y"] for v in xs]

@@ -3,6 +3,8 @@ generated rulesets each format can hold (docs/interchange.md)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
@@ -10,6 +12,7 @@ from hypothesis import strategies as st
 
 from digfuzz.compiler import lower
 from digfuzz.compiler import reference as ref
+from digfuzz.compiler.static import SUGENO, Static
 from digfuzz.dsl import check
 from digfuzz.dsl.parser import parse
 from digfuzz.interchange import export_ruleset, import_text
@@ -18,13 +21,12 @@ from tests.interchange.strategies import portable_rulesets
 from tests.profile import examples
 
 
-def read_ops(ir) -> dict:
+def read_ops(ir) -> Static:
     """The IR with the operators no part of it reads left out: a format cannot carry a
     Mamdani aggregation or an implication of a ruleset that has only Sugeno outputs."""
-    static = dict(ir.static)
-    if all(out["kind"] == "sugeno" for out in static["outputs"]):
-        static["ops"] = {k: v for k, v in static["ops"].items()
-                         if k not in ("aggregation", "implication")}
+    static = ir.static
+    if all(out.kind == SUGENO for out in static.outputs):
+        static = replace(static, ops=replace(static.ops, aggregation=None, implication=None))
     return static
 
 

@@ -13,13 +13,31 @@ the values left of x0 and right of x_{K-1}.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .norms import ordered_sum  # core-import
+from .static import CellLayout  # core-import
 
 _GAUSS = 0.5 / 3**0.5  # Gauss-Legendre nodes at mid +- len/(2 sqrt 3)
+
+
+@dataclass(frozen=True)
+class ExactSpec:
+    """How one exact output's set is built: the implication clipping or scaling each piece,
+    how pieces combine (max, bounded_sum, sum), the crossing pairs of overlapping terms,
+    whether terms extend outside their breakpoints, the aggregation (normalized_sum divides
+    traced sets) and the per-cell layout of the max fast path (None: the general path)."""
+
+    implication: str
+    combine: str = "max"
+    pairs: tuple[tuple[int, int], ...] = ()
+    outer: bool = False
+    aggregation: str = "max"
+    cells: CellLayout | None = None
 
 
 def _safe(den):
@@ -123,7 +141,7 @@ def _cross_one(points, value_at):
 def intervals(terms, piece_term, strength, spec, lo, hi):
     """The set as linear intervals: dict of (C-1, N) arrays x0, x1, area, moment, vl, vr.
     strength is (N, P), batch first (this general path sorts per row)."""
-    implication, how = spec["implication"], spec["combine"]
+    implication, how = spec.implication, spec.combine
     n = strength.shape[0]
     dtype = strength.dtype
     ends = jnp.broadcast_to(jnp.stack([lo, hi]).astype(dtype), (n, 2))
@@ -131,9 +149,9 @@ def intervals(terms, piece_term, strength, spec, lo, hi):
     cands = [ends, breaks]
     if implication == "min":
         cands.append(_clip_points(terms, piece_term, strength))
-    if how == "max" and spec["pairs"]:
-        slope, icpt = _lines(terms, piece_term, strength, implication, spec["outer"])
-        cands.append(_crossings(slope, icpt, spec["pairs"]))
+    if how == "max" and spec.pairs:
+        slope, icpt = _lines(terms, piece_term, strength, implication, spec.outer)
+        cands.append(_crossings(slope, icpt, spec.pairs))
     points = _tidy(jnp.concatenate(cands, axis=1), lo, hi)
 
     def raw(y):
@@ -225,9 +243,9 @@ def defuzzify(iv, method, lo, hi):
 
 def sampled_set(grid, terms, piece_term, strength, spec, iv):
     """The aggregated set on a grid (for traces); NSUM divides by the exact supremum."""
-    vals = combine(piece_values(grid, terms, piece_term, strength, spec["implication"]),
-                   spec["combine"])
-    if spec["aggregation"] == "normalized_sum":
+    vals = combine(piece_values(grid, terms, piece_term, strength, spec.implication),
+                   spec.combine)
+    if spec.aggregation == "normalized_sum":
         sup = jnp.maximum(jnp.max(iv["vl"], axis=0), jnp.max(iv["vr"], axis=0))
         vals = vals / jnp.maximum(1, sup)[:, None]
     return vals
@@ -299,7 +317,7 @@ def _cell_candidates(beta, s, c, lo, hi, implication):
 
 def _monotone_points(b, s, c, lo, hi, implication):
     """Breakpoints of a cell whose slot 0 line falls and slot 1 line rises (lower.py marks
-    such layouts "monotone"), in order by construction, no sort. The falling piece u and
+    such layouts monotone), in order by construction, no sort. The falling piece u and
     the rising piece v cross once (u - v never increases), at y*; max(u, v) is u left of
     y* and v right of it, so its only other kinks are u's clip point left of y* and v's
     right of it. b (cells, 2, N); s, c (cells, 2); lo, hi (cells,)."""
@@ -334,17 +352,17 @@ def _monotone_points(b, s, c, lo, hi, implication):
 
 def _cell_pieces(terms, beta, spec, lo, hi):
     """Sorted candidate points per cell (list of (cells, N)) and the set's value at y."""
-    cells = spec["cells"]
-    implication = spec["implication"]
+    cells = spec.cells
+    implication = spec.implication
     bounds = jnp.clip(jnp.concatenate([jnp.stack([lo, hi]), terms[0].reshape(-1)]), lo, hi)
-    cell_lo = bounds[np.asarray(cells["lo"], dtype=np.int32)]
-    cell_hi = bounds[np.asarray(cells["hi"], dtype=np.int32)]
+    cell_lo = bounds[np.asarray(cells.lo, dtype=np.int32)]
+    cell_hi = bounds[np.asarray(cells.hi, dtype=np.int32)]
     slope, icpt = line_table(terms)
-    lines = np.asarray(cells["lines"], dtype=np.int32)  # (n_cells, A), into line_table
+    lines = np.asarray(cells.lines, dtype=np.int32)  # (n_cells, A), into line_table
     s, c = slope[lines], icpt[lines]
     padded = jnp.concatenate([beta, jnp.zeros_like(beta[:1])], axis=0)
-    b = padded[np.asarray(cells["terms"], dtype=np.int32)]  # (n_cells, A, N)
-    if cells.get("monotone"):
+    b = padded[np.asarray(cells.terms, dtype=np.int32)]  # (n_cells, A, N)
+    if cells.monotone:
         cols = _monotone_points(b, s, c, cell_lo, cell_hi, implication)
     else:
         cols = _network_sort(_cell_candidates(b, s, c, cell_lo, cell_hi, implication))
@@ -383,7 +401,7 @@ def cell_centroid_sums(terms, beta, spec, lo, hi):
 
 
 def cell_intervals(terms, beta, spec, lo, hi):
-    """Like `intervals` for max aggregation, from the static cell layout in spec["cells"].
+    """Like `intervals` for max aggregation, from the static cell layout in spec.cells.
     beta (T, N): each term's strength, batch last; returns (I, N) arrays in order."""
     cols, value = _cell_pieces(terms, beta, spec, lo, hi)
     parts = list(_sub_intervals(cols, value))

@@ -37,7 +37,7 @@ def export_kernel(kernel: Kernel, source_text: str | None = None):
     """(header dict, serialized bytes) of the kernel's step for any batch size."""
     dtype = DTYPES[kernel.dtype]
     dtypes = state_dtypes(dtype)
-    n_c, n_o = len(kernel.static["counters"]), len(kernel.output_names)
+    n_c, n_o = len(kernel.static.counters), len(kernel.output_names)
     (n,) = jax_export.symbolic_shape("n")
     widths = {"counts": n_c, "prev": n_c, "since": n_c, "hold": n_o}
     state_spec = {k: jax.ShapeDtypeStruct((n, widths[k]), dtypes[k]) for k in STATE_KEYS}

@@ -1,12 +1,13 @@
 """`function("...")` and `membership("...")` terms in the kernel: an encoded formula
 evaluated with jax ops, elementwise (docs/semantics.md §2.2, §5.2).
 
-Part of the standalone core: imports only jax. A node is [op, value, args]: ["num", v, []],
-["var", input index, []], ["out", output index, []] (an output declared before
-the term's own, its value in this tick), [op, None, [a, b]] for + - * / ^ and neg, ["call", name, args].
-A function term's formula (lower.py `encode_formula`) reads the inputs by index; a
-membership term's (compiler/formula_keys.py) reads its variable's value, ["var", "x", []],
-and travels as its shape key: FORMULA_KEY, then the encoded tree as JSON.
+Part of the standalone core: imports only jax. A node is (op, value, args): ("num", v, ()),
+("var", input index, ()), ("out", output index, ()) (an output declared before the term's
+own, its value in this tick), (op, None, (a, b)) for + - * / ^ and neg, ("call", name, args).
+A function term's formula (lower.py `encode_formula`) reads the inputs by index and sits in
+its output's static node (static.Formula); a membership term's (compiler/formula_keys.py)
+reads its variable's value, ("var", "x", ()), and travels as its shape key: FORMULA_KEY,
+then the encoded tree as JSON (lists for tuples; the evaluation reads either).
 """
 
 from __future__ import annotations

@@ -8,26 +8,29 @@ import numpy as np
 from . import sparse
 from .ir import IR
 from .lower import lower
+from .static import EXACT, And, CounterCmp, FactIs, Is, IsAny, Not, transform
 
 
 def _ir(ruleset_or_ir) -> IR:
     return ruleset_or_ir if isinstance(ruleset_or_ir, IR) else lower(ruleset_or_ir)
 
 
-def _expr_text(expr, ir: IR) -> str:
-    kind = expr[0]
-    if kind == "is":
-        hedges = "".join(f"{h} " for h in expr[2])
-        return f"{hedges}mu[{expr[1]}:{ir.input_term_names[expr[1]]}]"
-    if kind == "any":
-        return "".join(f"{h} " for h in expr[1]) + "1"
-    if kind == "fact":
-        return f"fact[{expr[1]}:{ir.fact_names[expr[1]]}]"
-    if kind == "cmp":
-        return f"(count[{expr[1]}:{ir.counter_names[expr[1]]}] {expr[2]} {expr[3]})"
-    if kind == "not":
-        return f"not {_expr_text(expr[1], ir)}"
-    return "(" + f" {kind} ".join(_expr_text(e, ir) for e in expr[1]) + ")"
+def _premise_text(premise, ir: IR) -> str:
+    def text(node, parts):
+        if isinstance(node, Is):
+            hedges = "".join(f"{h} " for h in node.hedges)
+            return f"{hedges}mu[{node.term}:{ir.input_term_names[node.term]}]"
+        if isinstance(node, IsAny):
+            return "".join(f"{h} " for h in node.hedges) + "1"
+        if isinstance(node, FactIs):
+            return f"fact[{node.fact}:{ir.fact_names[node.fact]}]"
+        if isinstance(node, CounterCmp):
+            return f"(count[{node.counter}:{ir.counter_names[node.counter]}] {node.op} {node.value})"
+        if isinstance(node, Not):
+            return f"not {parts[0]}"
+        return "(" + (" and " if isinstance(node, And) else " or ").join(parts) + ")"
+
+    return transform(premise, text)
 
 
 def _table(name: str, arr) -> str:
@@ -47,43 +50,58 @@ def ir_text(ruleset_or_ir) -> str:
     """The IR: operators, tables, the premise program in topological order, outputs."""
     ir = _ir(ruleset_or_ir)
     st = ir.static
-    lines = [f"ir {ir.name!r}", f"operators {st['ops']}",
+    ops = st.ops
+    operators = (f"operators and={ops.conjunction} or={ops.disjunction} "
+                 f"implication={ops.implication} aggregation={ops.aggregation}")
+    lines = [f"ir {ir.name!r}", operators,
              f"inputs {list(ir.input_names)}", f"outputs {list(ir.output_names)}", "input terms:"]
-    for g, (shape, ids, var_ids) in enumerate(st["in_groups"]):
-        lines.append(f"  group {g} {shape}: terms {ids} of inputs {var_ids}")
+    for g, group in enumerate(st.in_groups):
+        lines.append(f"  group {g} {group.shape}: terms {list(group.terms)} of inputs "
+                     f"{list(group.inputs)}")
         lines.append(_table(f"in_p{g}", ir.params[f"in_p{g}"]))
-    lines.append(f"rules (topological order {st['order']}):")
-    for level, rule_ids in enumerate(st["levels"]):
+    lines.append(f"rules (topological order {list(st.order)}):")
+    for level, rule_ids in enumerate(st.levels):
         for r in rule_ids:
             w = float(ir.params["weights"][r])
             lines.append(f"  L{level} r{r} [{ir.rule_labels[r]}] w={w:g}: "
-                         f"{_expr_text(st['exprs'][r], ir)}")
-        if st["facts_after"][level]:
-            lines.append(f"  -> facts ready: {st['facts_after'][level]}")
-    for k, (method, ids, count, compare) in enumerate(st.get("activations", ())):
+                         f"{_premise_text(st.premises[r], ir)}")
+        if st.facts_after[level]:
+            lines.append(f"  -> facts ready: {list(st.facts_after[level])}")
+    for k, block in enumerate(st.activations):
         thr = float(ir.params["activation_thr"][k])
-        lines.append(f"activation {method} of rules {ids}: count {count}, threshold {thr:g}"
-                     + (f" ({compare})" if method == "threshold" else ""))
-    n_rules = st["n_rules"]
-    for k, (rule, hedges) in enumerate(st.get("concl_rows", ())):
-        lines.append(f"conclusion row {n_rules + k} = {' '.join(hedges)} r{rule}")
-    for f, rules in enumerate(st["fact_rules"]):
-        lines.append(f"fact {f} {ir.fact_names[f]!r} <- rules {rules}")
-    for e, rules in enumerate(st["event_rules"]):
-        lines.append(f"event {e} {ir.event_names[e]!r} <- rules {rules} "
+        lines.append(f"activation {block.method} of rules {list(block.rules)}: count "
+                     f"{block.count}, threshold {thr:g}"
+                     + (f" ({block.comparison})" if block.method == "threshold" else ""))
+    n_rules = st.n_rules
+    for k, row in enumerate(st.hedged_rows):
+        lines.append(f"conclusion row {n_rules + k} = {' '.join(row.hedges)} r{row.rule}")
+    for f, rules in enumerate(st.fact_rules):
+        lines.append(f"fact {f} {ir.fact_names[f]!r} <- rules {list(rules)}")
+    for e, rules in enumerate(st.event_rules):
+        lines.append(f"event {e} {ir.event_names[e]!r} <- rules {list(rules)} "
                      f"threshold {float(ir.params['event_thr'][e]):g}")
-    for c, (rule, reset) in enumerate(st["counters"]):
-        reset_text = _expr_text(st["exprs"][reset], ir) if reset >= 0 else "never"
-        lines.append(f"counter {c} {ir.counter_names[c]!r} counts r{rule} above "
+    for c, counter in enumerate(st.counters):
+        reset_text = "never" if counter.reset is None else _premise_text(counter.reset, ir)
+        lines.append(f"counter {c} {ir.counter_names[c]!r} counts r{counter.rule} above "
                      f"{float(ir.params['counter_thr'][c]):g}{_rearm_gap_text(ir, c)}, "
                      f"reset when {reset_text}")
-    for o, out in enumerate(st["outputs"]):
-        lines.append(f"output {o} {ir.output_names[o]!r}: {out['kind']} {out['defuzzifier']} "
-                     f"hold={out['hold']} default={float(ir.params['out_default'][o]):g} "
+    for o, out in enumerate(st.outputs):
+        default = "nan" if out.nan else f"{float(ir.params['out_default'][o]):g}"
+        lines.append(f"output {o} {ir.output_names[o]!r}: {out.kind} {out.defuzzifier} "
+                     f"hold={out.hold} default={default} aggregation={out.aggregation} "
                      f"terms {list(ir.output_term_names[o])}")
-        lines.append(f"  conclusions (rule or conclusion row, term) {out['conclusions']}")
-        if out["kind"] == "exact":
-            lines.append(f"  crossing pairs {out['pairs']}")
+        lines.append(f"  conclusions (rule or conclusion row, term) "
+                     f"{[list(c) for c in out.conclusions]}")
+        if out.kind == EXACT:
+            lines.append(f"  crossing pairs {[list(p) for p in out.pairs]}")
+            if out.cells is not None:
+                lines.append(f"  fast path: {len(out.cells.lo)} cells of "
+                             f"{len(out.cells.terms[0])} slot(s)"
+                             f"{', monotone' if out.cells.monotone else ''}")
+        for g, group in enumerate(out.groups):
+            lines.append(f"  group {g} {group.shape}: terms {list(group.terms)}")
+        for f in out.formulas:
+            lines.append(f"  term {f.term} formula {f.tree}")
         for key in sorted(k for k in ir.params if k.startswith(f"o{o}_")):
             lines.append(_table(key, ir.params[key]))
     path = sparse.plan(ir)  # what Kernel.step_array runs (docs/semantics.md §10)

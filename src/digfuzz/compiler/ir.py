@@ -1,37 +1,36 @@
 """The compiler's intermediate representation: indices, dense tables, a static program.
 
-An IR has two halves. `static` is the structure the kernel is traced from (JSON-like
-lists, dicts, ints and vocabulary names only, no ruleset text); `params` holds every
-number as a float64 array (the kernel casts them to its dtype). Names live apart, for the
-runtime, traces and dumps. `IR.validate()` checks the invariants the kernel relies on.
+An IR has two halves. `static` is the structure the kernel is traced from, a frozen,
+hashable `static.Static` (ints, vocabulary names, tuples and nodes only, no ruleset text);
+`params` holds every number as a float64 array (the kernel casts them to its dtype). Names
+live apart, for the runtime, traces and dumps. `IR.validate()` checks the invariants the
+kernel relies on.
 
-static layout:
-  ops           {"and", "or", "implication", "aggregation"}: vocabulary names
-  in_groups     [[shape, [input term ids], [input var ids]], ...]; params in_p{g} (n_g, arity)
-  exprs         premise programs, rules first then counter resets:
-                ["is", term, [hedges]] | ["any", [hedges]] | ["fact", f] |
-                ["cmp", counter, op, value] | ["not", e] | ["and", [e...]] | ["or", [e...]]
-  n_rules, order (topological rule order), levels ([[rule ids]...]), facts_after
-  fact_rules, event_rules   [[rule ids]...]
-  counters      [[rule id, reset expr id or -1], ...]
-  concl_rows    [[rule, [hedges]]...]: row n_rules + k of the conclusion strengths is
-                hedges(strength of rule), the k-th hedged conclusion (semantics.md §5)
-  activations   [[method, [rule ids], count, comparison]...]: the blocks whose activation
-                method is not general (semantics.md §4.1); params activation_thr (one each)
-  outputs       [{"kind": exact|grid|sugeno, "defuzzifier", "hold", "nan", "resolution",
-                  "n_terms", "conclusions": [[row, term]...] (row: a rule, or n_rules + k
-                  for concl_rows[k]), "combine", "pairs",
-                  "outer", "groups": [[shape, [term ids]]...],
-                  "aggregation" (sugeno outputs: the S-norm over rules sharing a term),
-                  "formulas" (sugeno outputs: [[term id, encoded formula]...], formula_ops.py),
-                  (a grid output whose "defuzzifier" is tsukamoto inverts its groups' terms),
-                  "cells" (exact max outputs): {"lo", "hi": bound sources, "terms", "lines",
-                  "monotone" when every cell has one falling (slot 0) and one rising line}}]
+static layout (compiler/static.py; lower.py records every field):
+  ops           Ops(conjunction, disjunction, implication, aggregation): vocabulary names
+  in_groups     (InputGroup(shape, terms, inputs), ...); params in_p{g} (n_g, arity)
+  premises      one premise tree per rule: Is(term, hedges) | IsAny(hedges) | FactIs(fact) |
+                CounterCmp(counter, op, value) | Not(operand) | And(operands) | Or(operands)
+  order (topological rule order), levels ((rule ids)...), facts_after ((fact ids)...)
+  fact_rules, event_rules   ((rule ids)...)
+  counters      (Counter(rule, reset premise or None), ...)
+  hedged_rows   (HedgedRow(rule, hedges), ...): row n_rules + k of the conclusion strengths
+                is hedges(strength of rule), the k-th hedged conclusion (semantics.md §5)
+  activations   (ActivationBlock(method, rules, count, comparison), ...): the blocks whose
+                activation method is not general (semantics.md §4.1); params activation_thr
+  outputs       (Output(kind exact|grid|sugeno, defuzzifier, hold, nan, resolution, n_terms,
+                  conclusions ((row, term)...; row a rule, or n_rules + k for hedged_rows[k]),
+                  combine, aggregation (the S-norm over rules sharing a term), pairs, outer,
+                  groups (TermGroup(shape, terms)...: grid outputs; a tsukamoto one inverts
+                  them), formulas (Formula(term, tree)...: Sugeno `function` terms,
+                  formula_ops.py), cells (CellLayout(lo, hi, terms, lines, monotone): exact
+                  max outputs on the per-cell fast path, else None)), ...)
 params: in_lo, in_hi, in_p{g}, weights, event_thr, counter_thr,
   counter_rearm (R, = counter_thr where no rearm is given),
   counter_gap (N, whole ticks in [0, MAX_GAP_TICKS], 0 where no gap is given),
-  counter_repeat (M, whole ticks in [0, MAX_GAP_TICKS], 0 where no repeat is given), out_lo, out_hi,
-  out_default, o{i}_x/_y/_yl/_yr (exact), o{i}_g{g} (grid), o{i}_coef (sugeno).
+  counter_repeat (M, whole ticks in [0, MAX_GAP_TICKS], 0 where no repeat is given),
+  activation_thr, out_lo, out_hi, out_default,
+  o{i}_x/_y/_yl/_yr (exact), o{i}_g{g} (grid), o{i}_coef (sugeno).
 """
 
 from __future__ import annotations
@@ -44,12 +43,19 @@ from ..contract.signature import Signature
 from ..dsl import vocabulary as voc
 from ..errors import CompileError, Diagnostic
 from .formula_ops import is_formula_key
+from .static import (EXACT, GRID, OUTPUT_KINDS, SUGENO, And, CounterCmp, FactIs, Is, IsAny,
+                     Not, Or, Static, facts_read, walk)
 
 
-@dataclass
+def _invalid(problems) -> CompileError:
+    return CompileError([Diagnostic("error", f"invalid IR: {p}", code="invalid-ir")
+                         for p in problems])
+
+
+@dataclass(frozen=True, eq=False)
 class IR:
     name: str
-    static: dict
+    static: Static
     params: dict[str, np.ndarray]
     input_names: tuple[str, ...]
     output_names: tuple[str, ...]
@@ -66,19 +72,24 @@ class IR:
     # the public contract (contract.Signature), built by lower(); None for a hand-made IR
     signature: Signature | None = None
 
+    def __post_init__(self):
+        if not isinstance(self.static, Static):
+            problem = (f"static is a {type(self.static).__name__}, not a compiler.static."
+                       "Static (an IR of an older layout): lower the ruleset again")
+            raise _invalid([problem])
+
     @property
     def n_inputs(self) -> int:
         return len(self.input_names)
 
     @property
     def n_rules(self) -> int:
-        return self.static["n_rules"]
+        return self.static.n_rules
 
     def validate(self) -> IR:
         problems = list(_problems(self))
         if problems:
-            raise CompileError([Diagnostic("error", f"invalid IR: {p}", code="invalid-ir")
-                                for p in problems])
+            raise _invalid(problems)
         return self
 
 
@@ -104,67 +115,46 @@ def _ticks_problems(ticks, n_counters, key="counter_gap"):
         yield f"{key} must hold whole numbers in [0, {voc.MAX_GAP_TICKS}], got {ticks.tolist()}"
 
 
-def _expr_problems(expr, counts, where):
-    """Problems of one premise program, walked with an explicit stack (no recursion)."""
+def _premise_problems(premise, counts, where):
+    """Problems of one premise tree (static.walk: no recursion)."""
     n_terms, n_facts, n_counters = counts
-    stack = [expr]
-    while stack:
-        expr = stack.pop()
-        kind = expr[0]
-        if kind in ("is", "any"):
-            hedges = expr[2] if kind == "is" else expr[1]
-            if kind == "is" and not 0 <= expr[1] < n_terms:
-                yield f"{where}: input term index {expr[1]} out of range"
-            for h in hedges:
+    for node in walk(premise):
+        if isinstance(node, (Is, IsAny)):
+            if isinstance(node, Is) and not 0 <= node.term < n_terms:
+                yield f"{where}: input term index {node.term} out of range"
+            for h in node.hedges:
                 if h not in voc.HEDGES:
                     yield f"{where}: unknown hedge {h!r}"
-        elif kind == "fact":
-            if not 0 <= expr[1] < n_facts:
-                yield f"{where}: fact index {expr[1]} out of range"
-        elif kind == "cmp":
-            if not 0 <= expr[1] < n_counters:
-                yield f"{where}: counter index {expr[1]} out of range"
-            if expr[2] not in voc.COUNTER_OPS:
-                yield f"{where}: unknown comparison {expr[2]!r}"
-        elif kind == "not":
-            stack.append(expr[1])
-        elif kind in ("and", "or"):
-            if len(expr[1]) < 1:
-                yield f"{where}: empty {kind}"
-            stack.extend(reversed(expr[1]))
-        else:
-            yield f"{where}: unknown op code {kind!r}"
+        elif isinstance(node, FactIs):
+            if not 0 <= node.fact < n_facts:
+                yield f"{where}: fact index {node.fact} out of range"
+        elif isinstance(node, CounterCmp):
+            if not 0 <= node.counter < n_counters:
+                yield f"{where}: counter index {node.counter} out of range"
+            if node.op not in voc.COUNTER_OPS:
+                yield f"{where}: unknown comparison {node.op!r}"
+        elif isinstance(node, (And, Or)):
+            if len(node.operands) < 1:
+                yield f"{where}: empty {type(node).__name__.lower()}"
+        elif not isinstance(node, Not):
+            yield f"{where}: unknown premise node {node!r}"
 
 
-def facts_used(expr) -> set[int]:
-    """Fact ids an IR expression reads (an explicit stack: no recursion on deep premises)."""
-    found, stack = set(), [expr]
-    while stack:
-        e = stack.pop()
-        if e[0] == "fact":
-            found.add(e[1])
-        elif e[0] == "not":
-            stack.append(e[1])
-        elif e[0] in ("and", "or"):
-            stack.extend(e[1])
-    return found
-
-
-def _order_problems(st):
+def _order_problems(st: Static):
     """Facts are computed before they are read: linear in rules + facts (a chain of
     thousands of facts is as cheap as a flat ruleset)."""
-    n_rules, fact_rules = st["n_rules"], st["fact_rules"]
-    placed = [r for level in st["levels"] for r in level]
+    n_rules, fact_rules = st.n_rules, st.fact_rules
+    placed = [r for level in st.levels for r in level]
     if sorted(placed) != list(range(n_rules)):
         yield "levels do not place every rule exactly once"
         return
-    permutation = sorted(st["order"]) == list(range(n_rules))
+    permutation = sorted(st.order) == list(range(n_rules))
     if not permutation:
         yield "order is not a permutation of the rules"
-    used = [facts_used(st["exprs"][r]) for r in range(n_rules)]
+    used = [facts_read(p) for p in st.premises]
     ready = {f for f, rules in enumerate(fact_rules) if not rules}
     done: set[int] = set()
-    for level, facts in zip(st["levels"], st["facts_after"]):
+    for level, facts in zip(st.levels, st.facts_after):
         for r in level:
             missing = used[r] - ready
             if missing:
@@ -176,7 +166,7 @@ def _order_problems(st):
             ready.add(f)
     if not permutation:
         return
-    position = {r: i for i, r in enumerate(st["order"])}
+    position = {r: i for i, r in enumerate(st.order)}
     last = [max((position[c] for c in rules if c in position), default=-1) for rules in fact_rules]
     for r in range(n_rules):
         for f in sorted(used[r]):
@@ -184,15 +174,30 @@ def _order_problems(st):
                 yield f"order runs rule {r} before a rule concluding fact {f}"
 
 
-def _output_problems(o, out, params, n_rules, n_inputs):
+def _cell_problems(where, cells, xs, n_t):
+    n_bounds = 2 + (xs.size if xs is not None else 0)
+    k = xs.shape[1] if xs is not None else 0
+    if any(not 0 <= i < n_bounds for i in cells.lo + cells.hi):
+        yield f"{where}: cell bound index out of range"
+    if any(not 0 <= t <= n_t for row in cells.terms for t in row) or any(
+            not 0 <= i <= n_t * (k + 1) for row in cells.lines for i in row):
+        yield f"{where}: cell term or line index out of range"
+
+
+def _output_problems(o, out, params, n_rows, n_inputs):
     where = f"output {o}"
-    if out["defuzzifier"] not in voc.output_defuzzifiers(out["kind"]):
-        yield f"{where}: defuzzifier {out['defuzzifier']!r} does not fit a {out['kind']} output"
-    for r, t in out["conclusions"]:
-        if not (0 <= r < n_rules and 0 <= t < out["n_terms"]):
+    if out.kind not in OUTPUT_KINDS:
+        yield f"{where}: unknown kind {out.kind!r}"
+        return
+    if out.defuzzifier not in voc.output_defuzzifiers(out.kind):
+        yield f"{where}: defuzzifier {out.defuzzifier!r} does not fit a {out.kind} output"
+    if out.aggregation not in voc.S_NORMS:
+        yield f"{where}: aggregation {out.aggregation!r} is not in the vocabulary"
+    for r, t in out.conclusions:
+        if not (0 <= r < n_rows and 0 <= t < out.n_terms):
             yield f"{where}: conclusion ({r}, {t}) out of range"
-    n_t = out["n_terms"]
-    if out["kind"] == "exact":
+    n_t = out.n_terms
+    if out.kind == EXACT:
         xs = params.get(f"o{o}_x")
         yield from _shape(params, f"o{o}_x", (n_t, xs.shape[1] if xs is not None else 0))
         if xs is not None and xs.size and np.any(np.diff(xs, axis=1) < 0):
@@ -200,46 +205,40 @@ def _output_problems(o, out, params, n_rules, n_inputs):
         ys = params.get(f"o{o}_y")
         if ys is not None and (np.any(ys < 0) or np.any(ys > 1)):
             yield f"{where}: membership values outside [0, 1]"
-        cells = out.get("cells")
-        if cells is not None:
-            n_bounds = 2 + (xs.size if xs is not None else 0)
-            k = xs.shape[1] if xs is not None else 0
-            if any(not 0 <= i < n_bounds for i in cells["lo"] + cells["hi"]):
-                yield f"{where}: cell bound index out of range"
-            if any(not 0 <= t <= n_t for row in cells["terms"] for t in row) or any(
-                    not 0 <= i <= n_t * (k + 1) for row in cells["lines"] for i in row):
-                yield f"{where}: cell term or line index out of range"
-        for a, b in out["pairs"]:
+        if out.cells is not None:
+            yield from _cell_problems(where, out.cells, xs, n_t)
+        for a, b in out.pairs:
             if not (0 <= a < n_t and 0 <= b < n_t and a != b):
                 yield f"{where}: crossing pair ({a}, {b}) out of range"
-    elif out["kind"] == "sugeno":
+    elif out.kind == SUGENO:
         yield from _shape(params, f"o{o}_coef", (n_t, 1 + n_inputs))
-        if out.get("aggregation") not in voc.S_NORMS:
-            yield f"{where}: aggregation {out.get('aggregation')!r} is not in the vocabulary"
-    elif out["kind"] == "grid":
-        if out["resolution"] < 2:
-            yield f"{where}: grid resolution {out['resolution']} < 2"
-        seen = sorted(t for _, ids in out["groups"] for t in ids)
+        if any(not 0 <= f.term < n_t for f in out.formulas):
+            yield f"{where}: a formula's term index is out of range"
+    elif out.kind == GRID:
+        if out.resolution < 2:
+            yield f"{where}: grid resolution {out.resolution} < 2"
+        seen = sorted(t for g in out.groups for t in g.terms)
         if seen != list(range(n_t)):
             yield f"{where}: grid groups do not cover its terms exactly once"
-    else:
-        yield f"{where}: unknown kind {out['kind']!r}"
 
 
 def _problems(ir: IR):
     st, p = ir.static, ir.params
     n_in, n_out = len(ir.input_names), len(ir.output_names)
-    ops = st["ops"]
-    for key, allowed in (("and", voc.T_NORMS), ("or", voc.S_NORMS),
-                         ("implication", voc.IMPLICATIONS), ("aggregation", voc.S_NORMS)):
-        if ops.get(key) not in allowed:
-            yield f"operator {key} = {ops.get(key)!r} is not in the vocabulary"
+    ops = st.ops
+    for key, value, allowed in (("and", ops.conjunction, voc.T_NORMS),
+                                ("or", ops.disjunction, voc.S_NORMS),
+                                ("implication", ops.implication, voc.IMPLICATIONS),
+                                ("aggregation", ops.aggregation, voc.S_NORMS)):
+        if value not in allowed:
+            yield f"operator {key} = {value!r} is not in the vocabulary"
     yield from _shape(p, "in_lo", (n_in,))
     yield from _shape(p, "in_hi", (n_in,))
     if "in_lo" in p and "in_hi" in p and np.any(p["in_lo"] >= p["in_hi"]):
         yield "an input universe is empty (lo >= hi)"
     term_ids = []
-    for g, (shape, ids, var_ids) in enumerate(st["in_groups"]):
+    for g, group in enumerate(st.in_groups):
+        shape, ids, var_ids = group.shape, group.terms, group.inputs
         if shape not in voc.SHAPES and not is_formula_key(shape):
             yield f"input group {g}: unknown shape {shape!r}"
         if len(ids) != len(var_ids) or any(not 0 <= v < n_in for v in var_ids):
@@ -253,38 +252,40 @@ def _problems(ir: IR):
     n_terms = len(ir.input_term_names)
     if sorted(term_ids) != list(range(n_terms)):
         yield "input groups do not cover the input terms exactly once"
-    counts = (n_terms, len(st["fact_rules"]), len(st["counters"]))
-    for i, e in enumerate(st["exprs"]):
-        yield from _expr_problems(e, counts, f"expression {i}")
-    yield from _shape(p, "weights", (st["n_rules"],))
-    yield from _shape(p, "event_thr", (len(st["event_rules"]),))
-    yield from _shape(p, "counter_thr", (len(st["counters"]),))
-    if "counter_rearm" in p:
-        yield from _shape(p, "counter_rearm", (len(st["counters"]),))
+    n_rules, n_counters = st.n_rules, len(st.counters)
+    counts = (n_terms, len(st.fact_rules), n_counters)
+    for r, premise in enumerate(st.premises):
+        yield from _premise_problems(premise, counts, f"rule {r}")
+    for c, counter in enumerate(st.counters):
+        if not 0 <= counter.rule < n_rules:
+            yield f"counter {c}: rule index {counter.rule} out of range"
+        if counter.reset is not None:
+            yield from _premise_problems(counter.reset, counts, f"counter {c} reset")
+    yield from _shape(p, "weights", (n_rules,))
+    yield from _shape(p, "event_thr", (len(st.event_rules),))
+    for key in ("counter_thr", "counter_rearm"):
+        yield from _shape(p, key, (n_counters,))
     for key in ("counter_gap", "counter_repeat"):
-        if key in p:
-            yield from _ticks_problems(p[key], len(st["counters"]), key)
-    for rules in st["fact_rules"] + st["event_rules"]:
-        if any(not 0 <= r < st["n_rules"] for r in rules):
+        if key not in p:
+            yield f"missing parameter table {key}"
+        else:
+            yield from _ticks_problems(p[key], n_counters, key)
+    for rules in st.fact_rules + st.event_rules:
+        if any(not 0 <= r < n_rules for r in rules):
             yield "a fact or event lists a rule index out of range"
-    for c, (rule, reset) in enumerate(st["counters"]):
-        if not 0 <= rule < st["n_rules"] or not (reset == -1 or st["n_rules"] <= reset < len(st["exprs"])):
-            yield f"counter {c}: rule or reset index out of range"
     yield from _order_problems(st)
-    if len(st["outputs"]) != n_out:
+    if len(st.outputs) != n_out:
         yield "output tables do not match the output names"
     for key in ("out_lo", "out_hi", "out_default"):
         yield from _shape(p, key, (n_out,))
-    activations = st.get("activations", [])
-    if activations:
-        yield from _shape(p, "activation_thr", (len(activations),))
-    for k, (method, ids, count, comparison) in enumerate(activations):
-        if method not in voc.ACTIVATIONS[1:] or comparison not in voc.ACTIVATION_COMPARISONS \
-                or count < 1 or any(not 0 <= r < st["n_rules"] for r in ids):
+    yield from _shape(p, "activation_thr", (len(st.activations),))
+    for k, block in enumerate(st.activations):
+        if block.method not in voc.ACTIVATIONS[1:] or \
+                block.comparison not in voc.ACTIVATION_COMPARISONS or block.count < 1 or \
+                any(not 0 <= r < n_rules for r in block.rules):
             yield f"activation {k}: unknown method or comparison, or a rule out of range"
-    concl_rows = st.get("concl_rows", [])
-    for k, (rule, hedges) in enumerate(concl_rows):
-        if not 0 <= rule < st["n_rules"] or any(h not in voc.HEDGES for h in hedges):
+    for k, row in enumerate(st.hedged_rows):
+        if not 0 <= row.rule < n_rules or any(h not in voc.HEDGES for h in row.hedges):
             yield f"conclusion row {k}: rule index out of range or unknown hedge"
-    for o, out in enumerate(st["outputs"]):
-        yield from _output_problems(o, out, p, st["n_rules"] + len(concl_rows), n_in)
+    for o, out in enumerate(st.outputs):
+        yield from _output_problems(o, out, p, n_rules + len(st.hedged_rows), n_in)

@@ -6,6 +6,7 @@ Structure is traced once per Kernel; `with_params` swaps numbers without retraci
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import functools
 import operator
@@ -21,6 +22,7 @@ from . import kernel_core, sparse
 from .ir import IR
 from .lower import lower, refresh_structure
 from .signature import signature_of_ir
+from .static import Static
 
 DTYPES = {"float32": jnp.float32, "float64": jnp.float64}
 
@@ -45,10 +47,10 @@ def cast_params(params: dict, dtype: str) -> dict:
             for k, v in params.items()}
 
 
-def host_initial_state(static: dict, batch: int, params: dict, dtype) -> dict:
+def host_initial_state(static: Static, batch: int, params: dict, dtype) -> dict:
     """kernel_core.initial_state in numpy (the same numbers: (lo + hi) / 2 in the kernel's
     dtype); eager jnp there is an XLA compile per op and shape, ~0.7 s for a first state."""
-    n_c, n_o = len(static["counters"]), len(static["outputs"])
+    n_c, n_o = len(static.counters), len(static.outputs)
     dtype = np.dtype(dtype)
     lo, hi = (np.asarray(params[k]).astype(dtype, copy=False) for k in ("out_lo", "out_hi"))
     mid = (lo + hi) / dtype.type(2)
@@ -102,7 +104,7 @@ class Kernel:
     dtype: str
     trace_sets: bool
     params: dict
-    static: dict
+    static: Static
     _step: object = field(repr=False)
     # How `step_array` evaluates: the sparse path's plan, or why the ruleset stays dense.
     path: sparse.SparsePlan | sparse.NotSparse = sparse.NotSparse("not planned")
@@ -178,7 +180,7 @@ class Kernel:
             raise input_error("bad-state", f"{where}state must be the dict init_state(N) returns "
                                            f"(keys {', '.join(STATE_KEYS)}); got {got}")
         if len(shape) != 2 or shape[1] != len(self.output_names) or (
-                getattr(state["counts"], "shape", (0, -1))[1:] != (len(self.static["counters"]),)):
+                getattr(state["counts"], "shape", (0, -1))[1:] != (len(self.static.counters),)):
             raise input_error("bad-state", f"{where}state is not one of this kernel's states "
                                            f"(hold {tuple(shape)}, expected (N, "
                                            f"{len(self.output_names)})): make it with init_state")
@@ -393,10 +395,9 @@ class Kernel:
         the numbers change which output terms overlap."""
         merged = {**{k: np.asarray(v) for k, v in self.ir.params.items()},
                   **{k: np.asarray(v) for k, v in params.items()}}
-        ir = IR(**{**self.ir.__dict__, "params": merged})
+        ir = dataclasses.replace(self.ir, params=merged)
         static = refresh_structure(ir, merged)
-        ir.static = static
-        ir.validate()
+        ir = dataclasses.replace(ir, static=static).validate()
         step = self._step if static == self.static else jit_step(static, self.trace_sets)
         path = self.path if isinstance(self.path, sparse.NotSparse) and \
             self.path.reason == SPARSE_OFF else sparse.plan(ir)  # the numbers decide it too
@@ -427,10 +428,10 @@ class Tick:
         flat = [np.asarray(kernel.params[k]).astype(dtype, copy=False).ravel() for k in keys]
         self._params = jax.device_put(np.concatenate(flat) if flat else np.zeros(0, dtype))
         static = kernel.static
-        n_o, n_c = len(static["outputs"]), len(static["counters"])
-        n_f, n_e = len(static["fact_rules"]), len(static["event_rules"])
+        n_o, n_c = len(static.outputs), len(static.counters)
+        n_f, n_e = len(static.fact_rules), len(static.event_rules)
         widths = [("outputs", n_o), ("facts", n_f), ("events", n_e), ("counters", n_c),
-                  ("status", n_o)] + ([("rules", static["n_rules"])] if rules else [])
+                  ("status", n_o)] + ([("rules", static.n_rules)] if rules else [])
         ends = np.cumsum([w for _, w in widths]).tolist()
         self.columns = {name: slice(end - w, end) for (name, w), end in zip(widths, ends)}
         self.width = ends[-1]
@@ -601,7 +602,7 @@ def chunked(step, chunk: int, tile: int = TILE):
     return run
 
 
-def jit_step(static: dict, trace_sets: bool, chunk: int = CHUNK):
+def jit_step(static: Static, trace_sets: bool, chunk: int = CHUNK):
     return jax.jit(chunked(kernel_core.make_step(static, trace_sets), chunk))
 
 

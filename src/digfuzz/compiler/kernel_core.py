@@ -4,7 +4,7 @@ This file, with norms.py, membership.py, exact.py and defuzz.py, is copied verba
 standalone modules (module.py), so it imports only numpy and jax; the sibling imports
 below are marked `# core-import` and dropped when the files are concatenated.
 
-`static` is the ruleset's structure (JSON-like lists, dicts, ints and vocabulary names);
+`static` is the ruleset's structure, a frozen static.Static (static.py, also a core file);
 `params` holds every number as an array. `make_step(static)` returns
 `step(params, state, x) -> (state, outputs, trace)`; jitting it with params as an
 argument means new numbers never retrace.
@@ -17,12 +17,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from .defuzz import grid_defuzzify, midpoint_grid, sugeno  # core-import
-from .exact import (cell_defuzzify, cell_intervals, defuzzify, intervals,  # core-import
-                    sampled_set)  # core-import
+from .exact import (ExactSpec, cell_defuzzify, cell_intervals, defuzzify,  # core-import
+                    intervals, sampled_set)  # core-import
 from .formula_ops import eval_formula  # core-import
 from .membership import (INVERSE_FUNCTIONS, SHAPE_FUNCTIONS, apply_hedges,  # core-import
                          to_local)  # core-import
 from .norms import IMPLICATIONS, S_NORMS, T_NORMS, fold, fold_axis  # core-import
+from .static import (EXACT, GRID, SUGENO, And, CounterCmp, FactIs, Is, IsAny,  # core-import
+                     Not, transform)  # core-import
 
 from .status import CLAMPED, NO_RULE_FIRED, SENSOR_FAULT  # core-import
 
@@ -33,7 +35,7 @@ SINCE_NONE = int(np.iinfo(np.int32).max)
 
 
 def initial_state(static, batch, params, dtype):
-    n_c, n_o = len(static["counters"]), len(static["outputs"])
+    n_c, n_o = len(static.counters), len(static.outputs)
     mid = (params["out_lo"] + params["out_hi"]) / 2
     return {
         "counts": jnp.zeros((batch, n_c), jnp.int32),
@@ -58,10 +60,10 @@ def check_inputs(x, lo, hi):
 def fuzzify(static, params, xt):
     """Every input term's degree from xt (n_inputs, N): (n_input_terms, N), IR term order."""
     rows, order = [], []
-    for g, (shape, term_ids, var_ids) in enumerate(static["in_groups"]):
-        xs = xt[np.asarray(var_ids, dtype=np.int32)]
-        rows.append(SHAPE_FUNCTIONS[shape](xs, params[f"in_p{g}"][:, None, :]))
-        order.extend(term_ids)
+    for g, group in enumerate(static.in_groups):
+        xs = xt[np.asarray(group.inputs, dtype=np.int32)]
+        rows.append(SHAPE_FUNCTIONS[group.shape](xs, params[f"in_p{g}"][:, None, :]))
+        order.extend(group.terms)
     if not rows:
         return jnp.zeros((0, xt.shape[1]), xt.dtype)
     mu = jnp.concatenate(rows, axis=0)
@@ -73,19 +75,18 @@ def fuzzify(static, params, xt):
 # --- premises: expressions with the same structure are evaluated together ------------------
 
 
-def signature(expr):
-    kind = expr[0]
-    if kind == "is":
-        return ("is", tuple(expr[2]))
-    if kind == "any":
-        return ("any", tuple(expr[1]))
-    if kind == "fact":
-        return ("fact",)
-    if kind == "cmp":
-        return ("cmp", expr[2])
-    if kind == "not":
-        return ("not", signature(expr[1]))
-    return (kind, tuple(signature(e) for e in expr[1]))
+def _shape_of(node, parts):
+    """A premise node's structure without its indices (static.transform's visit)."""
+    if isinstance(node, (Is, IsAny)):
+        return (type(node), node.hedges)
+    if isinstance(node, CounterCmp):
+        return (CounterCmp, node.op)
+    return (type(node), parts)
+
+
+def signature(premise):
+    """What premises evaluated together share: node types, hedges, comparisons."""
+    return transform(premise, _shape_of)
 
 
 _COMPARE = {
@@ -94,33 +95,37 @@ _COMPARE = {
 }
 
 
-def eval_exprs(exprs, env):
-    """Degrees of same-structure expressions, (len(exprs), N); env has mu, facts, counts, ops."""
-    kind = exprs[0][0]
+def eval_premises(premises, env):
+    """Degrees of same-structure premises, (len(premises), N); env has mu, facts, counts, ops."""
+    first = premises[0]
     mu = env["mu"]
-    if kind == "is":
-        return apply_hedges(exprs[0][2], mu[np.asarray([e[1] for e in exprs], dtype=np.int32)])
-    if kind == "any":
-        return apply_hedges(exprs[0][1], jnp.ones((len(exprs), mu.shape[1]), mu.dtype))
-    if kind == "fact":
-        return jnp.stack([env["facts"][e[1]] for e in exprs], axis=0)
-    if kind == "cmp":
-        counts = env["counts"][np.asarray([e[1] for e in exprs], dtype=np.int32)]
-        value = np.asarray([e[3] for e in exprs], dtype=np.int32)[:, None]
-        return _COMPARE[exprs[0][2]](counts, value).astype(mu.dtype)
-    if kind == "not":
-        return 1 - eval_exprs([e[1] for e in exprs], env)
-    norm = T_NORMS[env["and"]] if kind == "and" else S_NORMS[env["or"]]
-    parts = [eval_exprs([e[1][k] for e in exprs], env) for k in range(len(exprs[0][1]))]
+    if isinstance(first, Is):
+        return apply_hedges(first.hedges,
+                            mu[np.asarray([p.term for p in premises], dtype=np.int32)])
+    if isinstance(first, IsAny):
+        return apply_hedges(first.hedges, jnp.ones((len(premises), mu.shape[1]), mu.dtype))
+    if isinstance(first, FactIs):
+        return jnp.stack([env["facts"][p.fact] for p in premises], axis=0)
+    if isinstance(first, CounterCmp):
+        counts = env["counts"][np.asarray([p.counter for p in premises], dtype=np.int32)]
+        value = np.asarray([p.value for p in premises], dtype=np.int32)[:, None]
+        return _COMPARE[first.op](counts, value).astype(mu.dtype)
+    if isinstance(first, Not):
+        return 1 - eval_premises([p.operand for p in premises], env)
+    norm = T_NORMS[env["ops"].conjunction] if isinstance(first, And) else \
+        S_NORMS[env["ops"].disjunction]
+    parts = [eval_premises([p.operands[k] for p in premises], env)
+             for k in range(len(first.operands))]
     return fold(norm, parts, None)
 
 
-def eval_level(static, ids, env):
-    """Degrees of the expressions `ids`, grouped by structure: [(ids, (len(ids), N) block)]."""
+def eval_level(items, env):
+    """Degrees of the premises `items` ((id, premise) pairs), grouped by structure:
+    [(ids, (len(ids), N) block)]."""
     groups: dict = {}
-    for i in ids:
-        groups.setdefault(signature(static["exprs"][i]), []).append(i)
-    return [(members, eval_exprs([static["exprs"][i] for i in members], env))
+    for i, premise in items:
+        groups.setdefault(signature(premise), []).append((i, premise))
+    return [([i for i, _ in members], eval_premises([p for _, p in members], env))
             for members in groups.values()]
 
 
@@ -154,30 +159,30 @@ class Rows:
 def aggregate(static, alpha_rows, rule_ids, zero):
     """S_agg of the strengths of `rule_ids` in rule order (0 when none)."""
     rows = [alpha_rows[r] for r in sorted(rule_ids)]
-    return fold(S_NORMS[static["ops"]["aggregation"]], rows, zero)
+    return fold(S_NORMS[static.ops.aggregation], rows, zero)
 
 
 def run_rules(static, params, mu, counts):
     """Firing strengths (n_rules, N) in rule order, fact degrees, counter-reset degrees."""
     n = mu.shape[1]
     zero = jnp.zeros((n,), mu.dtype)
-    env = {"mu": mu, "facts": {}, "counts": counts, "and": static["ops"]["and"],
-           "or": static["ops"]["or"]}
+    env = {"mu": mu, "facts": {}, "counts": counts, "ops": static.ops}
     alpha_rows = Rows()
-    for f, rules in enumerate(static["fact_rules"]):
+    for f, rules in enumerate(static.fact_rules):
         if not rules:  # a fact no rule concludes has degree 0
             env["facts"][f] = zero
     weights = params["weights"]
-    for level, fact_ids in zip(static["levels"], static["facts_after"]):
-        for ids, block in eval_level(static, level, env):
+    for level, fact_ids in zip(static.levels, static.facts_after):
+        for ids, block in eval_level([(r, static.premises[r]) for r in level], env):
             alpha_rows.add(ids, block * weights[np.asarray(ids, dtype=np.int32)][:, None])
         for f in fact_ids:
-            env["facts"][f] = aggregate(static, alpha_rows, static["fact_rules"][f], zero)
-    resets = Rows()
-    for ids, block in eval_level(static, [c[1] for c in static["counters"] if c[1] >= 0], env):
+            env["facts"][f] = aggregate(static, alpha_rows, static.fact_rules[f], zero)
+    resets = Rows()  # by counter index
+    for ids, block in eval_level([(c, counter.reset) for c, counter in enumerate(static.counters)
+                                  if counter.reset is not None], env):
         resets.add(ids, block)
-    alpha = alpha_rows.matrix(static["n_rules"], n, mu.dtype)
-    facts = [env["facts"][f] for f in range(len(static["fact_rules"]))]
+    alpha = alpha_rows.matrix(static.n_rules, n, mu.dtype)
+    facts = [env["facts"][f] for f in range(len(static.fact_rules))]
     return alpha, facts, resets
 
 
@@ -217,12 +222,12 @@ def activate(static, params, alpha, live):
     """(strengths, triggered) of every rule, (R, N) each: a general block triggers every
     rule of a live row; the others by their method."""
     triggered = jnp.broadcast_to(live[None, :], alpha.shape)
-    for k, (method, ids, count, compare) in enumerate(static.get("activations", ())):
-        idx = np.asarray(ids, dtype=np.int32)
+    for k, block in enumerate(static.activations):
+        idx = np.asarray(block.rules, dtype=np.int32)
         if not len(idx):
             continue
-        a, on = triggered_in_block(method, alpha[idx], count, params["activation_thr"][k],
-                                   compare)
+        a, on = triggered_in_block(block.method, alpha[idx], block.count,
+                                   params["activation_thr"][k], block.comparison)
         on = on & live[None, :]
         alpha = alpha.at[idx].set(jnp.where(on, a, 0))
         triggered = triggered.at[idx].set(on)
@@ -235,19 +240,19 @@ def activate(static, params, alpha, live):
 def conclusion_strengths(static, alpha, triggered):
     """The rows output conclusions read: the rules' strengths (R, N), then one row per
     hedged conclusion, its hedges applied to its rule's strength where the rule triggered."""
-    rows = static.get("concl_rows", ())
+    rows = static.hedged_rows
     if not rows:
         return alpha
-    rule = np.asarray([r for r, _ in rows], dtype=np.int32)
-    hedged = [apply_hedges(h, alpha[r]) for r, h in rows]
+    rule = np.asarray([row.rule for row in rows], dtype=np.int32)
+    hedged = [apply_hedges(row.hedges, alpha[row.rule]) for row in rows]
     return jnp.concatenate([alpha, jnp.where(triggered[rule], jnp.stack(hedged), 0)], axis=0)
 
 
 
 def term_strengths(out, alpha, aggregation):
     """Per output term, the aggregation of its conclusions' strengths: alpha (R, N) -> (T, N)."""
-    n_terms = out["n_terms"]
-    table = [[r for r, t in out["conclusions"] if t == k] for k in range(n_terms)]
+    n_terms = out.n_terms
+    table = [[r for r, t in out.conclusions if t == k] for k in range(n_terms)]
     width = max([len(row) for row in table] + [1])
     pad = alpha.shape[0]  # index of an all-zero row
     idx = np.asarray([row + [pad] * (width - len(row)) for row in table], dtype=np.int32)
@@ -260,25 +265,25 @@ def exact_pieces(out, alpha, aggregation, implication):
     sums; alpha is (R, N)."""
     if aggregation == "max" or implication == "product":
         agg = "max" if aggregation == "max" else "unbounded_sum"
-        return np.arange(out["n_terms"], dtype=np.int32), term_strengths(out, alpha, agg).T
-    terms = np.asarray([t for _, t in out["conclusions"]], dtype=np.int32)
-    rules = np.asarray([r for r, _ in out["conclusions"]], dtype=np.int32)
+        return np.arange(out.n_terms, dtype=np.int32), term_strengths(out, alpha, agg).T
+    terms = np.asarray([t for _, t in out.conclusions], dtype=np.int32)
+    rules = np.asarray([r for r, _ in out.conclusions], dtype=np.int32)
     return terms, alpha[rules].T
 
 
 def grid_set(out, o, params, alpha, ops, grid, origin):
     """The aggregated set on the grid: (N, G); alpha (R, N); grid and the terms' positions
     relative to `origin`."""
-    mu_t = jnp.zeros((out["n_terms"], grid.shape[0]), grid.dtype)
-    for g, (shape, term_ids) in enumerate(out["groups"]):
-        table = to_local(shape, params[f"o{o}_g{g}"], origin)
-        vals = SHAPE_FUNCTIONS[shape](grid[None, :], table[:, None, :])
-        mu_t = mu_t.at[np.asarray(term_ids, dtype=np.int32)].set(vals)
-    imp, agg = IMPLICATIONS[ops["implication"]], ops["aggregation"]
+    mu_t = jnp.zeros((out.n_terms, grid.shape[0]), grid.dtype)
+    for g, group in enumerate(out.groups):
+        table = to_local(group.shape, params[f"o{o}_g{g}"], origin)
+        vals = SHAPE_FUNCTIONS[group.shape](grid[None, :], table[:, None, :])
+        mu_t = mu_t.at[np.asarray(group.terms, dtype=np.int32)].set(vals)
+    imp, agg = IMPLICATIONS[ops.implication], ops.aggregation
     if agg == "max":
         beta = term_strengths(out, alpha, "max").T
         return jnp.max(imp(beta[:, :, None], mu_t[None]), axis=1)
-    concl = [imp(alpha[r][:, None], mu_t[t][None]) for r, t in sorted(out["conclusions"])]
+    concl = [imp(alpha[r][:, None], mu_t[t][None]) for r, t in sorted(out.conclusions)]
     if not concl:
         return jnp.zeros((alpha.shape[1], grid.shape[0]), grid.dtype)
     if agg in ("normalized_sum", "unbounded_sum", "bounded_sum"):
@@ -294,11 +299,11 @@ def grid_set(out, o, params, alpha, ops, grid, origin):
 def tsukamoto(out, o, params, alpha, origin):
     """(value, fires) of a Tsukamoto output (§5.4): sum_r a_r z_r / sum_r a_r over the rules
     that fire, z_r the concluded term's inverse at a_r, in coordinates relative to `origin`."""
-    where = {t: (g, row) for g, (_, ids) in enumerate(out["groups"]) for row, t in enumerate(ids)}
+    where = {t: (g, row) for g, group in enumerate(out.groups) for row, t in enumerate(group.terms)}
     num = den = jnp.zeros(alpha.shape[1:], alpha.dtype)
-    for r, t in sorted(out["conclusions"]):
+    for r, t in sorted(out.conclusions):
         g, row = where[t]
-        shape = out["groups"][g][0]
+        shape = out.groups[g].shape
         p = to_local(shape, params[f"o{o}_g{g}"][row], origin)
         a = alpha[r]
         live = a > 0
@@ -328,28 +333,27 @@ def eval_output(out, o, params, alpha, xc, ops, trace_sets, earlier=()):
     lo, hi = params["out_lo"][o], params["out_hi"][o]
     width = hi - lo
     zero = jnp.zeros_like(lo)
-    method = out["defuzzifier"]
-    if out["kind"] == "sugeno":
-        w = term_strengths(out, alpha, out["aggregation"]).T
-        z = {k: eval_formula(node, xc, earlier) for k, node in out.get("formulas", ())}
+    method = out.defuzzifier
+    if out.kind == SUGENO:
+        w = term_strengths(out, alpha, out.aggregation).T
+        z = {f.term: eval_formula(f.tree, xc, earlier) for f in out.formulas}
         value, fires = sugeno(w, params[f"o{o}_coef"], xc, method, lo, hi, z)
         return value, fires, None
     if method == "tsukamoto":
         value, fires = tsukamoto(out, o, params, alpha, lo)
         return jnp.where(fires, value, (lo + hi) / 2), fires, None
     dtype = alpha.dtype
-    grid = midpoint_grid(zero, width, out["resolution"], dtype) if (
-        trace_sets or out["kind"] == "grid") else None
-    if out["kind"] == "grid":
+    grid = midpoint_grid(zero, width, out.resolution, dtype) if (
+        trace_sets or out.kind == GRID) else None
+    if out.kind == GRID:
         mu = grid_set(out, o, params, alpha, ops, grid, lo)
         value, fires = grid_defuzzify(mu, grid, method, zero, width)
         return to_universe(value, lo, hi), fires, (mu, lo + grid) if trace_sets else None
     terms = local_terms(params, o, lo)
-    piece_term, strength = exact_pieces(out, alpha, ops["aggregation"], ops["implication"])
-    spec = {"implication": ops["implication"], "combine": out["combine"], "pairs": out["pairs"],
-            "outer": out["outer"], "aggregation": ops["aggregation"]}
-    if "cells" in out:  # max aggregation: the per-cell fast path
-        spec["cells"] = out["cells"]
+    piece_term, strength = exact_pieces(out, alpha, ops.aggregation, ops.implication)
+    spec = ExactSpec(ops.implication, out.combine, out.pairs, out.outer, ops.aggregation,
+                     out.cells)
+    if out.cells is not None:  # max aggregation: the per-cell fast path
         iv = cell_intervals(terms, strength.T, spec, zero, width)
     else:
         iv = intervals(terms, piece_term, strength, spec, zero, width)
@@ -365,21 +369,21 @@ def eval_cell_groups(static, params, alpha):
     """Outputs on the max-aggregation fast path that share a cell layout and defuzzifier,
     evaluated together (vmapped over outputs): {output: (value, fires)}."""
     groups: dict = {}
-    for o, out in enumerate(static["outputs"]):
-        if out["kind"] == "exact" and "cells" in out:
-            key = (repr(out["cells"]), out["defuzzifier"], params[f"o{o}_x"].shape)
+    for o, out in enumerate(static.outputs):
+        if out.kind == EXACT and out.cells is not None:
+            key = (out.cells, out.defuzzifier, params[f"o{o}_x"].shape)
             groups.setdefault(key, []).append(o)
-    implication = static["ops"]["implication"]
+    implication = static.ops.implication
     result = {}
     for members in groups.values():
-        out0 = static["outputs"][members[0]]
-        spec = {"implication": implication, "cells": out0["cells"]}
-        method = out0["defuzzifier"]
+        out0 = static.outputs[members[0]]
+        spec = ExactSpec(implication, cells=out0.cells)
+        method = out0.defuzzifier
         lo = params["out_lo"][np.asarray(members, dtype=np.int32)]
         hi = params["out_hi"][np.asarray(members, dtype=np.int32)]
         terms = tuple(jnp.stack(parts) for parts in zip(*(
             local_terms(params, o, lo[k]) for k, o in enumerate(members))))
-        beta = jnp.stack([term_strengths(static["outputs"][o], alpha, "max") for o in members])
+        beta = jnp.stack([term_strengths(static.outputs[o], alpha, "max") for o in members])
 
         def one(terms, beta, width, spec=spec, method=method):  # local coordinates (§5.3)
             return cell_defuzzify(terms, beta, spec, jnp.zeros_like(width), width, method)
@@ -395,12 +399,12 @@ def eval_cell_groups(static, params, alpha):
 
 def counters_update(static, params, state, alpha, resets, live):
     """(counts, prev, since) after this tick (§6); rows not live keep all three."""
-    if not static["counters"]:
+    if not static.counters:
         return state["counts"], state["prev"], state["since"]
-    rule = np.asarray([c[0] for c in static["counters"]], dtype=np.int32)
+    rule = np.asarray([c.rule for c in static.counters], dtype=np.int32)
     strength = alpha[rule].T
     thr = params["counter_thr"]
-    rearm = params.get("counter_rearm", thr)  # IR from before re-arm levels: R = T
+    rearm = params["counter_rearm"]
     # §6: the armed flag is stored as prev < T; an edge disarms until the rule is below R
     armed = state["prev"] < thr
     rising = armed & (thr <= strength)
@@ -410,13 +414,13 @@ def counters_update(static, params, state, alpha, resets, live):
     # an edge inside the gap is consumed (disarmed above) but not counted
     since = jnp.minimum(state["since"], SINCE_NONE - 1) + 1
     # a rule held on (not re-armed since its last count) counts again every `repeat` ticks
-    repeat = _whole_ticks(params, "counter_repeat", thr)
+    repeat = params["counter_repeat"].astype(jnp.int32)  # whole numbers (IR.validate)
     held = ~(state["prev"] < thr) & (thr <= strength) & (state["since"] < SINCE_NONE)
     again = held & (repeat > 0) & (since >= repeat)
-    counted = (rising & (since >= _whole_ticks(params, "counter_gap", thr))) | again
+    counted = (rising & (since >= params["counter_gap"].astype(jnp.int32))) | again
     since = jnp.where(counted, 0, since)
-    reset_cols = [resets[c[1]] >= RESET_THRESHOLD if c[1] >= 0 else jnp.zeros_like(live)
-                  for c in static["counters"]]
+    reset_cols = [resets[c] >= RESET_THRESHOLD if counter.reset is not None
+                  else jnp.zeros_like(live) for c, counter in enumerate(static.counters)]
     reset = jnp.stack(reset_cols, axis=1)
     counts = jnp.where(reset, 0, state["counts"] + counted.astype(jnp.int32))
     since = jnp.where(reset, SINCE_NONE, since)  # a reset ends the gap
@@ -425,15 +429,8 @@ def counters_update(static, params, state, alpha, resets, live):
             jnp.where(keep, state["since"], since))
 
 
-def _whole_ticks(params, key, thr):
-    """counter_gap / counter_repeat as int32 (whole numbers, validated); 0 for an IR from
-    before them."""
-    ticks = params.get(key)
-    return jnp.zeros(thr.shape, jnp.int32) if ticks is None else ticks.astype(jnp.int32)
-
-
 def events_raised(static, params, alpha_cols, zero):
-    cols = [aggregate(static, alpha_cols, rules, zero) for rules in static["event_rules"]]
+    cols = [aggregate(static, alpha_cols, rules, zero) for rules in static.event_rules]
     if not cols:
         return jnp.zeros((zero.shape[0], 0), bool)
     return jnp.stack(cols, axis=1) >= params["event_thr"]
@@ -451,7 +448,7 @@ def make_step(static, trace_sets=False):
         alpha, facts, resets = run_rules(static, params, mu, state["counts"].T)
         alpha = jnp.where(live[None, :], alpha, 0)  # (n_rules, N), batch last
         alpha, triggered = activate(static, params, alpha, live)
-        alpha_cols = {r: alpha[r] for r in set(sum(static["event_rules"], []))}
+        alpha_cols = {r: alpha[r] for rules in static.event_rules for r in rules}
         zero = jnp.zeros((x.shape[0],), dtype)
         facts = [jnp.where(live, f, 0) for f in facts]
         events = events_raised(static, params, alpha_cols, zero)
@@ -459,15 +456,15 @@ def make_step(static, trace_sets=False):
         strengths = conclusion_strengths(static, alpha, triggered)
         values, statuses, sets = [], [], {}
         batched = {} if trace_sets else eval_cell_groups(static, params, strengths)
-        for o, out in enumerate(static["outputs"]):
+        for o, out in enumerate(static.outputs):
             if o in batched:
                 value, fires = batched[o]
                 traced = None
             else:
                 value, fires, traced = eval_output(out, o, params, strengths, xc,
-                                                   static["ops"], trace_sets, tuple(values))
-            fallback = state["hold"][:, o] if out["hold"] else \
-                jnp.asarray(jnp.nan, dtype) if out.get("nan") else params["out_default"][o]
+                                                   static.ops, trace_sets, tuple(values))
+            fallback = state["hold"][:, o] if out.hold else \
+                jnp.asarray(jnp.nan, dtype) if out.nan else params["out_default"][o]
             ok = fires & live
             values.append(jnp.where(ok, value, fallback))
             statuses.append(jnp.where(ok, 0, NO_RULE_FIRED) + jnp.where(faulted, SENSOR_FAULT, 0)

@@ -6,6 +6,8 @@ mixed Mamdani/Sugeno terms on one output, a missing default).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ..dsl import ast
@@ -15,8 +17,11 @@ from ..dsl.formula import parse_formula
 from ..errors import CompileError, Diagnostic
 from ..span import NO_SPAN
 from .formula_keys import with_formula_keys
-from .ir import IR, facts_used
+from .ir import IR
 from .signature import signature_of
+from .static import (EXACT, GRID, SUGENO, ActivationBlock, And, CellLayout, Counter,
+                     CounterCmp, FactIs, Formula, HedgedRow, InputGroup, Is, IsAny, Not, Ops, Or,
+                     Output, Static, TermGroup, facts_read)
 
 
 def _fail(message, span=NO_SPAN, code="compile-error"):
@@ -105,7 +110,7 @@ def overlapping_pairs(xs, yl, yr, span=NO_SPAN, name="?"):
     a, b = order[first[keep]], order[second[keep]]
     pairs = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
     pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))] if len(pairs) else pairs
-    return pairs.tolist()
+    return _rows(pairs)
 
 
 MAX_LAYOUT = 4_000_000  # (cell, term) entries cell_layout may look at
@@ -177,9 +182,13 @@ def cell_layout(xs, ys, yl, yr, lo, hi):
     term_rows = np.full((n_c, width), pad_term, dtype=np.int64)
     line_rows = np.full((n_c, width), pad_line, dtype=np.int64)
     term_rows[cell, slot], line_rows[cell, slot] = term, line
-    cells = {"lo": sources[:-1], "hi": sources[1:], "lines": line_rows.tolist(),
-             "terms": term_rows.tolist()}
+    cells = CellLayout(tuple(sources[:-1]), tuple(sources[1:]), _rows(term_rows),
+                       _rows(line_rows))
     return order_monotone(cells, xs, ys)
+
+
+def _rows(table) -> tuple[tuple[int, ...], ...]:
+    return tuple(map(tuple, table.tolist()))
 
 
 def _line_slope(xs, ys, line):
@@ -193,39 +202,38 @@ def _line_slope(xs, ys, line):
     return float((ys[t, j] - ys[t, j - 1]) / width) if width > 0 else 0.0
 
 
-def order_monotone(cells, xs, ys):
-    """Mark the layout "monotone" when every cell holds at most two lines, one falling and
+def order_monotone(cells: CellLayout, xs, ys) -> CellLayout:
+    """Mark the layout monotone when every cell holds at most two lines, one falling and
     one rising (partitions): slot 0 is then the falling one, and the max of the two clipped
     pieces has a single crossing, so the cell needs no sort (exact._monotone_points)."""
-    if len(cells["terms"][0]) > 2:
+    if len(cells.terms[0]) > 2:
         return cells
-    if len(cells["terms"][0]) == 1:  # add a flat all-zero slot: every cell then has two
+    if len(cells.terms[0]) == 1:  # add a flat all-zero slot: every cell then has two
         n_t, k = xs.shape
-        cells["terms"] = [a + [n_t] for a in cells["terms"]]
-        cells["lines"] = [a + [n_t * (k + 1)] for a in cells["lines"]]
+        cells = dataclasses.replace(cells, terms=tuple(a + (n_t,) for a in cells.terms),
+                                    lines=tuple(a + (n_t * (k + 1),) for a in cells.lines))
     terms, lines = [], []
-    for t_row, l_row in zip(cells["terms"], cells["lines"]):
+    for t_row, l_row in zip(cells.terms, cells.lines):
         s0, s1 = (_line_slope(xs, ys, line) for line in l_row)
         if s0 <= 0 <= s1:
-            terms.append(list(t_row)), lines.append(list(l_row))
+            terms.append(t_row), lines.append(l_row)
         elif s1 <= 0 <= s0:
             terms.append(t_row[::-1]), lines.append(l_row[::-1])
         else:
             return cells
-    return {**cells, "terms": terms, "lines": lines, "monotone": True}
+    return dataclasses.replace(cells, terms=tuple(terms), lines=tuple(lines), monotone=True)
 
 
 MAX_CELL_TERMS = 3  # beyond this many overlapping terms the per-cell sort grows too big
 
 
-def attach_cells(spec, xs, ys, yl, yr, lo, hi):
-    """Use the per-cell fast path when few terms overlap anywhere (the common case of
-    partitions); otherwise the output stays on the general sorted-candidates path."""
+def fast_cells(xs, ys, yl, yr, lo, hi) -> CellLayout | None:
+    """The per-cell fast path's layout when few terms overlap anywhere (the common case of
+    partitions); None keeps the output on the general sorted-candidates path."""
     if layout_size(xs, yl, yr, lo, hi) > MAX_LAYOUT:
-        return  # too many overlapping terms to lay out: the general path is as exact
+        return None  # too many overlapping terms to lay out: the general path is as exact
     cells = cell_layout(xs, ys, yl, yr, lo, hi)
-    if len(cells["terms"][0]) <= MAX_CELL_TERMS:
-        spec["cells"] = cells
+    return cells if len(cells.terms[0]) <= MAX_CELL_TERMS else None
 
 
 # --- expressions and rules -------------------------------------------------------------------
@@ -241,34 +249,36 @@ class _Names:
 
 
 def lower_expr(expr, names: _Names):
+    """A premise's AST as a static premise tree (compiler/static.py)."""
     if isinstance(expr, ast.Is):
         if expr.term is None:
-            return ["any", list(expr.hedges)]
+            return IsAny(tuple(expr.hedges))
         key = (expr.var, expr.term)
         if key not in names.term_index:
             _fail(f"unknown term {expr.var}.{expr.term}", expr.span, "unknown-term")
-        return ["is", names.term_index[key], list(expr.hedges)]
+        return Is(names.term_index[key], tuple(expr.hedges))
     if isinstance(expr, ast.FactRef):
         if expr.name not in names.facts:
             _fail(f"{expr.name!r} is not a fact", expr.span, "unknown-fact")
-        return ["fact", names.facts[expr.name]]
+        return FactIs(names.facts[expr.name])
     if isinstance(expr, ast.CounterCmp):
         if expr.counter not in names.counters:
             _fail(f"unknown counter {expr.counter!r}", expr.span, "unknown-counter")
-        return ["cmp", names.counters[expr.counter], expr.op, int(expr.value)]
+        return CounterCmp(names.counters[expr.counter], expr.op, int(expr.value))
     if isinstance(expr, ast.Not):
-        return ["not", lower_expr(expr.operand, names)]
-    kind = "and" if isinstance(expr, ast.And) else "or"
-    return [kind, [lower_expr(e, names) for e in expr.operands]]
+        return Not(lower_expr(expr.operand, names))
+    node = And if isinstance(expr, ast.And) else Or
+    return node(tuple(lower_expr(e, names) for e in expr.operands))
 
 
-def rule_levels(exprs, fact_rules, rules):
+def rule_levels(premises, fact_rules, rules):
     """Level of each rule: 0 without facts, else 1 + the deepest rule concluding them.
 
     A depth-first walk with an explicit stack, so a chain of thousands of facts (f1 from
     f0, f2 from f1, ...) needs no Python recursion, and each rule is visited once."""
     n = len(rules)
-    deps = [sorted({c for f in facts_used(exprs[r]) for c in fact_rules[f]}) for r in range(n)]
+    deps = [sorted({c for f in facts_read(premises[r]) for c in fact_rules[f]})
+            for r in range(n)]
     levels: list[int | None] = [None] * n
     on_path = [False] * n
     for root in range(n):
@@ -293,7 +303,7 @@ def rule_levels(exprs, fact_rules, rules):
 
 
 def schedule(levels, fact_rules):
-    """levels as lists of rule ids, and the facts that become ready after each (linear in
+    """levels as tuples of rule ids, and the facts that become ready after each (linear in
     rules + facts, whatever the depth)."""
     depth = max(levels, default=-1) + 1
     by_level: list[list[int]] = [[] for _ in range(depth)]
@@ -303,7 +313,7 @@ def schedule(levels, fact_rules):
     for f, rules in enumerate(fact_rules):
         if rules:
             facts_after[max(levels[r] for r in rules)].append(f)
-    return by_level, facts_after
+    return tuple(map(tuple, by_level)), tuple(map(tuple, facts_after))
 
 
 def rule_index(rules):
@@ -332,18 +342,18 @@ def output_kind(out: ast.OutputVar, ops) -> str:
     shapes = {t.shape for t in out.terms}
     kind = voc.output_kind(shapes)
     if shapes and kind == "sugeno":
-        return "sugeno"
+        return SUGENO
     if kind is None:
         _fail(f"output {out.name!r} mixes Sugeno and Mamdani terms", out.span, "mixed-output")
     if shapes <= set(voc.PIECEWISE_LINEAR) and ops["aggregation"] in voc.EXACT_AGGREGATIONS and \
             ops["implication"] in voc.EXACT_IMPLICATIONS and out.defuzzifier != voc.TSUKAMOTO \
             and out.grid is None:
-        return "exact"
-    return "grid"
+        return EXACT
+    return GRID
 
 
 def output_defuzzifier(out, kind, ops):
-    allowed = voc.SUGENO_DEFUZZIFIERS if kind == "sugeno" else voc.MAMDANI_DEFUZZIFIERS
+    allowed = voc.SUGENO_DEFUZZIFIERS if kind == SUGENO else voc.MAMDANI_DEFUZZIFIERS
     if out.defuzzifier is not None:
         if out.defuzzifier not in voc.output_defuzzifiers(kind):
             _fail(f"defuzzifier {out.defuzzifier!r} does not fit output {out.name!r}",
@@ -355,7 +365,7 @@ def output_defuzzifier(out, kind, ops):
 def sugeno_coef(term, n_inputs):
     row = np.zeros(1 + n_inputs)
     if term.shape == "function":
-        return row  # its value comes from spec["formulas"]
+        return row  # its value comes from the output's formulas
     if term.shape == "linear":
         row[: len(term.params)] = term.params
     else:
@@ -364,81 +374,83 @@ def sugeno_coef(term, n_inputs):
 
 
 def encode_formula(node, input_index: dict[str, int],
-                   output_index: dict[str, int] | None = None) -> list:
-    """A formula tree as the kernel's static [op, value, args] lists (formula_ops.py): an
-    input as ["var", input index], an earlier output (the checker's rule) as ["out", its
-    index]."""
+                   output_index: dict[str, int] | None = None) -> tuple:
+    """A formula tree as the kernel's static (op, value, args) tuples (formula_ops.py): an
+    input as ("var", input index, ()), an earlier output (the checker's rule) as ("out",
+    its index, ())."""
     outputs = output_index or {}
     if node.op == "var" and node.value not in input_index:
-        return ["out", outputs[node.value], []]
+        return ("out", outputs[node.value], ())
     value = input_index[node.value] if node.op == "var" else node.value
-    return [node.op, value, [encode_formula(a, input_index, outputs) for a in node.args]]
+    return (node.op, value, tuple(encode_formula(a, input_index, outputs) for a in node.args))
 
 
 COMBINE = {"bounded_sum": "bounded_sum", "max": "max"}  # how an aggregation combines; else "sum"
 
 
-def lower_output(o, out, ops, conclusions, params, input_names, output_names=()):
+def _formulas(out, input_index, output_index) -> tuple[Formula, ...]:
+    try:
+        return tuple(Formula(k, encode_formula(parse_formula(t.formula), input_index,
+                                               output_index))
+                     for k, t in enumerate(out.terms) if t.shape == "function")
+    except KeyError as e:  # the checker refuses it; an unchecked ruleset lands here
+        _fail(f"a formula of output {out.name!r} reads {e.args[0]!r}, not an input nor "
+              "an output declared before it", out.span, "bad-formula")
+
+
+def lower_output(o, out, ops, conclusions, params, input_names, output_names=()) -> Output:
+    """Output o's static node; its numbers go into `params`."""
     n_inputs = len(input_names)
     input_index = {name: k for k, name in enumerate(input_names)}
     output_index = {name: k for k, name in enumerate(output_names[:o])}
     if out.default is None:
         _fail(f"output {out.name!r} has no default", out.span, "missing-default")
     kind = output_kind(out, ops)
-    spec = {"kind": kind, "defuzzifier": output_defuzzifier(out, kind, ops),
+    aggregation = ops["sugeno_aggregation"] if kind == SUGENO else ops["aggregation"]
+    fields = {"kind": kind, "defuzzifier": output_defuzzifier(out, kind, ops),
             "hold": out.default == ast.HOLD, "nan": out.default == ast.NAN,
             "resolution": int(out.grid or ops["resolution"]),
-            "n_terms": len(out.terms), "conclusions": conclusions,
-            "combine": COMBINE.get(ops["aggregation"], "sum"),
-            "pairs": [], "outer": False, "groups": []}
-    if kind == "sugeno":
-        spec["aggregation"] = ops["sugeno_aggregation"]
-        spec["combine"] = COMBINE.get(ops["sugeno_aggregation"], "sum")
+            "n_terms": len(out.terms), "conclusions": tuple(conclusions),
+            "combine": COMBINE.get(aggregation, "sum"), "aggregation": aggregation}
+    if kind == SUGENO:
         params[f"o{o}_coef"] = np.asarray([sugeno_coef(t, n_inputs) for t in out.terms])
-        try:
-            spec["formulas"] = [[k, encode_formula(parse_formula(t.formula), input_index,
-                                                    output_index)]
-                                for k, t in enumerate(out.terms) if t.shape == "function"]
-        except KeyError as e:  # the checker refuses it; an unchecked ruleset lands here
-            _fail(f"a formula of output {out.name!r} reads {e.args[0]!r}, not an input nor "
-                  "an output declared before it", out.span, "bad-formula")
-    elif kind == "exact":
+        fields["formulas"] = _formulas(out, input_index, output_index)
+    elif kind == EXACT:
         xs, ys, yl, yr = exact_tables(out.terms)
         params.update({f"o{o}_x": xs, f"o{o}_y": ys, f"o{o}_yl": yl, f"o{o}_yr": yr})
-        spec["outer"] = bool(np.any(yl > 0) or np.any(yr > 0))
-        if spec["combine"] == "max":
-            spec["pairs"] = overlapping_pairs(xs, yl, yr, out.span, out.name)
-            attach_cells(spec, xs, ys, yl, yr, out.universe.lo, out.universe.hi)
+        fields["outer"] = bool(np.any(yl > 0) or np.any(yr > 0))
+        if fields["combine"] == "max":
+            fields["pairs"] = overlapping_pairs(xs, yl, yr, out.span, out.name)
+            fields["cells"] = fast_cells(xs, ys, yl, yr, out.universe.lo, out.universe.hi)
     else:
         groups, tables = group_terms(out.terms)
-        spec["groups"] = [[shape, ids] for shape, ids in groups]
+        fields["groups"] = tuple(TermGroup(shape, tuple(ids)) for shape, ids in groups)
         for g, table in enumerate(tables):
             params[f"o{o}_g{g}"] = table
-    return spec
+    return Output(**fields)
 
 
 # --- the ruleset -------------------------------------------------------------------------
 
 
-def lower_activations(blocks) -> tuple[list, np.ndarray]:
-    """The blocks with a method other than general (semantics.md §4.1): static
-    [[method, [rule ids], count, comparison]...] and their thresholds (first/last: above;
-    threshold: the value compared with; else 0)."""
+def lower_activations(blocks) -> tuple[tuple[ActivationBlock, ...], np.ndarray]:
+    """The blocks with a method other than general (semantics.md §4.1) and their
+    thresholds (first/last: above; threshold: the value compared with; else 0)."""
     static, thresholds, first = [], [], 0
     defaults = voc.ACTIVATION_DEFAULTS
     for b in blocks:
-        ids, first = list(range(first, first + len(b.rules))), first + len(b.rules)
+        ids, first = tuple(range(first, first + len(b.rules))), first + len(b.rules)
         a = b.activation
         if a is None or a.method == voc.ACTIVATIONS[0]:
             continue
         count = int(a.count if a.count is not None else defaults["count"])
         comparison = a.comparison or defaults["comparison"]
-        static.append([a.method, ids, count, comparison])
+        static.append(ActivationBlock(a.method, ids, count, comparison))
         if a.method == "threshold":
             thresholds.append(a.value if a.value is not None else defaults["value"])
         else:
             thresholds.append(a.above if a.above is not None else defaults["above"])
-    return static, np.asarray(thresholds, dtype=np.float64)
+    return tuple(static), np.asarray(thresholds, dtype=np.float64)
 
 
 def _scale(var):
@@ -454,13 +466,14 @@ def lower(ruleset: ast.RuleSet) -> IR:
     names = _Names(rs, term_index)
     groups, tables = group_terms([t for _, t in in_terms])
     params = {f"in_p{g}": table for g, table in enumerate(tables)}
-    in_groups = [[shape, ids, [in_terms[i][0] for i in ids]] for shape, ids in groups]
+    in_groups = tuple(InputGroup(shape, tuple(ids), tuple(in_terms[i][0] for i in ids))
+                      for shape, ids in groups)
 
-    exprs = [lower_expr(r.premise, names) for r in rules]
+    premises = tuple(lower_expr(r.premise, names) for r in rules)
     fact_rules = [[] for _ in rs.facts]
     event_rules = [[] for _ in rs.events]
     out_concl = [[] for _ in rs.outputs]
-    concl_rows = []  # [[rule, [hedges]]...]: rows after the rules' own, one per hedged conclusion
+    hedged_rows = []  # rows after the rules' own, one per hedged conclusion
     out_term_ids = [{} for _ in rs.outputs]  # name -> first term with it, like list.index
     for o, out in enumerate(rs.outputs):
         for t, term in enumerate(out.terms):
@@ -473,9 +486,9 @@ def lower(ruleset: ast.RuleSet) -> IR:
                     _fail(f"unknown term {c.target}.{c.term}", c.span, "unknown-term")
                 row = r
                 if c.hedges:  # a hedged conclusion reads its own row of strengths
-                    row = len(rules) + len(concl_rows)
-                    concl_rows.append([r, list(c.hedges)])
-                out_concl[names.outputs[c.target]].append([row, terms[c.term]])
+                    row = len(rules) + len(hedged_rows)
+                    hedged_rows.append(HedgedRow(r, tuple(c.hedges)))
+                out_concl[names.outputs[c.target]].append((row, terms[c.term]))
             elif c.target in names.facts:
                 fact_rules[names.facts[c.target]].append(r)
             elif c.target in names.events:
@@ -483,16 +496,12 @@ def lower(ruleset: ast.RuleSet) -> IR:
             else:
                 _fail(f"conclusion {c.target!r} is not an output, fact or event", c.span,
                       "unknown-target")
-    levels = rule_levels(exprs, fact_rules, rules)
+    levels = rule_levels(premises, fact_rules, rules)
     by_level, facts_after = schedule(levels, fact_rules)
-    counters = []
     index = rule_index(rules)
-    for c in rs.counters:
-        reset = -1
-        if c.reset is not None:
-            reset = len(exprs)
-            exprs.append(lower_expr(c.reset, names))
-        counters.append([find_rule(c.rule, rules, c.span, index), reset])
+    counters = tuple(Counter(find_rule(c.rule, rules, c.span, index),
+                             None if c.reset is None else lower_expr(c.reset, names))
+                     for c in rs.counters)
 
     outputs = [lower_output(o, out, ops, out_concl[o], params, [v.name for v in rs.inputs],
                             [v.name for v in rs.outputs])
@@ -515,14 +524,13 @@ def lower(ruleset: ast.RuleSet) -> IR:
                                    for v in rs.outputs]),
     })
     params = {k: np.asarray(v, dtype=np.float64) for k, v in params.items()}
-    static = {
-        "ops": {k: ops[k] for k in ("and", "or", "implication", "aggregation")},
-        "in_groups": in_groups, "exprs": exprs, "n_rules": len(rules),
-        "order": sorted(range(len(rules)), key=lambda r: (levels[r], r)),
-        "levels": by_level, "facts_after": facts_after, "fact_rules": fact_rules,
-        "event_rules": event_rules, "counters": counters, "outputs": outputs,
-        "concl_rows": concl_rows, "activations": activations,
-    }
+    static = Static(
+        ops=Ops(ops["and"], ops["or"], ops["implication"], ops["aggregation"]),
+        in_groups=in_groups, premises=premises,
+        order=tuple(sorted(range(len(rules)), key=lambda r: (levels[r], r))),
+        levels=by_level, facts_after=facts_after, fact_rules=tuple(map(tuple, fact_rules)),
+        event_rules=tuple(map(tuple, event_rules)), counters=counters,
+        hedged_rows=tuple(hedged_rows), activations=activations, outputs=tuple(outputs))
     ir = IR(
         name=rs.name, static=static, params=params,
         input_names=tuple(v.name for v in rs.inputs),
@@ -542,17 +550,15 @@ def lower(ruleset: ast.RuleSet) -> IR:
     return ir.validate()
 
 
-def refresh_structure(ir: IR, params: dict) -> dict:
-    """The static structure for new numbers: only the exact outputs' crossing pairs can
-    change (they depend on which supports overlap)."""
-    import copy
-
-    static = copy.deepcopy(ir.static)
-    for o, out in enumerate(static["outputs"]):
-        if out["kind"] == "exact" and out["combine"] == "max":
+def refresh_structure(ir: IR, params: dict) -> Static:
+    """The static structure for new numbers: only the exact max outputs' crossing pairs,
+    cells and outer flag can change (they depend on which supports overlap)."""
+    outputs = list(ir.static.outputs)
+    for o, out in enumerate(outputs):
+        if out.kind == EXACT and out.combine == "max":
             xs, ys, yl, yr = (np.asarray(params[f"o{o}_{k}"]) for k in ("x", "y", "yl", "yr"))
-            out["pairs"] = overlapping_pairs(xs, yl, yr)
-            out.pop("cells", None)
-            attach_cells(out, xs, ys, yl, yr, float(params["out_lo"][o]), float(params["out_hi"][o]))
-            out["outer"] = bool(np.any(yl > 0) or np.any(yr > 0)) or out["outer"]
-    return static
+            lo, hi = float(params["out_lo"][o]), float(params["out_hi"][o])
+            outputs[o] = dataclasses.replace(
+                out, pairs=overlapping_pairs(xs, yl, yr), cells=fast_cells(xs, ys, yl, yr, lo, hi),
+                outer=bool(np.any(yl > 0) or np.any(yr > 0)) or out.outer)
+    return dataclasses.replace(ir.static, outputs=tuple(outputs))

@@ -116,10 +116,10 @@ def input_partitions(ir, used: list[int]) -> dict[int, InputPartition] | str:
     """The partition of every input in `used` (inputs no rule reads may be anything), or
     the first reason there is none."""
     by_var: dict[int, list] = {v: [] for v in used}
-    for g, (shape, term_ids, var_ids) in enumerate(ir.static["in_groups"]):
-        for row, (t, v) in enumerate(zip(term_ids, var_ids)):
+    for g, group in enumerate(ir.static.in_groups):
+        for row, (t, v) in enumerate(zip(group.terms, group.inputs)):
             if v in by_var:
-                by_var[v].append((t, shape, tuple(float(p) for p in ir.params[f"in_p{g}"][row])))
+                by_var[v].append((t, group.shape, tuple(float(p) for p in ir.params[f"in_p{g}"][row])))
     found = {}
     for v in used:
         universe = (float(ir.params["in_lo"][v]), float(ir.params["in_hi"][v]))

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..static import EXACT
 from .inputs import InputPartition, input_partitions
 from .outputs import OutputCell, output_cells, term_coefficients
 from .rules import NO_RULE, OutputTable, output_table, premise_terms
@@ -93,12 +94,12 @@ class SparsePlan:
 
 
 def _operator_problem(ops) -> str | None:
-    if ops["and"] not in CONJUNCTIONS:
-        return f"operator and = {ops['and']} (the sparse path folds min or product)"
-    if ops["implication"] != "min":
-        return f"implication = {ops['implication']} (the sparse path integrates min)"
-    if ops["aggregation"] != "max":
-        return f"aggregation = {ops['aggregation']} (the sparse path integrates max)"
+    if ops.conjunction not in CONJUNCTIONS:
+        return f"operator and = {ops.conjunction} (the sparse path folds min or product)"
+    if ops.implication != "min":
+        return f"implication = {ops.implication} (the sparse path integrates min)"
+    if ops.aggregation != "max":
+        return f"aggregation = {ops.aggregation} (the sparse path integrates max)"
     return None
 
 
@@ -110,30 +111,31 @@ def _state_problem(ir) -> str | None:
             return f"the ruleset has {what}s ({', '.join(names)})"
     if np.any(ir.params["weights"] != 1):
         return "a rule has a weight other than 1"
-    if st.get("concl_rows"):
+    if st.hedged_rows:
         return "a conclusion has hedges"
-    for method, rules, *_ in st.get("activations", ()):
-        return f"a block has activation {method} (rule {ir.rule_labels[rules[0]]})" if rules \
-            else f"a block has activation {method}"
-    for o, out in enumerate(st["outputs"]):
+    for block in st.activations:
+        return f"a block has activation {block.method} (rule " \
+            f"{ir.rule_labels[block.rules[0]]})" if block.rules \
+            else f"a block has activation {block.method}"
+    for o, out in enumerate(st.outputs):
         name = ir.output_names[o]
-        if out["kind"] != "exact":
-            return f"output {name!r} is a {out['kind']} output (the sparse path is closed-form Mamdani)"
-        if out["defuzzifier"] != "centroid":
-            return f"output {name!r} uses {out['defuzzifier']} (the sparse path computes centroids)"
-        if out["hold"]:
+        if out.kind != EXACT:
+            return f"output {name!r} is a {out.kind} output (the sparse path is closed-form Mamdani)"
+        if out.defuzzifier != "centroid":
+            return f"output {name!r} uses {out.defuzzifier} (the sparse path computes centroids)"
+        if out.hold:
             return f"output {name!r} has default hold (state)"
-        if out["n_terms"] >= NO_RULE:
-            return f"output {name!r} has {out['n_terms']} terms (at most {NO_RULE - 1})"
+        if out.n_terms >= NO_RULE:
+            return f"output {name!r} has {out.n_terms} terms (at most {NO_RULE - 1})"
     return None
 
 
 def _rules(ir) -> list[dict[int, int]] | str:
     """Per rule, input -> input term id, or why a premise is not a plain conjunction."""
-    var_of = {t: v for _, ids, vs in ir.static["in_groups"] for t, v in zip(ids, vs)}
+    var_of = {t: v for g in ir.static.in_groups for t, v in zip(g.terms, g.inputs)}
     found = []
     for r in range(ir.n_rules):
-        terms = premise_terms(ir.static["exprs"][r])
+        terms = premise_terms(ir.static.premises[r])
         label = ir.rule_labels[r]
         if isinstance(terms, str):
             return f"rule {label} has {terms} in its premise"
@@ -149,7 +151,7 @@ def _rules(ir) -> list[dict[int, int]] | str:
 
 def plan(ir) -> SparsePlan | NotSparse:
     """The sparse plan of an IR, or the reason it stays dense."""
-    problem = _operator_problem(ir.static["ops"]) or _state_problem(ir)
+    problem = _operator_problem(ir.static.ops) or _state_problem(ir)
     if problem:
         return NotSparse(problem)
     premises = _rules(ir)
@@ -163,10 +165,10 @@ def plan(ir) -> SparsePlan | NotSparse:
     pairs = {v: p.n_pairs for v, p in parts.items()}
     outputs = []
     p = ir.params
-    for o, out in enumerate(ir.static["outputs"]):
+    for o, out in enumerate(ir.static.outputs):
         name = ir.output_names[o]
         rules = [({v: ranks[v][t] for v, t in premises[r].items()}, term)
-                 for r, term in out["conclusions"]]
+                 for r, term in out.conclusions]
         table = output_table(o, rules, pairs, name) if rules else None
         if isinstance(table, str):
             return NotSparse(table)
@@ -175,8 +177,8 @@ def plan(ir) -> SparsePlan | NotSparse:
                              ir.output_term_names[o])
         if isinstance(cells, str):
             return NotSparse(f"output {name!r}: {cells}")
-        outputs.append(SparseOutput(o, name, table, cells, bool(out.get("nan")), out["n_terms"]))
+        outputs.append(SparseOutput(o, name, table, cells, out.nan, out.n_terms))
     return SparsePlan(
-        ir.n_inputs, ir.static["ops"]["and"], tuple(parts[v] for v in used), tuple(outputs),
+        ir.n_inputs, ir.static.ops.conjunction, tuple(parts[v] for v in used), tuple(outputs),
         *(tuple(float(v) for v in p[k]) for k in ("in_lo", "in_hi", "out_lo", "out_hi",
                                                    "out_default")))

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..static import And, CounterCmp, FactIs, Is, IsAny, Not, Or, walk
+
 CODE_BITS = 8
 NO_RULE = (1 << CODE_BITS) - 1  # the code of a corner no rule concludes
 PER_WORD = 32 // CODE_BITS
@@ -35,20 +37,20 @@ class OutputTable:
         return 1 << len(self.inputs)
 
 
-def premise_terms(expr) -> list[int] | str:
+NOT_PLAIN = {IsAny: "`is any`", FactIs: "a fact", CounterCmp: "a counter comparison",
+             Not: "`not`", Or: "`or`"}  # what a premise node other than `is`/`and` is
+
+
+def premise_terms(premise) -> list[int] | str:
     """The input term ids of a conjunction of plain `x is T`, or what else it holds."""
-    stack, terms = [expr], []
-    while stack:
-        e = stack.pop()
-        if e[0] == "is":
-            if e[2]:
-                return f"a hedge ({' '.join(e[2])})"
-            terms.append(e[1])
-        elif e[0] == "and":
-            stack.extend(reversed(e[1]))
-        else:
-            return {"any": "`is any`", "fact": "a fact", "cmp": "a counter comparison",
-                    "not": "`not`", "or": "`or`"}.get(e[0], repr(e[0]))
+    terms = []
+    for node in walk(premise):
+        if isinstance(node, Is):
+            if node.hedges:
+                return f"a hedge ({' '.join(node.hedges)})"
+            terms.append(node.term)
+        elif not isinstance(node, And):
+            return NOT_PLAIN.get(type(node), type(node).__name__)
     return terms
 
 
