@@ -209,7 +209,7 @@ class ExcavatorEnv:
         self.client = _connect(mode)
         self.robot: Excavator | None = None
         self.sonar = Sonar(replace(self.config.sonar, look_ahead=look_ahead(self.config.sonar, self.machine)))
-        self._sigma = sigma_vector(self.machine, self.config.noise)
+        self._sigma = sigma_vector(self.machine, self.config.noise).tolist()
         self._sonar_offsets = transducer_offsets(self.config.sonar, self.machine)
         self.world = None
         self.rng = np.random.default_rng(0)

@@ -84,6 +84,11 @@ class Excavator:
         self.gains = self._servo_gains(theta, REFERENCE_DT if self.fast else dt)
         self._kp = [float(k) for k in self.gains[:, 0]]
         self._kv = [float(k) for k in self.gains[:, 1]]
+        # per cylinder, for every control period: (kp, kv, push, pull) and the joint angles
+        # where the valve closes toward a stop
+        self._servo_terms = [(self._kp[i], self._kv[i], *self.limits[i]) for i in range(3)]
+        lo, hi = self.machine.joint_lower, self.machine.joint_upper
+        self._stops = [(lo[i + 1] + LIMIT_MARGIN, hi[i + 1] - LIMIT_MARGIN) for i in range(3)]
         self._err = [0.0, 0.0, 0.0]
         self._last = [0.0, 0.0, 0.0]
         self._tau_swing = 0.0
@@ -187,14 +192,12 @@ class Excavator:
     def begin_control_period(self, v_cmd, swing_cmd: tuple[str, float], arms, q=None) -> None:
         """Latch this period's commands. The per-step loop below runs at 1 kHz, so it works on
         plain floats and tuples prepared here."""
-        lo, hi = self.machine.joint_lower, self.machine.joint_upper
         v = [float(x) for x in v_cmd]
         if q is not None:
-            for i in range(3):  # end of stroke: the valve cannot push further into the stop
-                if (q[i + 1] <= lo[i + 1] + LIMIT_MARGIN and v[i] < 0) or (q[i + 1] >= hi[i + 1] - LIMIT_MARGIN and v[i] > 0):
+            for i, (low, high) in enumerate(self._stops):  # end of stroke: the valve cannot push further into the stop
+                if (q[i + 1] <= low and v[i] < 0) or (q[i + 1] >= high and v[i] > 0):
                     v[i] = 0.0
-        self._period = [(v[i], float(arms[i]), self._kp[i], self._kv[i], self.limits[i][0], self.limits[i][1])
-                        for i in range(3)]
+        self._period = [(v[i], float(arms[i]), *self._servo_terms[i]) for i in range(3)]
         sw = self.machine.swing
         self._swing = (swing_cmd[0] == "velocity", float(swing_cmd[1]), sw.gain, sw.torque_max)
         self._f_sum = [0.0, 0.0, 0.0]

@@ -30,14 +30,14 @@ def sigma_vector(machine: Machine, noise: NoiseConfig) -> np.ndarray:
     return np.array([sp] * 6 + [noise.angle_sigma] * 4 + [noise.rate_sigma] * 4)
 
 
-def read_sensors(force: np.ndarray, q, qd, machine: Machine, noise: NoiseConfig, sigma: np.ndarray,
-                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def read_sensors(force, q, qd, machine: Machine, noise: NoiseConfig, sigma, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Pressures from the actuator forces plus angles and rates, with one seeded noise draw.
 
-    Plain floats element by element (the same roundings as the vector form, exact + sigma z,
-    then the clip): it runs every control step."""
+    `sigma`: sigma_vector's 14 values (an array or a list). Plain floats element by element
+    (the same roundings as the vector form, exact + sigma z, then the clip): it runs every
+    control step."""
     p_head, p_rod = hydraulics.pressure_lists(force, machine)
-    exact = [*p_head, *p_rod, *(float(v) for v in q), *(float(v) for v in qd)]
+    exact = [*p_head, *p_rod, *map(float, q), *map(float, qd)]
     if len(exact) != 14:
         raise ValueError(f"read_sensors needs 3 forces and 4 angles and rates, got {len(exact)} values")
     if noise.enabled:

@@ -53,6 +53,8 @@ class World:
         self._soil_active = False
         self._tip_prev: tuple[float, float, float] | None = None
         self._get_link = client.getLinkState
+        self._closest = client.getClosestPoints  # bound once: queried every control step
+        self._contacts = client.getContactPoints
         self.machine = m
         self._edge = m.plate_thickness  # the cutting edge, for the bearing term
         self._apply = client.applyExternalForce
@@ -183,7 +185,7 @@ class World:
             for rock in self.rocks:
                 if near:
                     break
-                near = bool(self.client.getClosestPoints(self.robot.body, rock.body, NEAR_CONTACT, BUCKET, -1))
+                near = bool(self._closest(self.robot.body, rock.body, NEAR_CONTACT, BUCKET, -1))
             self.near_contact = near
 
     def _dump(self, pitch: float, tip: tuple[float, float, float], dt: float) -> None:
@@ -197,15 +199,15 @@ class World:
             self.dump_points.append((float(tip[0]), float(tip[1]), float(tip[2])))
 
     def _update_obstacles(self) -> None:
-        c, body = self.client, self.robot.body
+        closest_points, contact_points, body = self._closest, self._contacts, self.robot.body
         touching, nearest = [], math.inf
         for spec, ids in self.obstacles:
             if spec.kind == "target":
                 continue
             for oid in ids:
-                closest = c.getClosestPoints(body, oid, CLEARANCE_RANGE)
+                closest = closest_points(body, oid, CLEARANCE_RANGE)
                 # contact points sit within pybullet's contact margin (a few cm): none farther out
-                if closest and min(pt[8] for pt in closest) < CONTACT_QUERY and c.getContactPoints(body, oid):
+                if closest and min(pt[8] for pt in closest) < CONTACT_QUERY and contact_points(body, oid):
                     touching.append(spec.label())
                 for pt in closest:
                     if pt[3] != -1:  # the fixed undercarriage never moves: clearance is the swinging parts'
