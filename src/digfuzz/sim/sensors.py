@@ -30,7 +30,8 @@ def sigma_vector(machine: Machine, noise: NoiseConfig) -> np.ndarray:
     return np.array([sp] * 6 + [noise.angle_sigma] * 4 + [noise.rate_sigma] * 4)
 
 
-def read_sensors(force, q, qd, machine: Machine, noise: NoiseConfig, sigma, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def read_sensors(force, q, qd, machine: Machine, noise: NoiseConfig, sigma,
+                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Pressures from the actuator forces plus angles and rates, with one seeded noise draw.
 
     `sigma`: sigma_vector's 14 values (an array or a list). Plain floats element by element
