@@ -93,6 +93,7 @@ BREAKS = {
     "defuzzifier": output(defuzzifier="weighted_sum"),
     "aggregation": output(aggregation="most"),
     "kind": output(kind="fuzzy"),
+    "combine": output(combine="mean"),
     "counter": static(counters=(Counter(9, Not(FactIs(0))),)),
     "counter reset": static(counters=(Counter(2, Not(FactIs(3))),)),
     "pair": output(pairs=((0, 0),)),

@@ -9,9 +9,10 @@ import importlib.util
 import numpy as np
 
 from digfuzz.compiler import compile_ruleset, lower, module
-from digfuzz.compiler.static import (And, CounterCmp, FactIs, Is, IsAny, Not, Or, facts_read,
-                                     from_json, to_json, transform, walk)
-from digfuzz.dsl import parse_checked
+from digfuzz.compiler.lower import COMBINE
+from digfuzz.compiler.static import (COMBINES, SUGENO, And, CounterCmp, FactIs, Is, IsAny, Not,
+                                     Or, facts_read, from_json, to_json, transform, walk)
+from digfuzz.dsl import parse_checked, vocabulary
 
 DEEP = 5000  # far beyond Python's recursion limit
 
@@ -87,6 +88,11 @@ def _top_level_names(text):
                 for t in (target.elts if isinstance(target, ast.Tuple) else [target]):
                     if isinstance(t, ast.Name):
                         yield t.id
+
+
+def test_the_output_kinds_are_the_languages_where_it_names_them():
+    assert vocabulary.output_kind(["constant", "linear"]) == SUGENO
+    assert set(COMBINE.values()) | {"sum"} == set(COMBINES)
 
 
 def test_the_core_files_define_each_name_once():

@@ -43,8 +43,8 @@ from ..contract.signature import Signature
 from ..dsl import vocabulary as voc
 from ..errors import CompileError, Diagnostic
 from .formula_ops import is_formula_key
-from .static import (EXACT, GRID, OUTPUT_KINDS, SUGENO, And, CounterCmp, FactIs, Is, IsAny,
-                     Not, Or, Static, facts_read, walk)
+from .static import (COMBINES, EXACT, GRID, OUTPUT_KINDS, SUGENO, And, CounterCmp, FactIs, Is,
+                     IsAny, Not, Or, Static, facts_read, walk)
 
 
 def _invalid(problems) -> CompileError:
@@ -193,6 +193,8 @@ def _output_problems(o, out, params, n_rows, n_inputs):
         yield f"{where}: defuzzifier {out.defuzzifier!r} does not fit a {out.kind} output"
     if out.aggregation not in voc.S_NORMS:
         yield f"{where}: aggregation {out.aggregation!r} is not in the vocabulary"
+    if out.combine not in COMBINES:
+        yield f"{where}: combine {out.combine!r} is not one of {COMBINES}"
     for r, t in out.conclusions:
         if not (0 <= r < n_rows and 0 <= t < out.n_terms):
             yield f"{where}: conclusion ({r}, {t}) out of range"

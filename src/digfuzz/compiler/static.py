@@ -79,7 +79,6 @@ class Or(Premise):
     operands: tuple[Premise, ...]
 
 
-LEAVES = (Is, IsAny, FactIs, CounterCmp)
 
 
 def children(node) -> tuple:
