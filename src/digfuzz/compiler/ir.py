@@ -44,7 +44,7 @@ from ..dsl import vocabulary as voc
 from ..errors import CompileError, Diagnostic
 from .formula_ops import is_formula_key
 from .static import (COMBINES, EXACT, GRID, OUTPUT_KINDS, SUGENO, And, CounterCmp, FactIs, Is,
-                     IsAny, Not, Or, Static, facts_read, walk)
+                     IsAny, Not, Or, Static, walk)
 
 
 def _invalid(problems) -> CompileError:
@@ -151,7 +151,7 @@ def _order_problems(st: Static):
     permutation = sorted(st.order) == list(range(n_rules))
     if not permutation:
         yield "order is not a permutation of the rules"
-    used = [facts_read(p) for p in st.premises]
+    used = [st.facts_used(r) for r in range(n_rules)]
     ready = {f for f, rules in enumerate(fact_rules) if not rules}
     done: set[int] = set()
     for level, facts in zip(st.levels, st.facts_after):
