@@ -1,11 +1,12 @@
 """Closed-form defuzzification of piecewise-linear output sets (docs/semantics.md §5.1).
 
 Part of the standalone core: imports only jax, numpy, the standard library and its core
-siblings. An output set is the combination (max or sum) of *pieces*, each a piecewise-linear term scaled or clipped by a strength. Between
-consecutive candidate points (term breakpoints, clip points, crossings of different
-pieces' lines, and where a bounded sum crosses 1) the set is linear, so two-point
-Gauss-Legendre quadrature on each interval integrates mu and y*mu exactly; the line it
-fits also gives the interval's end values for the bisector and the maxima.
+siblings. An output set is the combination (max or sum) of *pieces*, each a
+piecewise-linear term scaled or clipped by a strength. Between consecutive candidate points
+(term breakpoints, clip points, crossings of different pieces' lines, and where a bounded
+sum crosses 1) the set is linear, so two-point Gauss-Legendre quadrature on each interval
+integrates mu and y*mu exactly; the line it fits also gives the interval's end values for
+the bisector and the maxima.
 
 Term tables: xs, ys (T, K) breakpoints padded by repeating the last point; yl, yr (T,)
 the values left of x0 and right of x_{K-1}.
