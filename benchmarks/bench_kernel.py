@@ -3,7 +3,7 @@
     python benchmarks/bench_kernel.py            # full table (N up to 10^6) plus peers
     python benchmarks/bench_kernel.py --quick    # a fast smoke run
     python benchmarks/bench_kernel.py --device   # one JSON line (for a run on an accelerator)
-    python benchmarks/bench_kernel.py --sparse --no-peers  # the sparse path against step_array
+    python benchmarks/bench_kernel.py --sparse --no-peers  # the sparse path against step
 
 dig9: the paper's 9 inputs with 7 uniform triangles each on [0, 1]; 4 outputs with 7 uniform
 triangles each on [-1, 1]; every output has a complete 7x7 rule table over two inputs (196
@@ -152,7 +152,7 @@ def bytes_per_row(jitted, args, n):
 
 
 def sparse_rows(name, ruleset, sizes, min_time, calls, dtype="float32"):
-    """The sparse path and the dense step_array side by side, same inputs, same run: one
+    """The sparse path and the dense step side by side, same inputs, same run: one
     row each (or the reason the ruleset stays dense)."""
     import jax
 
@@ -170,17 +170,17 @@ def sparse_rows(name, ruleset, sizes, min_time, calls, dtype="float32"):
     from digfuzz.compiler import compile_ruleset
 
     kernel, dense_compile_s = time_compile(ruleset, dtype, use_sparse=False)
-    fast = compile_ruleset(ruleset, dtype=dtype)  # step_array on the sparse path
+    fast = compile_ruleset(ruleset, dtype=dtype)  # step on the sparse path
     sparse_row = {"system": name, "path": "sparse fn", "compile_s": round(compile_s, 3)}
-    pieces_row = {"system": name, "path": "step_array (sparse, 2^18-row calls)"}
-    dense_row = {"system": name, "path": "dense step_array", "compile_s": round(dense_compile_s, 3)}
+    pieces_row = {"system": name, "path": "step (sparse, 2^18-row calls)"}
+    dense_row = {"system": name, "path": "dense step", "compile_s": round(dense_compile_s, 3)}
     rng = np.random.default_rng(0)
     for n in sizes:
         x = jax.device_put(rng.random((n, len(ruleset.inputs))).astype(dtype))
         state = kernel.init_state(n)
         for row, call in ((sparse_row, lambda x=x: fn(params, x)),
-                          (pieces_row, lambda x=x, state=state: fast.step_array(state, x)),
-                          (dense_row, lambda x=x, state=state: kernel.step_array(state, x))):
+                          (pieces_row, lambda x=x, state=state: fast.step(state, x)),
+                          (dense_row, lambda x=x, state=state: kernel.step(state, x))):
             wall, cpu = rates(call, n, min_time)
             row[f"evals_per_s@{n}"], row[f"evals_per_cpu_s@{n}"] = round(wall), round(cpu)
     big = max(sizes)
@@ -192,9 +192,9 @@ def sparse_rows(name, ruleset, sizes, min_time, calls, dtype="float32"):
     sparse_row["p50_us"], sparse_row["p99_us"] = (round(v, 1) for v in call_latency(
         lambda: fn(params, x1), calls))
     pieces_row["p50_us"], pieces_row["p99_us"] = (round(v, 1) for v in call_latency(
-        lambda: fast.step_array(s1, x1), calls))
+        lambda: fast.step(s1, x1), calls))
     dense_row["p50_us"], dense_row["p99_us"] = (round(v, 1) for v in call_latency(
-        lambda: kernel.step_array(s1, x1), calls))
+        lambda: kernel.step(s1, x1), calls))
     return [sparse_row, pieces_row, dense_row]
 
 
@@ -284,7 +284,7 @@ def main(argv=None) -> int:
     parser.add_argument("--device", action="store_true", help="print one JSON line only")
     parser.add_argument("--no-peers", action="store_true", help="skip pyfuzzylite/skfuzzy/naive")
     parser.add_argument("--sparse", action="store_true",
-                        help="only the sparse path against step_array (N = 1, 10^4..10^6) "
+                        help="only the sparse path against step (N = 1, 10^4..10^6) "
                              "and its stage profile")
     args = parser.parse_args(argv)
     import jax

@@ -7,7 +7,7 @@ Run: .venv/bin/python benchmarks/bench_loop.py [--scenario S-a] [--seed 0] [--n6
 "Controller tick" is what the loop runs between an observation and the simulator's command:
 the work-cycle controller (sensor scaling -> kernel -> effects -> tip target -> IK) and the
 safety layer (``runtime.loop.control_tick``). "Old" is the runtime as it was before the fast
-path, frozen in tests/runtime/baseline (kernel.step with a dict, per-tick numpy <-> jax
+path, frozen in tests/runtime/baseline (kernel.step_traced with a dict, per-tick numpy <-> jax
 conversions); "new" is today's. Both replay the observations of one recorded closed-loop
 episode in alternating blocks of 50 ticks (old, new, old, new...), so load on a shared machine
 hits both alike; their commands are checked to be equal while they run. N = 64 tiles the
@@ -131,8 +131,8 @@ def time_layers(ctl, stream):
 
 
 def old_kernel_call(kernel, stream, cfg):
-    """Today's kernel call as the old runtime made it: kernel.step with a dict, then every
-    output and trace entry read back to numpy."""
+    """Today's kernel call as the old runtime made it: kernel.step_traced with a dict, the
+    outputs by name, then every output and trace entry read back to numpy."""
     from tests.runtime.baseline.convert import dig_config
     from tests.runtime.baseline.kernel_io import kernel_inputs
 
@@ -143,9 +143,9 @@ def old_kernel_call(kernel, stream, cfg):
     for o in stream:
         x = kernel_inputs(io, o, np.zeros((n, 3)))
         t0 = clock()
-        ks, outputs, trace = kernel.step(ks, x)
-        [np.asarray(v, float) for v in outputs.values()]
-        [np.asarray(trace[k]) for k in ("counters", "events", "rules", "facts")]
+        ks, y, trace = kernel.step_traced(ks, x)
+        [np.asarray(v, float) for v in kernel.named(y).values()]
+        [np.asarray(getattr(trace, k)) for k in ("counters", "events", "rules", "facts")]
         ts.append(clock() - t0)
     return ts
 

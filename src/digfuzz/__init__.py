@@ -50,14 +50,15 @@ def compile(ruleset, *, dtype="float32", trace_sets=False, use_sparse=True):  # 
         ruleset: a checked RuleSet from `digfuzz.load` / `digfuzz.parse` (or a lowered IR).
         dtype: "float32" (default) or "float64" (needs JAX_ENABLE_X64=1).
         trace_sets: also trace each output's aggregated set on its grid.
-        use_sparse: let `step_array` take the sparse path where the ruleset allows it
+        use_sparse: let `step` take the sparse path where the ruleset allows it
             (partitioned inputs, rule tables, closed-form cells: docs/semantics.md §10);
             `kernel.evaluation` says which path it takes and why.
 
     Returns:
         A Kernel: `kernel(x)` -> dict output name -> (N,) array; `kernel.step(state, x)` ->
-        (state, outputs, trace) with `state = kernel.init_state(N)`; `kernel.step_array` the
-        trace-free hot path on (N, n_inputs) arrays in `kernel.input_names` order.
+        (state, y), the hot path on (N, n_inputs) arrays in `kernel.input_names` order, with
+        `state = kernel.init_state(N)` and y (N, n_outputs) (`kernel.named(y)` for a dict);
+        `kernel.step_traced(state, x)` -> (state, y, trace), trace a digfuzz.contract.Trace.
 
     Raises:
         CompileError: an unsupported dtype, float64 without x64, or a ruleset that cannot be

@@ -196,10 +196,11 @@ def activated():
                           st.sampled_from([0.0, 0.25, 0.5, 0.75, 1.0])), min_size=6, max_size=6))
 def test_a_compiled_ruleset_matches_the_reference(activated, xs):
     rs, kernel = activated
-    _, y, trace = kernel.step(kernel.init_state(len(xs)), np.asarray(xs)[:, None])
+    _, y, trace = kernel.step_traced(kernel.init_state(len(xs)), np.asarray(xs)[:, None])
+    y = kernel.named(y)
     for i, v in enumerate(xs):
         _, out, r_trace = ref.evaluate(rs, {"x": v})
-        assert np.asarray(trace["rules"])[i] == pytest.approx(r_trace["rules"], abs=1e-12)
+        assert np.asarray(trace.rules)[i] == pytest.approx(r_trace["rules"], abs=1e-12)
         for name, want in out.items():
             got = float(np.asarray(y[name])[i])
             assert (math.isnan(got) and math.isnan(want)) or got == pytest.approx(want, abs=1e-9)

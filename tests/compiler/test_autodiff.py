@@ -47,6 +47,7 @@ def test_grad_matches_central_differences(kernel, key):
 def test_fn_is_the_step_without_its_checks(kernel):
     x = np.random.default_rng(5).random((16, 2))
     state = kernel.init_state(16)
-    _, want, _ = kernel.step(state, x)
+    _, want, _ = kernel.step_traced(state, x)
+    want = kernel.named(want)
     _, got, _ = jax.jit(kernel.fn)(kernel.params, state, jnp.asarray(x))
     np.testing.assert_array_equal(np.asarray(got[:, 0]), np.asarray(want["y"]))

@@ -49,7 +49,8 @@ def test_a_sugeno_weight_is_the_hedged_strength(hedged):
     want = (2 * w_a + 8 * w_b) / (w_a + w_b)
     _, out, _ = ref.evaluate(rs, {"x": x})
     assert out["s"] == pytest.approx(want, abs=1e-12)
-    _, y, _ = kernel.step(kernel.init_state(1), np.asarray([[x]]))
+    _, y, _ = kernel.step_traced(kernel.init_state(1), np.asarray([[x]]))
+    y = kernel.named(y)
     assert float(np.asarray(y["s"])[0]) == pytest.approx(want, abs=1e-12)
 
 
@@ -65,7 +66,8 @@ def test_not_on_a_conclusion_fires_where_the_rule_does_not(hedged):
 @given(st.lists(st.floats(-0.2, 1.2, allow_nan=False), min_size=6, max_size=6))
 def test_kernel_matches_the_reference(hedged, xs):
     rs, kernel = hedged
-    _, y, trace = kernel.step(kernel.init_state(len(xs)), np.asarray(xs)[:, None])
+    _, y, trace = kernel.step_traced(kernel.init_state(len(xs)), np.asarray(xs)[:, None])
+    y = kernel.named(y)
     for i, v in enumerate(xs):
         _, out, _ = ref.evaluate(rs, {"x": v})
         for name, want in out.items():

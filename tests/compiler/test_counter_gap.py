@@ -67,9 +67,9 @@ def kernel_run(clauses, xs, zs=None, k=None):
     state, counts, since = k.init_state(1), [], []
     for i, x in enumerate(xs):
         rows = np.asarray([[x, 0.0 if zs is None else zs[i]]])
-        state, _, trace = k.step(state, rows)
-        counts.append(int(np.asarray(trace["counters"])[0, 0]))
-        s = int(np.asarray(state["since"])[0, 0])
+        state, _, trace = k.step_traced(state, rows)
+        counts.append(int(np.asarray(trace.counters)[0, 0]))
+        s = int(np.asarray(state.since)[0, 0])
         since.append(None if s == NONE else s)
     return counts, since
 
@@ -106,7 +106,7 @@ def test_the_first_edge_counts_because_no_gap_runs_at_the_start():
     counts, since = both(" gap 100 ticks", [0.0, 0.0, 0.9])
     assert counts == [0, 0, 1] and since == [None, None, 0]
     state = kernel(" gap 100 ticks").init_state(3)
-    assert np.asarray(state["since"]).tolist() == [[NONE]] * 3
+    assert np.asarray(state.since).tolist() == [[NONE]] * 3
     assert ref.initial_state(ruleset(" gap 100 ticks"))["since"] == [None]
 
 
@@ -137,11 +137,13 @@ def test_gaps_below_three_ticks_are_no_gap_bit_for_bit(clauses):
     plain, gapped = kernel(""), kernel(clauses)
     s_plain, s_gap = plain.init_state(1), gapped.init_state(1)
     for x, z in zip(xs, zs):
-        s_plain, o_plain, _ = plain.step(s_plain, np.asarray([[x, z]]))
-        s_gap, o_gap, _ = gapped.step(s_gap, np.asarray([[x, z]]))
+        s_plain, o_plain, _ = plain.step_traced(s_plain, np.asarray([[x, z]]))
+        s_gap, o_gap, _ = gapped.step_traced(s_gap, np.asarray([[x, z]]))
         for key in ("counts", "prev", "hold"):
-            assert np.array_equal(np.asarray(s_gap[key]), np.asarray(s_plain[key])), key
-        assert np.asarray(o_gap["y"]).tobytes() == np.asarray(o_plain["y"]).tobytes()
+            assert np.array_equal(np.asarray(getattr(s_gap, key)),
+                                  np.asarray(getattr(s_plain, key))), key
+        assert np.asarray(gapped.named(o_gap)["y"]).tobytes() == \
+            np.asarray(plain.named(o_plain)["y"]).tobytes()
 
 
 def test_a_faulted_row_keeps_the_count_the_flag_and_the_ticks_since():
@@ -152,11 +154,12 @@ def test_a_faulted_row_keeps_the_count_the_flag_and_the_ticks_since():
     counts, since = both(" gap 3 ticks", [0.6, 0.0, nan, 0.6])
     assert counts == [1, 1, 1, 1] and since == [0, 1, 1, 2]
     k = kernel(" gap 3 ticks")
-    state, _, _ = k.step(k.init_state(2), np.asarray([[0.6, 0.0], [0.6, 0.0]]))
-    after, _, _ = k.step(state, np.asarray([[nan, 0.0], [0.0, 0.0]]))
+    state, _, _ = k.step_traced(k.init_state(2), np.asarray([[0.6, 0.0], [0.6, 0.0]]))
+    after, _, _ = k.step_traced(state, np.asarray([[nan, 0.0], [0.0, 0.0]]))
     for key in ("counts", "prev", "since"):
-        assert np.asarray(after[key])[0].tolist() == np.asarray(state[key])[0].tolist(), key
-    assert np.asarray(after["since"])[:, 0].tolist() == [0, 1]  # the live row went on
+        assert np.asarray(getattr(after, key))[0].tolist() == \
+            np.asarray(getattr(state, key))[0].tolist(), key
+    assert np.asarray(after.since)[:, 0].tolist() == [0, 1]  # the live row went on
 
 
 def test_rows_of_a_batch_equal_single_row_runs_bit_for_bit():
@@ -169,12 +172,13 @@ def test_rows_of_a_batch_equal_single_row_runs_bit_for_bit():
     batch = k.init_state(n)
     singles = [k.init_state(1) for _ in range(n)]
     for t in range(ticks):
-        batch, _, _ = k.step(batch, steps[t])
-        singles = [k.step(s, steps[t, j:j + 1])[0] for j, s in enumerate(singles)]
-        for key in batch:
-            row_bits = [np.asarray(s[key])[0].tobytes() for s in singles]
-            assert [np.asarray(batch[key])[j].tobytes() for j in range(n)] == row_bits, (t, key)
-    assert np.asarray(batch["counts"]).max() >= 2  # the sequences count, not only consume
+        batch, _, _ = k.step_traced(batch, steps[t])
+        singles = [k.step_traced(s, steps[t, j:j + 1])[0] for j, s in enumerate(singles)]
+        for key in batch._fields:
+            row_bits = [np.asarray(getattr(s, key))[0].tobytes() for s in singles]
+            assert [np.asarray(getattr(batch, key))[j].tobytes() for j in range(n)] == row_bits, \
+                (t, key)
+    assert np.asarray(batch.counts).max() >= 2  # the sequences count, not only consume
 
 
 def test_with_params_changes_the_gap_without_retracing():
@@ -207,8 +211,8 @@ def test_a_standalone_module_keeps_the_gap(tmp_path):
     spec.loader.exec_module(mod)
     state, counts = mod.init_state(1), []
     for x in XS:
-        state, _, trace = mod.step(state, np.asarray([[x, 0.0]]))
-        counts.append(int(np.asarray(trace["counters"])[0, 0]))
+        state, _, trace = mod.step_traced(state, np.asarray([[x, 0.0]]))
+        counts.append(int(np.asarray(trace.counters)[0, 0]))
     assert counts == reference_run(" gap 4 ticks", XS)[0]
 
 
@@ -218,11 +222,11 @@ def test_an_exported_step_keeps_the_gap_and_its_state(tmp_path):
     loaded = load_export(path, source="src")
     assert loaded.header["state"] == ["counts", "prev", "since", "hold"]
     state = loaded.init_state(1)
-    assert sorted(state) == sorted(k.init_state(1))
+    assert type(state) is type(k.init_state(1)) and state._fields == k.init_state(1)._fields
     counts = []
     for x in XS:
-        state, _, trace = loaded.step(state, np.asarray([[x, 0.0]]))
-        counts.append(int(np.asarray(trace["counters"])[0, 0]))
+        state, _, trace = loaded.step_traced(state, np.asarray([[x, 0.0]]))
+        counts.append(int(np.asarray(trace.counters)[0, 0]))
     assert counts == reference_run(" gap 4 ticks", XS)[0]
     # an artifact from before the gap state ("since") is refused, not called and crashed
     with pytest.raises(CompileError, match="recompile"):

@@ -44,8 +44,8 @@ def kernel_counts(rs, xs, zs=None, faulted=()):
     for i, x in enumerate(xs):
         x = float("nan") if i in faulted else x
         rows = [{"x": x, "z": 0.0 if zs is None else zs[i]}]
-        state, _, _ = k.step(state, rows_to_array(rs, rows))
-        counts.append(int(np.asarray(state["counts"])[0, 0]))
+        state, _, _ = k.step_traced(state, rows_to_array(rs, rows))
+        counts.append(int(np.asarray(state.counts)[0, 0]))
     return counts, state
 
 
@@ -81,7 +81,7 @@ def test_rearm_equal_to_threshold_is_the_rising_edge_count():
         assert counts == expected and state["prev"] == [xs[-1]]
         k_counts, k_state = kernel_counts(rs, xs)
         assert k_counts == expected
-        assert float(np.asarray(k_state["prev"])[0, 0]) == xs[-1]
+        assert float(np.asarray(k_state.prev)[0, 0]) == xs[-1]
 
 
 def test_rearm_zero_never_rearms_unless_the_rule_is_exactly_zero():

@@ -33,10 +33,10 @@ def test_exported_step_matches_the_kernel_at_any_batch(artifact):
     assert loaded.input_names == kernel.input_names and loaded.output_names == ("y",)
     for n in (3, 11):
         x = np.random.default_rng(n).random((n, 2))
-        _, outputs, trace = loaded.step(kernel.init_state(n), x)
+        _, outputs, trace = loaded.step_traced(kernel.init_state(n), x)
         np.testing.assert_allclose(np.asarray(outputs[:, 0]), np.asarray(kernel(x)["y"]),
                                    rtol=0, atol=1e-12)
-        assert trace["rules"].shape == (n, 9)
+        assert trace.rules.shape == (n, 9)
 
 
 def held_and_counted():
@@ -55,14 +55,15 @@ def test_loaded_init_state_equals_the_kernels(tmp_path, dtype):
     loaded = load_export(write_export(kernel, tmp_path / "held.dfx", SOURCE), source=SOURCE)
     for n in (1, 5):
         want, got = kernel.init_state(n), loaded.init_state(n)
-        assert set(got) == set(want) == set(STATE_KEYS)
+        assert type(got) is type(want) and got._fields == want._fields == tuple(STATE_KEYS)
         for key in STATE_KEYS:
-            assert got[key].dtype == want[key].dtype, key
-            np.testing.assert_array_equal(np.asarray(got[key]), np.asarray(want[key]), err_msg=key)
-    np.testing.assert_array_equal(np.asarray(loaded.init_state(2)["hold"]), [[6, -1.5]] * 2)
+            assert getattr(got, key).dtype == getattr(want, key).dtype, key
+            np.testing.assert_array_equal(np.asarray(getattr(got, key)),
+                                          np.asarray(getattr(want, key)), err_msg=key)
+    np.testing.assert_array_equal(np.asarray(loaded.init_state(2).hold), [[6, -1.5]] * 2)
     # Nothing fires: a held output keeps its initial value, in the artifact as in the kernel.
     x = np.zeros((3, 2))
-    _, outputs, _ = loaded.step(loaded.init_state(3), x)
+    _, outputs = loaded.step(loaded.init_state(3), x)
     np.testing.assert_array_equal(np.asarray(outputs), [[6, -1.5]] * 3)
 
 

@@ -153,7 +153,8 @@ def families():
 def test_family_ruleset_kernel_matches_reference(families, xs):
     rs, kernel = families
     x = np.asarray(xs, np.float64)[:, None]  # one batch size: one compile
-    _, y, _ = kernel.step(kernel.init_state(len(x)), x)
+    _, y, _ = kernel.step_traced(kernel.init_state(len(x)), x)
+    y = kernel.named(y)
     for row, v in enumerate(xs):
         _, out, _ = ref.evaluate(rs, {"x": v})
         for name in ("y", "w"):
@@ -171,7 +172,8 @@ block k {{ rule: if x is a then y is p
     kernel = compile_ruleset(rs, dtype="float64")
     assert kernel.static["outputs"][0]["kind"] == "grid"  # exact only for min and product
     xs = np.linspace(0.05, 0.95, 8)
-    _, y, _ = kernel.step(kernel.init_state(len(xs)), xs[:, None])
+    _, y, _ = kernel.step_traced(kernel.init_state(len(xs)), xs[:, None])
+    y = kernel.named(y)
     want = [ref.evaluate(rs, {"x": float(v)})[1]["y"] for v in xs]
     np.testing.assert_allclose(np.asarray(y["y"]), want, atol=1e-9)
     product = parse_checked(rs_text := format_ruleset(rs).replace(implication, "product"))
@@ -186,8 +188,9 @@ def test_a_subnormal_input_is_read_as_0_by_kernel_and_reference():
                        "block k { rule: if x is a then y is z\n rule: if x is b then y is z }")
     kernel = compile_ruleset(rs, dtype="float64")
     xs = np.array([[-5e-324], [-1e-310], [5e-324], [0.0]])
-    _, y, trace = kernel.step(kernel.init_state(len(xs)), xs)
+    _, y, trace = kernel.step_traced(kernel.init_state(len(xs)), xs)
+    y = kernel.named(y)
     for row, (v,) in enumerate(xs):
         _, want, want_trace = ref.evaluate(rs, {"x": float(v)})
         assert float(np.asarray(y["y"])[row]) == pytest.approx(want["y"], abs=1e-12)
-        np.testing.assert_array_equal(np.asarray(trace["rules"])[row], want_trace["rules"])
+        np.testing.assert_array_equal(np.asarray(trace.rules)[row], want_trace["rules"])

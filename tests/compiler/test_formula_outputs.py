@@ -64,7 +64,8 @@ def test_kernel_and_reference_agree_over_ticks(ruleset_and_kernel, ticks):
     state = kernel.init_state(3)
     ref_states = [None] * 3
     for rows in ticks:
-        state, y, _ = kernel.step(state, np.asarray(rows, np.float64))
+        state, y, _ = kernel.step_traced(state, np.asarray(rows, np.float64))
+        y = kernel.named(y)
         for i, (a, b) in enumerate(rows):
             ref_states[i], out, _ = ref.evaluate(rs, {"a": a, "b": b}, ref_states[i])
             for name in NAMES:
@@ -77,8 +78,9 @@ def test_a_formula_reads_this_ticks_value_of_an_earlier_output(ruleset_and_kerne
     tick, where a is lo), m falls to its default 5, n = h * a - m / (1 + b)."""
     _, kernel = ruleset_and_kernel
     state = kernel.init_state(1)
-    state, _, _ = kernel.step(state, np.asarray([[-2.0, 0.0]]))
-    _, y, _ = kernel.step(state, np.asarray([[3.0, 0.0]]))
+    state, _, _ = kernel.step_traced(state, np.asarray([[-2.0, 0.0]]))
+    _, y, _ = kernel.step_traced(state, np.asarray([[3.0, 0.0]]))
+    y = kernel.named(y)
     assert float(np.asarray(y["h"])[0]) == 3.0
     assert float(np.asarray(y["m"])[0]) == 5.0
     assert float(np.asarray(y["n"])[0]) == pytest.approx(3.0 * 3.0 - 5.0)
@@ -89,7 +91,8 @@ def test_a_nan_output_read_by_a_formula_makes_the_reading_output_nan(ruleset_and
     """a = -2: `a is hi` is 0, so n has no value (default nan); at b = 2 k fires for w and
     u, which reads n, has weight 0: 0 * NaN is NaN, so w is NaN on both sides, not k's -1."""
     rs, kernel = ruleset_and_kernel
-    _, y, _ = kernel.step(kernel.init_state(1), np.asarray([[-2.0, 2.0]]))
+    _, y, _ = kernel.step_traced(kernel.init_state(1), np.asarray([[-2.0, 2.0]]))
+    y = kernel.named(y)
     _, out, _ = ref.evaluate(rs, {"a": -2.0, "b": 2.0})
     assert math.isnan(float(np.asarray(y["n"])[0])) and math.isnan(out["n"])
     assert math.isnan(float(np.asarray(y["w"])[0])) and math.isnan(out["w"])

@@ -125,7 +125,8 @@ def ruleset_and_kernel():
 @given(st.lists(st.tuples(st.floats(-3, 4), st.floats(-1, 5)), min_size=8, max_size=8))
 def test_a_ruleset_with_formula_terms_matches_the_reference(ruleset_and_kernel, rows):
     rs, kernel = ruleset_and_kernel
-    _, y, _ = kernel.step(kernel.init_state(len(rows)), np.asarray(rows, np.float64))
+    _, y, _ = kernel.step_traced(kernel.init_state(len(rows)), np.asarray(rows, np.float64))
+    y = kernel.named(y)
     for i, (a, b) in enumerate(rows):
         _, out, _ = ref.evaluate(rs, {"a": a, "b": b})
         for name in ("y", "w"):

@@ -130,7 +130,8 @@ def test_membership_outputs_are_on_the_grid(compiled):
 def test_ruleset_kernel_matches_reference(compiled, xs):
     rs, kernel = compiled
     x = np.asarray(xs, np.float64)[:, None]
-    _, y, _ = kernel.step(kernel.init_state(len(x)), x)
+    _, y, _ = kernel.step_traced(kernel.init_state(len(x)), x)
+    y = kernel.named(y)
     for row, v in enumerate(xs):
         _, out, _ = ref.evaluate(rs, {"x": v})
         for name in ("y", "w"):
@@ -219,7 +220,8 @@ def test_fuzzylites_function_example_matches_pyfuzzylite():
     engine.process()
     want = np.asarray(engine.output_variables[0].value)
     kernel = compile_ruleset(rs, dtype="float64")
-    _, y, _ = kernel.step(kernel.init_state(len(xs)), xs[:, None])
+    _, y, _ = kernel.step_traced(kernel.init_state(len(xs)), xs[:, None])
+    y = kernel.named(y)
     got = np.asarray(y["steer"])
     both = ~np.isnan(want)
     assert np.array_equal(np.isnan(got), ~both)

@@ -29,7 +29,8 @@ def test_the_grid_on_request_matches_the_reference_and_nears_the_exact_form():
     kernel = compile_ruleset(rs, dtype="float64")
     assert [o["kind"] for o in kernel.static["outputs"]] == ["grid", "exact"]
     xs = np.linspace(0, 1, 9)
-    _, y, _ = kernel.step(kernel.init_state(len(xs)), xs[:, None])
+    _, y, _ = kernel.step_traced(kernel.init_state(len(xs)), xs[:, None])
+    y = kernel.named(y)
     want = [ref.evaluate(rs, {"x": float(v)})[1]["y"] for v in xs]
     np.testing.assert_allclose(np.asarray(y["y"]), want, atol=1e-12)
     # the midpoint rule's error at the sets' kinks (§5.1): h^2 |slope jump| / 8 per cell

@@ -66,10 +66,11 @@ def centroid_dense(strengths, terms, lo=-1.0, hi=1.0, n=200_001):
 
 def test_table_outputs_match_dense_integration(table64):
     x = np.random.default_rng(1).random((16, 2))
-    _, out, trace = table64.step(table64.init_state(16), x)
+    _, y, trace = table64.step_traced(table64.init_state(16), x)
+    out = table64.named(y)
     terms = [(-1, -1, 0), (-1, 0, 1), (0, 1, 1)]
     for row in range(16):
-        a = np.asarray(trace["rules"][row])
+        a = np.asarray(trace.rules[row])
         beta = [0.0, 0.0, 0.0]
         for r, (_, t) in zip(range(9), table64.ir.static["outputs"][0]["conclusions"]):
             beta[t] = max(beta[t], a[r])
@@ -78,9 +79,9 @@ def test_table_outputs_match_dense_integration(table64):
 
 def test_firing_strengths_are_min_of_memberships(table64):
     x = pad([[0.25, 0.75]])
-    _, _, trace = table64.step(table64.init_state(ROWS), x)
+    _, _, trace = table64.step_traced(table64.init_state(ROWS), x)
     # a=0.25: S=0.5, M=0.5; b=0.75: M=0.5, L=0.5. Rule (S, L) is number 3 -> index 2.
-    np.testing.assert_allclose(np.asarray(trace["rules"][0]),
+    np.testing.assert_allclose(np.asarray(trace.rules[0]),
                                [0, 0.5, 0.5, 0, 0.5, 0.5, 0, 0, 0], atol=1e-12)
 
 
@@ -97,20 +98,22 @@ def test_dict_and_matrix_inputs_agree(table64):
 def test_fault_rows_take_the_default_and_keep_state(table64):
     # The healthy row's value (0.345...) is not the default 0, so taking it is visible.
     x = pad([[0.3, np.nan], [np.inf, 0.2], [0.1, 0.9]])
-    state, out, trace = table64.step(table64.init_state(ROWS), x)
+    state, y, trace = table64.step_traced(table64.init_state(ROWS), x)
+    out = table64.named(y)
     assert np.all(np.isfinite(np.asarray(out["y"])))
     assert out["y"][0] == 0.0 and out["y"][1] == 0.0
     assert float(out["y"][2]) == pytest.approx(0.3450980392156864, abs=1e-12)
-    np.testing.assert_array_equal(np.asarray(trace["status"])[:3, 0], [3, 3, 0])
-    assert float(np.abs(np.asarray(trace["rules"][:2])).sum()) == 0.0
+    np.testing.assert_array_equal(np.asarray(trace.status)[:3, 0], [3, 3, 0])
+    assert float(np.abs(np.asarray(trace.rules[:2])).sum()) == 0.0
     start = table64.init_state(ROWS)
-    np.testing.assert_array_equal(np.asarray(state["hold"][:2]), np.asarray(start["hold"][:2]))
-    assert float(state["hold"][2, 0]) == float(out["y"][2])
+    np.testing.assert_array_equal(np.asarray(state.hold[:2]), np.asarray(start.hold[:2]))
+    assert float(state.hold[2, 0]) == float(out["y"][2])
 
 
 def test_clamping_sets_the_status_bit(table64):
-    _, out, trace = table64.step(table64.init_state(ROWS), pad([[1.5, 0.5], [1.0, 0.5]]))
-    np.testing.assert_array_equal(np.asarray(trace["status"])[:2, 0], [4, 0])
+    _, y, trace = table64.step_traced(table64.init_state(ROWS), pad([[1.5, 0.5], [1.0, 0.5]]))
+    out = table64.named(y)
+    np.testing.assert_array_equal(np.asarray(trace.status)[:2, 0], [4, 0])
     assert float(out["y"][0]) == pytest.approx(float(out["y"][1]), abs=1e-12)
 
 
@@ -118,8 +121,8 @@ def test_weight_scales_the_firing_strength():
     rs = ruleset([rule(A.Is("a", "M"), ("y", "L"), weight=0.5),
                   rule(A.Is("a", "S"), ("y", "S"))])
     k = compile_ruleset(rs, dtype="float64")
-    _, _, trace = k.step(k.init_state(1), np.asarray([[0.5, 0.0]]))
-    np.testing.assert_allclose(np.asarray(trace["rules"][0]), [0.5, 0.0], atol=1e-12)
+    _, _, trace = k.step_traced(k.init_state(1), np.asarray([[0.5, 0.0]]))
+    np.testing.assert_allclose(np.asarray(trace.rules[0]), [0.5, 0.0], atol=1e-12)
 
 
 def test_no_rule_fired_default_and_hold():
@@ -128,13 +131,16 @@ def test_no_rule_fired_default_and_hold():
     rs = ruleset([rule(A.Is("a", "L"), ("y", "L"), ("z", "L"))], outputs=outs)
     k = compile_ruleset(rs, dtype="float64")
     state = k.init_state(1)
-    state, out, trace = k.step(state, np.asarray([[0.0, 0.0]]))  # nothing fires
+    state, y, trace = k.step_traced(state, np.asarray([[0.0, 0.0]]))  # nothing fires
+    out = k.named(y)
     assert float(out["y"][0]) == 0.25 and float(out["z"][0]) == 1.0  # midpoint to start
-    np.testing.assert_array_equal(np.asarray(trace["status"][0]), [1, 1])
-    state, out, _ = k.step(state, np.asarray([[1.0, 0.0]]))
+    np.testing.assert_array_equal(np.asarray(trace.status[0]), [1, 1])
+    state, y, _ = k.step_traced(state, np.asarray([[1.0, 0.0]]))
+    out = k.named(y)
     fired = float(out["z"][0])
     assert fired > 1.0
-    state, out, _ = k.step(state, np.asarray([[0.0, 0.0]]))
+    state, y, _ = k.step_traced(state, np.asarray([[0.0, 0.0]]))
+    out = k.named(y)
     assert float(out["z"][0]) == pytest.approx(fired) and float(out["y"][0]) == 0.25
 
 
@@ -145,9 +151,9 @@ def test_facts_chain_in_topological_order():
                  facts=(A.FactDecl("f"),))
     k = compile_ruleset(rs, dtype="float64")
     assert k.ir.static["order"] == [1, 0]
-    _, _, trace = k.step(k.init_state(1), np.asarray([[0.75, 0.0]]))
-    np.testing.assert_allclose(np.asarray(trace["rules"][0]), [0.5, 0.5])
-    np.testing.assert_allclose(np.asarray(trace["facts"][0]), [0.5])
+    _, _, trace = k.step_traced(k.init_state(1), np.asarray([[0.75, 0.0]]))
+    np.testing.assert_allclose(np.asarray(trace.rules[0]), [0.5, 0.5])
+    np.testing.assert_allclose(np.asarray(trace.facts[0]), [0.5])
 
 
 def test_fact_cycle_is_a_compile_error():
@@ -170,9 +176,9 @@ def test_counter_counts_rising_edges_and_resets():
     seq = [(1, 0), (0, 0), (1, 0), (1, 0), (0, 0), (0, 1), (1, 0)]
     counts, events = [], []
     for a, b in seq:
-        state, _, trace = k.step(state, np.asarray([[a, b]], dtype=float))
-        counts.append(int(trace["counters"][0, 0]))
-        events.append(bool(trace["events"][0, 0]))
+        state, _, trace = k.step_traced(state, np.asarray([[a, b]], dtype=float))
+        counts.append(int(trace.counters[0, 0]))
+        events.append(bool(trace.events[0, 0]))
     assert counts == [1, 1, 2, 2, 2, 0, 1]
     # The comparison reads the count of the previous tick.
     assert events == [False, False, False, True, True, True, False]
@@ -206,8 +212,9 @@ def test_smooth_output_uses_the_grid():
                  outputs=outs, ops=(("resolution", 401),))
     k = compile_ruleset(rs, dtype="float64", trace_sets=True)
     assert k.ir.static["outputs"][0]["kind"] == "grid"
-    _, out, trace = k.step(k.init_state(1), np.asarray([[0.2, 0.0]]))
-    mu, grid = np.asarray(trace["sets"]["y"]["mu"][0]), np.asarray(trace["sets"]["y"]["grid"])
+    _, y, trace = k.step_traced(k.init_state(1), np.asarray([[0.2, 0.0]]))
+    out = k.named(y)
+    mu, grid = np.asarray(trace.sets["y"].mu[0]), np.asarray(trace.sets["y"].grid)
     assert grid.shape == (401,) and grid[0] == pytest.approx(-1 + 1 / 401)
     assert float(out["y"][0]) == pytest.approx(float((mu * grid).sum() / mu.sum()), abs=1e-12)
 
@@ -241,11 +248,11 @@ def test_large_batches_run_in_chunks_with_the_same_results():
     small = jax_jit_chunked(kernel_mod, base, chunk=4)
     x = np.random.default_rng(5).random((10, 2))
     x[3, 0] = np.nan
-    want = base.step(base.init_state(10), x)
+    want = base.step_traced(base.init_state(10), x)
     got = small(base.params, base.init_state(10), x)
-    np.testing.assert_array_equal(np.asarray(got[1][:, 0]), np.asarray(want[1]["y"]))
-    np.testing.assert_array_equal(np.asarray(got[2]["status"]), np.asarray(want[2]["status"]))
-    np.testing.assert_array_equal(np.asarray(got[0]["hold"]), np.asarray(want[0]["hold"]))
+    np.testing.assert_array_equal(np.asarray(got[1][:, 0]), np.asarray(base.named(want[1])["y"]))
+    np.testing.assert_array_equal(np.asarray(got[2].status), np.asarray(want[2].status))
+    np.testing.assert_array_equal(np.asarray(got[0].hold), np.asarray(want[0].hold))
 
 
 def jax_jit_chunked(kernel_mod, kernel, chunk):
@@ -264,38 +271,42 @@ def test_rows_of_a_chunked_batch_equal_single_calls_bit_for_bit():
     k = compile_ruleset(grid_table())
     n = 2 * kernel_mod.CHUNK + 5
     x = np.random.default_rng(11).random((n, 2)).astype(np.float32)
-    _, outs, trace = k.step(k.init_state(n), x)
+    _, y, trace = k.step_traced(k.init_state(n), x)
+    outs = k.named(y)
     for j in (0, 1, 15, 16, kernel_mod.CHUNK - 1, kernel_mod.CHUNK, n - 1):
-        _, o1, t1 = k.step(k.init_state(1), x[j:j + 1])
+        _, y1, t1 = k.step_traced(k.init_state(1), x[j:j + 1])
+        o1 = k.named(y1)
         assert np.asarray(outs["y"])[j] == np.asarray(o1["y"])[0], j
-        assert np.array_equal(np.asarray(trace["rules"])[j], np.asarray(t1["rules"])[0]), j
+        assert np.array_equal(np.asarray(trace.rules)[j], np.asarray(t1.rules)[0]), j
 
 
-def _step_and_step_array(kernel):
+def _step_traced_and_step(kernel):
     x = np.random.default_rng(12).random((37, 2))
     x[5, 1] = np.nan
     state = kernel.init_state(37)
-    return kernel.step(state, x)[:2], kernel.step_array(state, x)
+    want_state, want, _ = kernel.step_traced(state, x)
+    return (want_state, kernel.named(want)), kernel.step(state, x)
 
 
-def test_step_array_on_the_dense_path_gives_the_bits_of_step():
+def test_step_on_the_dense_path_gives_the_bits_of_step_traced():
     kernel = compile_ruleset(grid_table(), dtype="float64", use_sparse=False)
     assert kernel.evaluation.startswith("dense: ")
-    (want_state, want), (got_state, got) = _step_and_step_array(kernel)
+    (want_state, want), (got_state, got) = _step_traced_and_step(kernel)
     np.testing.assert_array_equal(np.asarray(got[:, 0]), np.asarray(want["y"]))
-    for key in want_state:
-        np.testing.assert_array_equal(np.asarray(got_state[key]), np.asarray(want_state[key]))
+    for key in want_state._fields:
+        np.testing.assert_array_equal(np.asarray(getattr(got_state, key)),
+                                      np.asarray(getattr(want_state, key)))
 
 
-def test_step_array_on_the_sparse_path_gives_the_values_of_step(table64):
+def test_step_on_the_sparse_path_gives_the_values_of_step_traced(table64):
     assert table64.evaluation == "sparse"  # a 3x3 table over uniform partitions
-    (want_state, want), (got_state, got) = _step_and_step_array(table64)
+    (want_state, want), (got_state, got) = _step_traced_and_step(table64)
     bound = 1e-9 * 2.0  # float64: 1e-9 of the output's width (semantics.md §10)
     np.testing.assert_allclose(np.asarray(got[:, 0]), np.asarray(want["y"]), rtol=0, atol=bound)
-    assert np.isfinite(np.asarray(got)).all()  # the NaN row took its default, as in step
-    for key in want_state:
-        np.testing.assert_allclose(np.asarray(got_state[key]), np.asarray(want_state[key]),
-                                   rtol=0, atol=bound)
+    assert np.isfinite(np.asarray(got)).all()  # the NaN row took its default, as in step_traced
+    for key in want_state._fields:
+        np.testing.assert_allclose(np.asarray(getattr(got_state, key)),
+                                   np.asarray(getattr(want_state, key)), rtol=0, atol=bound)
 
 
 # --- tiny strengths: the set keeps its shape however small the strength ----------------------
@@ -330,8 +341,9 @@ def test_a_tiny_strength_keeps_its_whole_output_set(aggregation, method):
 
     rs = tiny_strength_ruleset(aggregation, method)
     k = compile_ruleset(rs, dtype="float64")
-    _, out, trace = k.step(k.init_state(1), np.asarray([[2.0]]))
-    assert float(trace["rules"][0, 0]) == 1e-30
+    _, y, trace = k.step_traced(k.init_state(1), np.asarray([[2.0]]))
+    out = k.named(y)
+    assert float(trace.rules[0, 0]) == 1e-30
     assert float(out["y"][0]) == pytest.approx(75.0, abs=1e-9)
     assert float(out["w"][0]) == pytest.approx(50.0, abs=1e-9)
     _, want, _ = ref.evaluate(rs, {"x": 2.0})

@@ -1,5 +1,5 @@
-"""Kernel input errors: every bad shape, name or state given to `kernel(x)`, `step`,
-`step_array` or `init_state` raises KernelInputError (a digfuzz DslError, never a raw
+"""Kernel input errors: every bad shape, name or state given to `kernel(x)`, `step_traced`,
+`step` or `init_state` raises KernelInputError (a digfuzz DslError, never a raw
 jax/numpy error) whose message names the expected shape and the input names; an empty
 batch gives empty outputs; NaN / inf rows give the default and the sensor_fault bit."""
 
@@ -60,14 +60,14 @@ def test_a_list_of_the_wrong_length(k):
 def test_too_few_columns(k):
     text = raises("bad-input-shape", k, np.zeros((ROWS, 2)))
     assert f"{EXPECTED}; got (5, 2)" in text
-    assert f"{EXPECTED}; got (5, 2)" in raises("bad-input-shape", k.step, k.init_state(ROWS),
+    assert f"{EXPECTED}; got (5, 2)" in raises("bad-input-shape", k.step_traced, k.init_state(ROWS),
                                                np.zeros((ROWS, 2)))
-    assert f"{EXPECTED}; got (5, 2)" in raises("bad-input-shape", k.step_array,
+    assert f"{EXPECTED}; got (5, 2)" in raises("bad-input-shape", k.step,
                                                k.init_state(ROWS), np.zeros((ROWS, 2)))
 
 
 def test_a_transposed_matrix_is_called_so(k):
-    for call in (k, lambda x: k.step_array(k.init_state(ROWS), x)):
+    for call in (k, lambda x: k.step(k.init_state(ROWS), x)):
         text = raises("bad-input-shape", call, rows().T)
         assert f"{EXPECTED}; got (3, 5)" in text and "looks transposed" in text
         assert "x.T" in text and "(5, 3)" in text
@@ -76,20 +76,20 @@ def test_a_transposed_matrix_is_called_so(k):
 def test_a_3d_array(k):
     text = raises("bad-input-shape", k, np.zeros((2, ROWS, 3)))
     assert f"{EXPECTED}; got (2, 5, 3), a 3-D array" in text
-    assert "3-D" in raises("bad-input-shape", k.step_array, k.init_state(2), np.zeros((2, ROWS, 3)))
+    assert "3-D" in raises("bad-input-shape", k.step, k.init_state(2), np.zeros((2, ROWS, 3)))
 
 
 def test_a_scalar_where_rows_are_needed(k):
     assert f"{EXPECTED}; got (), a scalar" in raises("bad-input-shape", k, 0.5)
-    assert "a scalar" in raises("bad-input-shape", k.step_array, k.init_state(1), np.float32(0.5))
+    assert "a scalar" in raises("bad-input-shape", k.step, k.init_state(1), np.float32(0.5))
 
 
-def test_a_1d_row_is_one_row_for_step_and_refused_by_step_array(k):
+def test_a_1d_row_is_one_row_for_step_traced_and_refused_by_step(k):
     row = rows(1)[0]
-    _, one, _ = k.step(k.init_state(1), row)
-    _, want, _ = k.step(k.init_state(1), row[None, :])
+    one = k.named(k.step_traced(k.init_state(1), row)[1])
+    want = k.named(k.step_traced(k.init_state(1), row[None, :])[1])
     assert one["y"].shape == (1,) and float(one["y"][0]) == float(want["y"][0])
-    text = raises("bad-input-shape", k.step_array, k.init_state(1), row)
+    text = raises("bad-input-shape", k.step, k.init_state(1), row)
     assert f"{EXPECTED}; got (3,)" in text and "x[None, :]" in text
 
 
@@ -98,12 +98,13 @@ def test_an_empty_batch_gives_empty_outputs(k):
     out = k(x)
     assert set(out) == {"y", "h"}
     assert all(v.shape == (0,) and v.dtype == np.float32 for v in out.values())
-    state, named, trace = k.step(k.init_state(0), x)
-    assert named["y"].shape == (0,) and trace["status"].shape == (0, 2)
-    assert state["hold"].shape == (0, 2) and state["counts"].shape[0] == 0
-    state, values = k.step_array(k.init_state(0), x)
+    state, y, trace = k.step_traced(k.init_state(0), x)
+    named = k.named(y)
+    assert named["y"].shape == (0,) and trace.status.shape == (0, 2)
+    assert state.hold.shape == (0, 2) and state.counts.shape[0] == 0
+    state, values = k.step(k.init_state(0), x)
     assert values.shape == (0, 2) and values.dtype == np.float32
-    assert state["hold"].shape == (0, 2)
+    assert state.hold.shape == (0, 2)
 
 
 def test_a_dict_of_empty_lists_gives_empty_outputs(k):
@@ -113,24 +114,24 @@ def test_a_dict_of_empty_lists_gives_empty_outputs(k):
 
 
 def test_a_state_for_another_batch_size(k):
-    for call in (k.step, k.step_array):
+    for call in (k.step_traced, k.step):
         text = raises("state-batch", call, k.init_state(ROWS), rows(4))
         assert "batch of 5 rows" in text and "have 4 rows" in text and "init_state(4)" in text
 
 
 def test_a_state_that_is_not_the_kernels(k):
-    assert "init_state(N)" in raises("bad-state", k.step, {}, rows())
-    assert "init_state(N)" in raises("bad-state", k.step_array, None, rows())
+    assert "init_state(N)" in raises("bad-state", k.step_traced, {}, rows())
+    assert "init_state(N)" in raises("bad-state", k.step, None, rows())
     state = k.init_state(ROWS)
-    other = {**state, "hold": state["hold"][:, :1]}  # one output: another kernel's state
-    assert "not one of this kernel's states" in raises("bad-state", k.step, other, rows())
+    other = state._replace(hold=state.hold[:, :1])  # one output: another kernel's state
+    assert "not one of this kernel's states" in raises("bad-state", k.step_traced, other, rows())
 
 
-def test_a_dict_passed_to_step_array(k):
+def test_a_dict_passed_to_step(k):
     x = {"p3": [0.5] * ROWS, "Δp3": [0.5] * ROWS, "θ3": [0.5] * ROWS}
-    text = raises("step-array-dict", k.step_array, k.init_state(ROWS), x)
+    text = raises("step-dict", k.step, k.init_state(ROWS), x)
     assert "(N, 3)" in text and f"input_names order ({NAMES})" in text
-    assert "kernel(x)" in text and "kernel.step(state, x)" in text
+    assert "kernel(x)" in text and "kernel.step_traced(state, x)" in text
 
 
 def test_unknown_dict_keys_are_named_with_the_valid_names(k):
@@ -169,8 +170,8 @@ def test_values_that_are_not_real_numbers(k, x):
     assert "must be" in raises("bad-input-value", k, x)
 
 
-def test_non_numbers_to_step_array(k):
-    text = raises("bad-input-value", k.step_array, k.init_state(2), np.full((2, 3), "a"))
+def test_non_numbers_to_step(k):
+    text = raises("bad-input-value", k.step, k.init_state(2), np.full((2, 3), "a"))
     assert "real numbers" in text
 
 
@@ -188,21 +189,22 @@ def test_nan_and_inf_rows_give_the_default_and_the_fault_bit(k):
     np.testing.assert_array_equal(np.asarray(out["y"])[bad], np.float32(0.25))
     np.testing.assert_array_equal(np.asarray(out["h"])[bad], np.float32(0.5))
     assert np.all(np.isfinite(np.asarray(out["y"])))
-    # through step: the same values and status 3 (no_rule_fired | sensor_fault) per output
+    # through step_traced: the same values and status 3 (no_rule_fired | sensor_fault) per output
     start = k.init_state(ROWS)
-    state, named, trace = k.step(start, x)
-    status = np.asarray(trace["status"])
+    state, y, trace = k.step_traced(start, x)
+    named = k.named(y)
+    status = np.asarray(trace.status)
     np.testing.assert_array_equal(status[bad], FAULTED)
     assert np.all(status[good] & kernel_core.SENSOR_FAULT == 0)
     for name in ("y", "h"):
         np.testing.assert_array_equal(np.asarray(named[name]), np.asarray(out[name]))
-    np.testing.assert_array_equal(np.asarray(state["hold"])[bad], np.asarray(start["hold"])[bad])
-    # through step_array: the same outputs and state
-    fast_state, values = k.step_array(start, x)
+    np.testing.assert_array_equal(np.asarray(state.hold)[bad], np.asarray(start.hold)[bad])
+    # through step: the same outputs and state
+    fast_state, values = k.step(start, x)
     np.testing.assert_array_equal(np.asarray(values[:, 0]), np.asarray(named["y"]))
     np.testing.assert_array_equal(np.asarray(values[:, 1]), np.asarray(named["h"]))
-    for key in state:
-        np.testing.assert_array_equal(np.asarray(fast_state[key]), np.asarray(state[key]))
+    for got, want in zip(fast_state, state):
+        np.testing.assert_array_equal(np.asarray(got), np.asarray(want))
 
 
 def test_nan_in_a_dict_input_faults_that_row(k):
@@ -215,7 +217,7 @@ def test_good_inputs_still_agree_across_forms(k):
     by_matrix = k(x)
     by_list = k(x.tolist())
     by_dict = k({"p3": x[:, 0], "Δp3": x[:, 1], "θ3": x[:, 2]})
-    _, fast = k.step_array(k.init_state(ROWS), x)
+    _, fast = k.step(k.init_state(ROWS), x)
     for o, name in enumerate(k.output_names):
         np.testing.assert_array_equal(np.asarray(by_list[name]), np.asarray(by_matrix[name]))
         np.testing.assert_array_equal(np.asarray(by_dict[name]), np.asarray(by_matrix[name]))

@@ -1,5 +1,5 @@
 """Kernel.tick, the controller's single-call path: one packed call per tick gives the bits
-of Kernel.step (outputs, facts, events, counters, status, rules, and the state it carries)
+of Kernel.step_traced (outputs, facts, events, counters, status, rules, and the state it carries)
 over sequences of ticks with faulted rows, clamped inputs and counters that count again and
 again; its readout layout; its input checks."""
 
@@ -11,6 +11,7 @@ import pytest
 import digfuzz
 from digfuzz import rulesets
 from digfuzz.compiler import kernel_core
+from digfuzz.contract import State
 from digfuzz.errors import KernelInputError
 
 # a counter that counts often (re-armed below 0.2, repeat while held), a hold output, an
@@ -53,28 +54,29 @@ def sequence(n_inputs, rows, ticks, seed):
     return x
 
 
-def assert_same(kernel, tick, ks, kstate, readout, out, trace):
+def assert_same(kernel, tick, ks, kstate, readout, y, trace):
     cols = tick.columns
-    values = np.stack([np.asarray(out[n]) for n in kernel.output_names], axis=1)
+    values = np.stack([np.asarray(v) for v in kernel.named(y).values()], axis=1)
     assert np.array_equal(readout[:, cols["outputs"]], values)
-    assert np.array_equal(readout[:, cols["facts"]], np.asarray(trace["facts"]))
-    assert np.array_equal(readout[:, cols["events"]] != 0, np.asarray(trace["events"]))
-    assert np.array_equal(tick.ints(readout, "counters"), np.asarray(trace["counters"]))
-    assert np.array_equal(tick.ints(readout, "status"), np.asarray(trace["status"]))
+    assert np.array_equal(readout[:, cols["facts"]], np.asarray(trace.facts))
+    assert np.array_equal(readout[:, cols["events"]] != 0, np.asarray(trace.events))
+    assert np.array_equal(tick.ints(readout, "counters"), np.asarray(trace.counters))
+    assert np.array_equal(tick.ints(readout, "status"), np.asarray(trace.status))
     if tick.rules:
-        assert np.array_equal(readout[:, cols["rules"]], np.asarray(trace["rules"]))
+        assert np.array_equal(readout[:, cols["rules"]], np.asarray(trace.rules))
     else:
         assert "rules" not in cols
     state = tick.unpack_state(kstate)
-    for key, value in ks.items():
-        assert np.array_equal(state[key], np.asarray(value)), key
-        assert state[key].dtype == np.asarray(value).dtype, key
+    assert isinstance(state, State)
+    for key, value in zip(ks._fields, ks):
+        assert np.array_equal(getattr(state, key), np.asarray(value)), key
+        assert getattr(state, key).dtype == np.asarray(value).dtype, key
 
 
 @pytest.mark.parametrize("rows", [1, 5])
 @pytest.mark.parametrize("rules", [True, False])
 @pytest.mark.parametrize("name", ["arm_digging", "counting"])
-def test_tick_gives_the_bits_of_step(name, rules, rows, request):
+def test_tick_gives_the_bits_of_step_traced(name, rules, rows, request):
     kernel = request.getfixturevalue(name)
     tick = kernel.tick(rows, rules)
     xs = sequence(len(kernel.input_names), rows, 150, seed=rows).astype(np.float32)
@@ -82,11 +84,11 @@ def test_tick_gives_the_bits_of_step(name, rules, rows, request):
     counted, faults = 0, 0
     faulted = kernel_core.NO_RULE_FIRED | kernel_core.SENSOR_FAULT
     for x in xs:
-        ks, out, trace = kernel.step(ks, x)
+        ks, y, trace = kernel.step_traced(ks, x)
         kstate, readout = tick(kstate, x)
         assert readout.shape == (rows, tick.width) and readout.dtype == np.float32
-        assert_same(kernel, tick, ks, kstate, readout, out, trace)
-        counted = max(counted, int(np.asarray(ks["counts"]).max(initial=0)))
+        assert_same(kernel, tick, ks, kstate, readout, y, trace)
+        counted = max(counted, int(np.asarray(ks.counts).max(initial=0)))
         faults += int(np.sum(tick.ints(readout, "status") == faulted))
     assert faults > 0
     if name == "counting":
@@ -95,17 +97,17 @@ def test_tick_gives_the_bits_of_step(name, rules, rows, request):
 
 def test_the_state_round_trips_through_the_packing(counting):
     tick = counting.tick(3)
-    state = {"counts": np.array([[0], [7], [2**31 - 1]], np.int32),
-             "prev": np.array([[0.0], [0.7], [-0.0]], np.float32),
-             "since": np.array([[kernel_core.SINCE_NONE], [0], [5]], np.int32),
-             "hold": np.array([[0.5, 0.1], [np.nan, 1e-40], [0.0, 1.0]], np.float32)}
+    state = State(counts=np.array([[0], [7], [2**31 - 1]], np.int32),
+                  prev=np.array([[0.0], [0.7], [-0.0]], np.float32),
+                  since=np.array([[kernel_core.SINCE_NONE], [0], [5]], np.int32),
+                  hold=np.array([[0.5, 0.1], [np.nan, 1e-40], [0.0, 1.0]], np.float32))
     back = tick.unpack_state(tick.pack_state(state))
-    for key, value in state.items():
-        assert back[key].dtype == value.dtype
-        assert np.array_equal(back[key].view(np.uint32), value.view(np.uint32)), key
+    for key, value in zip(state._fields, state):
+        assert getattr(back, key).dtype == value.dtype
+        assert np.array_equal(getattr(back, key).view(np.uint32), value.view(np.uint32)), key
     fresh = tick.unpack_state(tick.init_state())
-    for key, value in counting.init_state(3).items():
-        assert np.array_equal(fresh[key], np.asarray(value)), key
+    for key, value in zip(State._fields, counting.init_state(3)):
+        assert np.array_equal(getattr(fresh, key), np.asarray(value)), key
 
 
 def test_the_same_tick_is_returned_and_the_layout_covers_the_readout(arm_digging):
@@ -122,7 +124,8 @@ def test_the_same_tick_is_returned_and_the_layout_covers_the_readout(arm_digging
 def test_float64_inputs_are_cast_like_step_casts_them(arm_digging):
     tick = arm_digging.tick(1).warm()
     x = sequence(9, 1, 1, seed=7)[0]  # float64
-    _, out, _ = arm_digging.step(arm_digging.init_state(1), x)
+    _, y, _ = arm_digging.step_traced(arm_digging.init_state(1), x)
+    out = arm_digging.named(y)
     _, readout = tick(tick.init_state(), x)
     assert np.array_equal(readout[:, tick.columns["outputs"]],
                           np.stack([np.asarray(out[n]) for n in arm_digging.output_names], 1))

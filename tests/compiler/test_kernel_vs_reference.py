@@ -237,7 +237,7 @@ def compare_tick(rs, k_out, k_trace, rows, ref_results, rel: float | None, full_
     bad = []
     widths = _widths(rs)
     for j, (row, (_, r_out, r_trace)) in enumerate(zip(rows, ref_results)):
-        k_status = np.asarray(k_trace["status"])[j].tolist()
+        k_status = np.asarray(k_trace.status)[j].tolist()
         for i, (name, width) in enumerate(widths.items()):
             kv = float(np.asarray(k_out[name])[j])
             fired = not any(b & 3 for b in r_trace["status"])
@@ -254,11 +254,12 @@ def compare_tick(rs, k_out, k_trace, rows, ref_results, rel: float | None, full_
         if not full_trace:
             continue
         for key in ("rules", "facts"):
-            kv = np.asarray(k_trace[key])[j].tolist()
+            kv = np.asarray(getattr(k_trace, key))[j].tolist()
             if any(not _close(float(a), b, rel) for a, b in zip(kv, r_trace[key])):
                 bad.append(f"row {j} {row}: {key} kernel {kv} reference {r_trace[key]}")
         for key in ("events", "counters", "status"):
-            kv = [type(b)(a) for a, b in zip(np.asarray(k_trace[key])[j].tolist(), r_trace[key])]
+            kv = [type(b)(a) for a, b in zip(np.asarray(getattr(k_trace, key))[j].tolist(),
+                                             r_trace[key])]
             if kv != list(r_trace[key]):
                 bad.append(f"row {j} {row}: {key} kernel {kv} reference {r_trace[key]}")
     return bad
@@ -277,9 +278,9 @@ _SETTINGS = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check
 def test_float64_single_step_matches_reference(example):
     index, rows = example
     rs, k = POOL[index], kernel(index, "float64")
-    state, out, trace = k.step(k.init_state(len(rows)), rows_to_array(rs, rows))
+    state, y, trace = k.step_traced(k.init_state(len(rows)), rows_to_array(rs, rows))
     results = [ref.evaluate(rs, row) for row in rows]
-    bad = compare_tick(rs, out, trace, rows, results, 1e-9, full_trace=True)
+    bad = compare_tick(rs, k.named(y), trace, rows, results, 1e-9, full_trace=True)
     if bad:
         _fail(index, bad)
 
@@ -294,9 +295,9 @@ def test_float32_single_step_matches_reference(example):
     # a breakpoint in float32 must be equal in the reference too): only the arithmetic differs.
     rs32 = pool32(index)
     rows32 = [{v.name: float(x[j, c]) for c, v in enumerate(rs.inputs)} for j in range(len(rows))]
-    _, out, trace = k.step(k.init_state(len(rows)), x)
+    _, y, trace = k.step_traced(k.init_state(len(rows)), x)
     results = [ref.evaluate(rs32, row) for row in rows32]
-    bad = compare_tick(rs32, out, trace, rows32, results, None, full_trace=False,
+    bad = compare_tick(rs32, k.named(y), trace, rows32, results, None, full_trace=False,
                        allow_ties=True)
     if bad:
         _fail(index, bad)
@@ -308,19 +309,19 @@ def sequence_disagreements(rs, k, ticks) -> list[str]:
     k_state = k.init_state(len(ticks[0]))
     r_states = [None] * len(ticks[0])
     for t, rows in enumerate(ticks):
-        k_state, out, trace = k.step(k_state, rows_to_array(rs, rows))
+        k_state, y, trace = k.step_traced(k_state, rows_to_array(rs, rows))
         results = [ref.evaluate(rs, row, s) for row, s in zip(rows, r_states)]
         r_states = [r[0] for r in results]
-        bad = compare_tick(rs, out, trace, rows, results, 1e-9, full_trace=True)
+        bad = compare_tick(rs, k.named(y), trace, rows, results, 1e-9, full_trace=True)
         held = [o.default == "hold" for o in rs.outputs]  # only these outputs read it
         for j, s in enumerate(r_states):
             for key in ("counts", "prev", "hold"):
-                kv = np.asarray(k_state[key])[j].tolist()
+                kv = np.asarray(getattr(k_state, key))[j].tolist()
                 pairs = [(a, b) for m, a, b in zip(held if key == "hold" else [True] * len(kv), kv,
                                                    s[key]) if m]
                 if any(not _close(float(a), b, 1e-9 * max(1.0, abs(b))) for a, b in pairs):
                     bad.append(f"row {j}: state {key} kernel {kv} reference {s[key]}")
-            since = [None if v == SINCE_NONE else v for v in np.asarray(k_state["since"])[j].tolist()]
+            since = [None if v == SINCE_NONE else v for v in np.asarray(k_state.since)[j].tolist()]
             if since != s["since"]:
                 bad.append(f"row {j}: state since kernel {since} reference {s['since']}")
         if bad:

@@ -34,11 +34,11 @@ xs = json.loads(sys.argv[2])
 state = mod["init_state"](len(xs[0]))
 steps = []
 for x in xs:
-    state, out, trace = mod["step"](state, np.asarray(x))
-    steps.append({"out": {k: np.asarray(v).tolist() for k, v in out.items()},
-                  "rules": np.asarray(trace["rules"]).tolist(),
-                  "counters": np.asarray(trace["counters"]).tolist(),
-                  "status": np.asarray(trace["status"]).tolist()})
+    state, y, trace = mod["step_traced"](state, np.asarray(x))
+    steps.append({"out": {k: np.asarray(v).tolist() for k, v in mod["named"](y).items()},
+                  "rules": np.asarray(trace.rules).tolist(),
+                  "counters": np.asarray(trace.counters).tolist(),
+                  "status": np.asarray(trace.status).tolist()})
 print(json.dumps({"steps": steps, "inputs": list(mod["INPUT_NAMES"]),
                   "ruleset": mod["RULESET_NAME"],
                   "loaded": sorted(m for m in sys.modules if m.split(".")[0] in ("digfuzz", "lark"))}))
@@ -86,11 +86,11 @@ def test_module_runs_without_digfuzz_and_matches_the_kernel(written, tmp_path):
     kernel = compile_ruleset(rs, dtype="float64")
     state = kernel.init_state(6)
     for x, step in zip(xs, got["steps"]):
-        state, outputs, trace = kernel.step(state, np.asarray(x))
-        assert np.asarray(outputs["y"]).tolist() == step["out"]["y"]
-        assert np.asarray(trace["rules"]).tolist() == step["rules"]
-        assert np.asarray(trace["counters"]).tolist() == step["counters"]
-        assert np.asarray(trace["status"]).tolist() == step["status"]
+        state, y, trace = kernel.step_traced(state, np.asarray(x))
+        assert np.asarray(kernel.named(y)["y"]).tolist() == step["out"]["y"]
+        assert np.asarray(trace.rules).tolist() == step["rules"]
+        assert np.asarray(trace.counters).tolist() == step["counters"]
+        assert np.asarray(trace.status).tolist() == step["status"]
 
 
 def test_module_source_is_deterministic():

@@ -39,8 +39,11 @@ def compiled(rs):
 
 
 def step(rs, rows, state=None):
+    """(state, outputs by name, trace) of one traced tick."""
     k = compiled(rs)
-    return k.step(k.init_state(len(rows)) if state is None else state, rows_to_array(rs, rows))
+    state, y, trace = k.step_traced(k.init_state(len(rows)) if state is None else state,
+                                    rows_to_array(rs, rows))
+    return state, k.named(y), trace
 
 
 def pool_rows(pool, n=10, nonfinite=False):
@@ -68,9 +71,10 @@ def _batch_vs_loop(example, keys, tol=0.0):
                 a, b = as_list(outs[name])[j], as_list(o1[name])[0]
                 assert abs(a - b) <= tol * widths[name], (name, a, b)
         for key in keys & {"rules", "facts"}:
-            assert np.allclose(as_list(trace[key])[j], as_list(t1[key])[0], rtol=0, atol=tol), key
+            assert np.allclose(as_list(getattr(trace, key))[j], as_list(getattr(t1, key))[0],
+                               rtol=0, atol=tol), key
         for key in keys & {"events", "counters", "status"}:
-            assert as_list(trace[key])[j] == as_list(t1[key])[0], key
+            assert as_list(getattr(trace, key))[j] == as_list(getattr(t1, key))[0], key
 
 
 @QUICK
@@ -106,16 +110,18 @@ def test_non_finite_inputs_fault_the_row(example, bad, data):
     rs, rows = example
     k = compiled(rs)
     state = k.init_state(len(rows))
-    state, _, _ = k.step(state, rows_to_array(rs, rows))  # some history first
+    state, _, _ = k.step_traced(state, rows_to_array(rs, rows))  # some history first
     which = data.draw(st.sampled_from([v.name for v in rs.inputs]))
     faulty = [{**r, which: bad} for r in rows]
-    new_state, outs, trace = k.step(state, rows_to_array(rs, faulty))
+    new_state, y, trace = k.step_traced(state, rows_to_array(rs, faulty))
+    outs = k.named(y)
     for key in ("counts", "prev", "since", "hold"):
-        assert np.array_equal(np.asarray(new_state[key]), np.asarray(state[key])), key
-    assert not np.asarray(trace["rules"]).any() and not np.asarray(trace["events"]).any()
-    assert (np.asarray(trace["status"]) & 2).all()
+        assert np.array_equal(np.asarray(getattr(new_state, key)),
+                              np.asarray(getattr(state, key))), key
+    assert not np.asarray(trace.rules).any() and not np.asarray(trace.events).any()
+    assert (np.asarray(trace.status) & 2).all()
     for i, var in enumerate(rs.outputs):
-        want = (np.asarray(state["hold"])[:, i] if var.default == ast.HOLD
+        want = (np.asarray(state.hold)[:, i] if var.default == ast.HOLD
                 else np.full(len(rows), var.default))
         assert np.array_equal(np.asarray(outs[var.name]), want)
 
@@ -174,7 +180,7 @@ def test_weight_zero_is_the_rule_removed(example, data):
     _, a, ta = step(_with_rules(rs, zeroed), rows)
     _, b, tb = step(_with_rules(rs, rules[:k] + rules[k + 1:]), rows)
     _outputs_close(rs, a, b)
-    assert as_list(ta["status"]) == as_list(tb["status"])
+    assert as_list(ta.status) == as_list(tb.status)
 
 
 # --- the kernel's registries --------------------------------------------------------------------------

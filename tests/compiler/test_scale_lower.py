@@ -79,10 +79,11 @@ def test_the_chain_agrees_with_the_reference_on_a_row(chain_file):
 def test_a_short_chain_kernel_matches_the_reference():
     ruleset = parse_checked(chain(31), "chain31.fz")
     kernel = compile_ruleset(ruleset, dtype="float64")
-    _, outputs, trace = kernel.step(kernel.init_state(1), np.array([[ROW["x"]]]))
+    _, outputs, trace = kernel.step_traced(kernel.init_state(1), np.array([[ROW["x"]]]))
+    outputs = kernel.named(outputs)
     _, ref, ref_trace = evaluate(ruleset, ROW)
     assert float(outputs["y"][0]) == pytest.approx(ref["y"], abs=1e-9)
-    np.testing.assert_allclose(np.asarray(trace["facts"])[0], ref_trace["facts"], atol=1e-12)
+    np.testing.assert_allclose(np.asarray(trace.facts)[0], ref_trace["facts"], atol=1e-12)
 
 
 @pytest.mark.slow

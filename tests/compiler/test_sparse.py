@@ -47,8 +47,8 @@ def run(rs, x, dtype="float64"):
 
 
 def dense(rs, x):
-    k = compile_ruleset(rs, dtype="float64")
-    return np.asarray(k.step_array(k.init_state(len(x)), np.asarray(x, np.float64))[1])
+    k = compile_ruleset(rs, dtype="float64", use_sparse=False)
+    return np.asarray(k.step(k.init_state(len(x)), np.asarray(x, np.float64))[1])
 
 
 def reference(rs, x):

@@ -87,7 +87,7 @@ def test_mamdani_outputs_and_facts_keep_max_by_default():
             "  rule: if x is a then y is k\n}\n")
     rs = digfuzz.parse(text)
     kernel = compile_ruleset(rs, dtype="float64")
-    _, _, trace = kernel.step(kernel.init_state(1), {"x": [0.5]})
+    _, _, trace = kernel.step_traced(kernel.init_state(1), {"x": [0.5]})
     # two rules at 0.5 each: max gives 0.5 < 0.7 (a sum would raise the event)
-    assert not bool(np.asarray(trace["events"])[0, 0])
+    assert not bool(np.asarray(trace.events)[0, 0])
     assert not ref.evaluate(rs, {"x": 0.5})[2]["events"][0]

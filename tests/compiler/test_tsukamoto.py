@@ -73,12 +73,13 @@ def tsukamoto_kernel():
 @given(st.lists(st.floats(-1.2, 1.2, allow_nan=False), min_size=8, max_size=8))
 def test_kernel_matches_the_reference(tsukamoto_kernel, xs):
     rs, kernel = tsukamoto_kernel
-    _, y, trace = kernel.step(kernel.init_state(len(xs)), np.asarray(xs)[:, None])
+    _, y, trace = kernel.step_traced(kernel.init_state(len(xs)), np.asarray(xs)[:, None])
+    y = kernel.named(y)
     for i, v in enumerate(xs):
         _, out, r_trace = ref.evaluate(rs, {"x": v})
         got, want = float(np.asarray(y["y"])[i]), out["y"]
         assert (math.isnan(got) and math.isnan(want)) or got == pytest.approx(want, abs=1e-9)
-        assert int(np.asarray(trace["status"])[i, 0]) == r_trace["status"][0]
+        assert int(np.asarray(trace.status)[i, 0]) == r_trace["status"][0]
 
 
 def test_a_term_with_no_inverse_is_refused_at_it():

@@ -44,8 +44,9 @@ def test_nan_exactly_where_no_rule_fired(dtype):
     rs = parse_checked(TEXT)
     kernel = compile_ruleset(rs, dtype=dtype)
     x = np.array([[0.1], [0.9], [float("nan")], [0.5]])
-    _, y, trace = kernel.step(kernel.init_state(len(x)), x)
-    no_rule = (np.asarray(trace["status"])[:, 0] & 1) == 1
+    _, y, trace = kernel.step_traced(kernel.init_state(len(x)), x)
+    y = kernel.named(y)
+    no_rule = (np.asarray(trace.status)[:, 0] & 1) == 1
     assert list(no_rule) == [False, True, True, True]
     np.testing.assert_array_equal(np.isnan(np.asarray(y["y"])), no_rule)
     assert not np.isnan(np.asarray(y["z"])).any()

@@ -59,7 +59,8 @@ block b { rule: if a is m6 then y is k
   rule: if a is m7 then y is j }""")
     kernel = compile_ruleset(rs, dtype="float64")
     xs = np.array([[13.0], [16.0], [17.0], [30.0]])
-    _, y, _ = kernel.step(kernel.init_state(len(xs)), xs)
+    _, y, _ = kernel.step_traced(kernel.init_state(len(xs)), xs)
+    y = kernel.named(y)
     want = [ref.evaluate(rs, {"a": float(v)})[1]["y"] for v in xs[:, 0]]
     np.testing.assert_allclose(np.asarray(y["y"]), want, rtol=1e-12)
     assert 0.5 < want[2] < 1.0  # m7 fires at the upper edge, short of its centre
@@ -83,7 +84,8 @@ block k {{ rule: if x is a then y is hi
     kernel = compile_ruleset(rs, dtype="float64")
     assert kernel.static["outputs"][0]["kind"] == "grid"
     xs = np.linspace(0.0, 1.0, 9)
-    _, y, _ = kernel.step(kernel.init_state(len(xs)), xs[:, None])
+    _, y, _ = kernel.step_traced(kernel.init_state(len(xs)), xs[:, None])
+    y = kernel.named(y)
     want = [ref.evaluate(rs, {"x": float(v)})[1]["y"] for v in xs]
     np.testing.assert_allclose(np.asarray(y["y"]), want, atol=1e-9)
     assert want[0] < 0.3 and want[-1] > 0.7  # the outside terms pull it to the edges

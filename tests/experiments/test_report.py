@@ -279,7 +279,7 @@ def test_rebuilt_kernel_inputs_are_what_the_rules_read(built):
     rows = SURFACE_GRID**2  # a batch shape the surfaces compiled already
     assert len(x) <= rows
     padded = np.vstack([x, np.full((rows - len(x), x.shape[1]), 0.5)])
-    degrees = np.asarray(kernel.step(kernel.init_state(rows), padded)[2]["rules"])[: len(x)]
+    degrees = np.asarray(kernel.step_traced(kernel.init_state(rows), padded)[2].rules)[: len(x)]
     recorded = run.episode.arrays()["dig_rules"][:, 0, :]
     free = [k for k, r in enumerate(ruleset.rules) if not _reads_a_counter(r.premise)]
     assert len(free) == len(ruleset.rules) - 1  # rule 5 counts the tries

@@ -75,9 +75,10 @@ def evaluate(example: Path):
     if held(rs):
         out, status = replay(kernel, rs, x)
         return rs, names, rows, out, status
-    _, y, trace = kernel.step(kernel.init_state(len(x)), x)
+    _, y, trace = kernel.step_traced(kernel.init_state(len(x)), x)
+    y = kernel.named(y)
     out = np.stack([np.asarray(y[v.name]) for v in rs.outputs], axis=1)
-    return rs, names, rows, out, np.asarray(trace["status"])
+    return rs, names, rows, out, np.asarray(trace.status)
 
 
 def held(rs) -> bool:
@@ -90,13 +91,14 @@ def replay(kernel, rs, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The rows one tick each, state carried, as fuzzylite evaluated its file: a held output
     (lock-previous) keeps the previous row's value where no rule fires. The held values start
     at NaN, fuzzylite's value before its first row (digfuzz's hold starts at the midpoint)."""
-    state = dict(kernel.init_state(1))
-    state["hold"] = np.full(np.shape(state["hold"]), np.nan)
+    state = kernel.init_state(1)
+    state = state._replace(hold=np.full(np.shape(state.hold), np.nan))
     out, status = [], []
     for row in x:
-        state, y, trace = kernel.step(state, row[None, :])
+        state, y, trace = kernel.step_traced(state, row[None, :])
+        y = kernel.named(y)
         out.append([float(np.asarray(y[v.name])[0]) for v in rs.outputs])
-        status.append(np.asarray(trace["status"])[0])
+        status.append(np.asarray(trace.status)[0])
     return np.asarray(out, np.float64), np.asarray(status)
 
 

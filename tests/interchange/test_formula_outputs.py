@@ -73,7 +73,8 @@ def test_a_formula_of_an_earlier_output_round_trips_through_fll():
 def test_the_imported_formula_reads_this_ticks_value_of_the_earlier_output(u):
     rs = imported()
     kernel = compile_ruleset(rs, dtype="float64")
-    _, y, _ = kernel.step(kernel.init_state(1), np.asarray([[u]]))
+    _, y, _ = kernel.step_traced(kernel.init_state(1), np.asarray([[u]]))
+    y = kernel.named(y)
     first = (1.5 * (1 - u / 4) - 0.5 * (u / 4)) / 1.0  # the two degrees sum to 1
     want = abs(first - u) + math.cos(u)
     assert float(np.asarray(y["first"])[0]) == pytest.approx(first, abs=1e-12)
@@ -116,7 +117,8 @@ def test_fuzzylites_approximation_needs_its_rows_in_sequence():
     assert conformance.compare(example, root).verdict == "match"
     rs, _, rows, out, _ = conformance.evaluate(example)
     kernel = compile_ruleset(rs, dtype="float64")
-    _, batch, _ = kernel.step(kernel.init_state(len(rows)), rows[:, :1])
+    _, batch, _ = kernel.step_traced(kernel.init_state(len(rows)), rows[:, :1])
+    batch = kernel.named(batch)
     last = len(rows) - 1
     assert rows[last, 0] == 10.0 and rows[last, 1] == pytest.approx(0.04)
     assert out[last, 0] == pytest.approx(0.04)

@@ -68,7 +68,8 @@ def test_the_widened_output_computes_the_last_terms_weighted_average():
     rs = import_text(FLL, "j.fll", "fll").ruleset
     x = np.array([[-4.0, 0.5], [0.0, 1.0], [2.0, 2.0], [4.0, 0.0]])
     kernel = compile_ruleset(rs, dtype="float64")
-    _, y, _ = kernel.step(kernel.init_state(len(x)), x)
+    _, y, _ = kernel.step_traced(kernel.init_state(len(x)), x)
+    y = kernel.named(y)
     lo, hi = (4 - x[:, 0]) / 8, (x[:, 0] + 4) / 8 * 0.5
     z = 1.0 + 0.5 * x[:, 0] - x[:, 1]  # the last k, fuzzylite's
     np.testing.assert_allclose(np.asarray(y["theta"]), (lo * z + hi * z) / (lo + hi), rtol=1e-12)

@@ -76,7 +76,8 @@ def test_kernel_reproduces_golden(name):
     for t in range(n_ticks):
         current = [rows[min(t, len(rows) - 1)] for _, rows in cases]
         x = np.array([[float(r[f"in:{v.name}"]) for v in rs.inputs] for r in current])
-        state, outs, trace = k.step(state, x)
+        state, y, trace = k.step_traced(state, x)
+        outs = k.named(y)
         for j, ((case, rows), row) in enumerate(zip(cases, current)):
             if t >= len(rows):
                 continue
@@ -84,6 +85,6 @@ def test_kernel_reproduces_golden(name):
             for n, v in want.items():
                 got = float(np.asarray(outs[n])[j])
                 assert math.isfinite(got) and abs(got - v) <= TOL, (case, t, n, got, v)
-            assert np.asarray(trace["status"])[j].tolist() == status, (case, t)
-            assert [bool(e) for e in np.asarray(trace["events"])[j].tolist()] == events, (case, t)
-            assert [int(c) for c in np.asarray(trace["counters"])[j].tolist()] == counters, (case, t)
+            assert np.asarray(trace.status)[j].tolist() == status, (case, t)
+            assert [bool(e) for e in np.asarray(trace.events)[j].tolist()] == events, (case, t)
+            assert [int(c) for c in np.asarray(trace.counters)[j].tolist()] == counters, (case, t)

@@ -9,7 +9,7 @@ from dataclasses import replace as dataclasses_replace
 import numpy as np
 import pytest
 
-from digfuzz.contract import Port, RoleBinding, Signature, load_profile
+from digfuzz.contract import Port, RoleBinding, Signature, State, Trace, load_profile
 from digfuzz.runtime import digging as dg
 from digfuzz.runtime.controller import Obs
 from digfuzz.runtime.kernel_io import ContractError, KernelIo, signal_column
@@ -32,17 +32,33 @@ def signature(outputs=(("Δz", "tip.dz"), ("Δvx", "tip.dvx")), inputs=INPUTS) -
 SIG = signature()
 
 
-def quiet_trace(n):
+def quiet_trace(n, n_outputs):
     """The trace of a tick in which nothing is seen, raised or counted."""
-    return {"rules": np.zeros((n, 1)), "facts": np.zeros((n, 1)), "events": np.zeros((n, 1), bool),
-            "counters": np.zeros((n, 1), int)}
+    return Trace(rules=np.zeros((n, 1)), facts=np.zeros((n, 1)), events=np.zeros((n, 1), bool),
+                 counters=np.zeros((n, 1), int), status=np.zeros((n, n_outputs), np.int32))
+
+
+def fake_state(ticks=None) -> State:
+    """A stand-in kernel's State: no counters or held outputs of its own; a tick count in
+    `counts` where the stand-in keeps one."""
+    return State(counts=ticks, prev=None, since=None, hold=None)
+
+
+class StandIn:
+    """step and named from step_traced, as every kernel form has them (contract.KernelLike)."""
+
+    def step(self, state, x):
+        return self.step_traced(state, x)[:2]
+
+    def named(self, y) -> dict:
+        return {p.name: y[:, o] for o, p in enumerate(self.signature.outputs)}
 
 
 PLAN = dg.DigPlan(start=(2.1, 0.25), depth=0.1, length=0.8, speed=0.12, pitch=-2.05)
 
 
 @dataclass
-class FakeKernel:
+class FakeKernel(StandIn):
     """Δz = dz_out while the scaled p3 exceeds 0.6; raises return_to_start when asked."""
 
     dz_out: float = 0.0
@@ -60,21 +76,22 @@ class FakeKernel:
         return self.signature.counters
 
     def init_state(self, n):
-        return {"k": 0}
+        return fake_state(0)
 
-    def step(self, state, x):
+    def step_traced(self, state, x):
         if isinstance(x, dict):  # the frozen baseline runtime calls it with a dict
             x = np.column_stack([x[p.name] for p in self.signature.inputs])
         self.calls += 1
         self.seen.append({p.name: np.array(x[:, j]) for j, p in enumerate(self.signature.inputs)})
         n = len(x)
         hot = x[:, 0] > 0.6
-        out = {"Δz": np.where(hot, self.dz_out, 0.0), "Δvx": np.zeros(n)}
-        k = state["k"] + 1
+        y = np.column_stack([np.where(hot, self.dz_out, 0.0), np.zeros(n)])  # Δz, Δvx
+        k = state.counts + 1
         ev = np.full((n, 1), k == self.give_up_at)
-        trace = {"rules": np.zeros((n, 1)), "facts": hot[:, None].astype(float), "events": ev,
-                 "counters": np.full((n, 1), 3 if k >= self.give_up_at > 0 else 0)}
-        return {"k": k}, out, trace
+        trace = Trace(rules=np.zeros((n, 1)), facts=hot[:, None].astype(float), events=ev,
+                      counters=np.full((n, 1), 3 if k >= self.give_up_at > 0 else 0),
+                      status=np.zeros((n, 2), np.int32))
+        return fake_state(k), y, trace
 
 
 def obs_at(rz: np.ndarray, p3: np.ndarray, t: float) -> Obs:
@@ -209,17 +226,17 @@ def test_trajectory_files_and_plots(tmp_path):
 
 
 @dataclass
-class BackOffKernel:
+class BackOffKernel(StandIn):
     """Δx = -0.5 every tick: the rules keep backing the tooth off (a stone that never gives)."""
 
     signature: Signature = signature(outputs=(("Δx", "tip.dx"),))
 
     def init_state(self, n):
-        return {}
+        return fake_state()
 
-    def step(self, state, x):
+    def step_traced(self, state, x):
         n = len(x)
-        return state, {"Δx": np.full(n, -0.5)}, quiet_trace(n)
+        return state, np.full((n, 1), -0.5), quiet_trace(n, 1)
 
 
 def test_the_plan_does_not_run_ahead_of_a_stalled_backed_off_tip():
@@ -240,19 +257,19 @@ def test_the_plan_does_not_run_ahead_of_a_stalled_backed_off_tip():
 
 
 @dataclass
-class RecordingKernel:
+class RecordingKernel(StandIn):
     """No rule action; keeps the Δp3 it was given, scaled back to MPa."""
 
     seen: list = field(default_factory=list)
     signature: Signature = SIG
 
     def init_state(self, n):
-        return {}
+        return fake_state()
 
-    def step(self, state, x):
+    def step_traced(self, state, x):
         self.seen.append(float(x[0, 2]) * 10.0 - 5.0)
         n = len(x)
-        return state, {"Δz": np.zeros(n), "Δvx": np.zeros(n)}, quiet_trace(n)
+        return state, np.zeros((n, 2)), quiet_trace(n, 2)
 
 
 def _dp3_seen(p3_series, **cfg_kw):

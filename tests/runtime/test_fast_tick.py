@@ -137,8 +137,8 @@ def test_dig_step_without_the_rule_trace(arm_digging):
 
 
 def test_a_stand_in_kernel_goes_the_old_way_with_the_same_results():
-    """A kernel with only a signature, init_state and step (the unit tests' fakes) goes
-    through step."""
+    """A kernel with only a signature, init_state, step and step_traced (the unit tests'
+    fakes) goes through step_traced."""
     kernels = FakeKernel(dz_out=0.5, give_up_at=400), FakeKernel(dz_out=0.5, give_up_at=400)
     cfg = dg.DiggingConfig(kernel=kernels[0], profile=LAB, plan=PLAN)
     assert not cfg.kio.fast

@@ -76,7 +76,7 @@ def test_the_probe_changes_no_output(probe):
 
     kernel = digfuzz.compile(rs)
     x = np.random.default_rng(1).uniform(0, 1, (256, len(kernel.input_names)))
-    _, y = kernel.step_array(kernel.init_state(256), x)
+    _, y = kernel.step(kernel.init_state(256), x)
     _, yp = probe.step(x, probe.state(256))
     assert np.array_equal(np.asarray(y, np.float64), yp[:, : len(kernel.output_names)])
 

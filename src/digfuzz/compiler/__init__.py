@@ -1,7 +1,8 @@
 """digfuzz.compiler: RuleSet -> IR -> jit-compiled batched JAX kernel.
 
     kernel = compile_ruleset(ruleset)            # float32; dtype="float64" on request
-    state, outputs, trace = kernel.step(kernel.init_state(n), x)
+    state, y = kernel.step(kernel.init_state(n), x)             # the hot path
+    state, y, trace = kernel.step_traced(state, x)              # with the Trace
 """
 
 from __future__ import annotations

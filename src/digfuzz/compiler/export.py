@@ -1,8 +1,9 @@
 """jax.export artifacts, written: a serialized step with a JSON header that guards its use
 (the format: contract.artifact; reading one back needs no compiler: runtime.kernels.load_export).
 
-The exported function is `step(state, x) -> (state, outputs (N, n_outputs), trace)` with a
-symbolic batch size and the ruleset's numbers baked in.
+The exported function is `step(state, x) -> (state, y (N, n_outputs), trace)` on plain
+tuples of State's and Trace's fields (contract.artifact), with a symbolic batch size and the
+ruleset's numbers baked in.
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax import export as jax_export
 
-from ..contract.artifact import INT_STATE, MAGIC, STATE_KEYS, sha256_text, versions
+from ..contract.artifact import INT_STATE, MAGIC, STATE_KEYS, TRACE_KEYS, sha256_text, versions
+from ..contract.kernel_state import State
 from . import kernel_core
 from .kernel import DTYPES, Kernel
 
@@ -30,7 +32,8 @@ def state_dtypes(dtype) -> dict:
 def initial_rows(kernel: Kernel) -> dict:
     """One row of the kernel's initial state per key, for the header: the artifact cannot
     rebuild it (hold starts at each output's midpoint, which the header does not know)."""
-    return {key: np.asarray(value)[0].tolist() for key, value in kernel.init_state(1).items()}
+    return {key: np.asarray(value)[0].tolist()
+            for key, value in zip(STATE_KEYS, kernel.init_state(1))}
 
 
 def export_kernel(kernel: Kernel, source_text: str | None = None):
@@ -40,13 +43,14 @@ def export_kernel(kernel: Kernel, source_text: str | None = None):
     n_c, n_o = len(kernel.static["counters"]), len(kernel.output_names)
     (n,) = jax_export.symbolic_shape("n")
     widths = {"counts": n_c, "prev": n_c, "since": n_c, "hold": n_o}
-    state_spec = {k: jax.ShapeDtypeStruct((n, widths[k]), dtypes[k]) for k in STATE_KEYS}
+    state_spec = tuple(jax.ShapeDtypeStruct((n, widths[k]), dtypes[k]) for k in STATE_KEYS)
     x_spec = jax.ShapeDtypeStruct((n, len(kernel.input_names)), dtype)
     params = kernel.params
     core_step = kernel_core.make_step(kernel.static)  # unchunked: the batch is symbolic
 
     def step(state, x):
-        return core_step(params, state, x)
+        state, y, trace = core_step(params, State(*state), x)
+        return tuple(state), y, tuple(getattr(trace, k) for k in TRACE_KEYS)
 
     exported = jax_export.export(jax.jit(step))(state_spec, x_spec)
     ir = kernel.ir

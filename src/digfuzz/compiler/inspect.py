@@ -86,9 +86,9 @@ def ir_text(ruleset_or_ir) -> str:
             lines.append(f"  crossing pairs {out['pairs']}")
         for key in sorted(k for k in ir.params if k.startswith(f"o{o}_")):
             lines.append(_table(key, ir.params[key]))
-    path = sparse.plan(ir)  # what Kernel.step_array runs (docs/semantics.md §10)
+    path = sparse.plan(ir)  # what Kernel.step runs (docs/semantics.md §10)
     lines.append(path.describe() if isinstance(path, sparse.SparsePlan)
-                 else f"step_array: dense ({path.reason})")
+                 else f"step: dense ({path.reason})")
     return "\n".join(lines)
 
 

@@ -1,11 +1,16 @@
 """compile_ruleset: RuleSet -> Kernel, a jit-compiled batched step over kernel_core.
 
-Structure is traced once per Kernel; `with_params` swaps numbers without retracing
-(unless new numbers change which output terms can cross, a structural fact).
+One convention: `kernel.step(state, x) -> (state, y)` on arrays is the hot path,
+`kernel.step_traced(state, x) -> (state, y, trace)` adds the trace, `kernel.named(y)` the
+dict; states and traces are the typed pytrees of contract.kernel_state. A Kernel is itself
+a pytree (its leaves are its parameters). Structure is traced once per Kernel; `with_params`
+swaps numbers without retracing (unless new numbers change which output terms can cross,
+a structural fact).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import functools
 import operator
@@ -15,6 +20,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..contract.kernel_state import SampledSet, State, Trace
 from ..contract.signature import Signature
 from ..errors import CompileError, Diagnostic, KernelInputError
 from . import kernel_core, sparse
@@ -45,24 +51,19 @@ def cast_params(params: dict, dtype: str) -> dict:
             for k, v in params.items()}
 
 
-def host_initial_state(static: dict, batch: int, params: dict, dtype) -> dict:
+def host_initial_state(static: dict, batch: int, params: dict, dtype) -> State:
     """kernel_core.initial_state in numpy (the same numbers: (lo + hi) / 2 in the kernel's
     dtype); eager jnp there is an XLA compile per op and shape, ~0.7 s for a first state."""
     n_c, n_o = len(static["counters"]), len(static["outputs"])
     dtype = np.dtype(dtype)
     lo, hi = (np.asarray(params[k]).astype(dtype, copy=False) for k in ("out_lo", "out_hi"))
     mid = (lo + hi) / dtype.type(2)
-    return {
-        "counts": np.zeros((batch, n_c), np.int32),
-        "prev": np.zeros((batch, n_c), dtype),
-        "since": np.full((batch, n_c), kernel_core.SINCE_NONE, np.int32),
-        "hold": np.broadcast_to(mid.astype(dtype), (batch, n_o)).copy(),
-    }
+    return State(counts=np.zeros((batch, n_c), np.int32), prev=np.zeros((batch, n_c), dtype),
+                 since=np.full((batch, n_c), kernel_core.SINCE_NONE, np.int32),
+                 hold=np.broadcast_to(mid.astype(dtype), (batch, n_o)).copy())
 
 
 # --- input checks: plain Python on shapes before dispatch (no device transfer) -------------
-
-STATE_KEYS = ("counts", "prev", "since", "hold")
 
 
 def input_error(code: str, message: str, hint: str | None = None) -> KernelInputError:
@@ -93,10 +94,17 @@ def _numbers(value, what: str):
 
 @dataclass(frozen=True, eq=False)
 class Kernel:
-    """A compiled ruleset. `step(state, x) -> (state, outputs, trace)`; `kernel(x)` = outputs
-    of one step from `init_state`; `step_array` the trace-free hot path. Inputs are checked
-    on their shapes (plain Python, before dispatch): a bad shape, name or state raises
-    KernelInputError naming the expected (N, n_inputs) shape and the input names."""
+    """A compiled ruleset.
+
+    `step(state, x) -> (state, y)`: the hot path, arrays in and out, no trace.
+    `step_traced(state, x) -> (state, y, trace)`: the same tick with its Trace.
+    `named(y)`: the dict output name -> (N,) column; `kernel(x)` = named outputs of one tick
+    from `init_state`. `fn(params, state, x)`: the pure dense step to jit, vmap or grad.
+    States and traces are contract.kernel_state's State and Trace. A Kernel is a jax pytree
+    whose leaves are its parameters, so it can be passed through jit and vmap.
+
+    Inputs are checked on their shapes (plain Python, before dispatch): a bad shape, name or
+    state raises KernelInputError naming the expected (N, n_inputs) shape and the input names."""
 
     ir: IR
     dtype: str
@@ -104,7 +112,7 @@ class Kernel:
     params: dict
     static: dict
     _step: object = field(repr=False)
-    # How `step_array` evaluates: the sparse path's plan, or why the ruleset stays dense.
+    # How `step` evaluates: the sparse path's plan, or why the ruleset stays dense.
     path: sparse.SparsePlan | sparse.NotSparse = sparse.NotSparse("not planned")
 
     @property
@@ -120,13 +128,13 @@ class Kernel:
         """The public contract: ports, bindings, roles, source hash (contract.Signature)."""
         return signature_of_ir(self.ir)
 
-    def init_state(self, batch: int) -> dict:
+    def init_state(self, batch: int) -> State:
         """The state before the first tick, for a batch of `batch` rows (0 allowed).
 
-        Returns a dict of arrays, one row per batch row: "counts" (batch, n_counters) int32,
-        "prev" (batch, n_counters) and "hold" (batch, n_outputs) in the kernel's dtype
-        (hold starts at each output's universe midpoint), "since" (batch, n_counters)
-        int32. Pass it to `step` / `step_array` with inputs of exactly `batch` rows.
+        Returns a State (contract.kernel_state), one row per batch row: counts (batch,
+        n_counters) int32, prev (batch, n_counters) and hold (batch, n_outputs) in the
+        kernel's dtype (hold starts at each output's universe midpoint), since (batch,
+        n_counters) int32. Pass it to `step` / `step_traced` with exactly `batch` rows.
 
         Raises KernelInputError (code "bad-batch") unless `batch` is a whole number >= 0.
         """
@@ -138,7 +146,7 @@ class Kernel:
             raise input_error("bad-batch", f"init_state(batch) takes a whole number of rows "
                                            f">= 0; got {batch!r}")
         state = host_initial_state(self.static, rows, self.params, DTYPES[self.dtype])
-        return {k: jax.device_put(v) for k, v in state.items()}  # fresh arrays, no compile
+        return State(*(jax.device_put(v) for v in state))  # fresh arrays, no compile
 
     def _expected(self) -> str:
         names = ", ".join(self.input_names) or "no inputs"
@@ -156,7 +164,7 @@ class Kernel:
             if one_row:
                 head += f": a 1-D input is one row of {n} values"
             else:
-                hint = "step_array takes 2-D arrays only; for one row pass x[None, :]"
+                hint = "step takes 2-D arrays only; for one row pass x[None, :]"
             if n == 1:
                 hint = f"for a batch of {shape[0]} rows pass shape ({shape[0]}, 1)"
         elif len(shape) == 2 and shape[0] == n:
@@ -170,15 +178,15 @@ class Kernel:
         return input_error("bad-input-shape", head, hint)
 
     def _check_state(self, state, rows: int, where: str = "") -> None:
-        """Raise KernelInputError unless `state` is an init_state(rows)-shaped dict."""
-        hold = state.get("hold") if isinstance(state, dict) else None
-        shape = getattr(hold, "shape", None)
-        if shape is None or not all(k in state for k in STATE_KEYS):
-            got = sorted(state) if isinstance(state, dict) else type(state).__name__
-            raise input_error("bad-state", f"{where}state must be the dict init_state(N) returns "
-                                           f"(keys {', '.join(STATE_KEYS)}); got {got}")
+        """Raise KernelInputError unless `state` is an init_state(rows)-shaped State."""
+        shape = getattr(state.hold, "shape", None) if isinstance(state, State) else None
+        if shape is None:
+            got = f"a dict with keys {sorted(state)}" if isinstance(state, dict) else \
+                type(state).__name__
+            raise input_error("bad-state", f"{where}state must be the State init_state(N) returns "
+                                           f"(fields {', '.join(State._fields)}); got {got}")
         if len(shape) != 2 or shape[1] != len(self.output_names) or (
-                getattr(state["counts"], "shape", (0, -1))[1:] != (len(self.static["counters"]),)):
+                getattr(state.counts, "shape", (0, -1))[1:] != (len(self.static["counters"]),)):
             raise input_error("bad-state", f"{where}state is not one of this kernel's states "
                                            f"(hold {tuple(shape)}, expected (N, "
                                            f"{len(self.output_names)})): make it with init_state")
@@ -240,58 +248,95 @@ class Kernel:
         x = jnp.asarray(x, DTYPES[self.dtype])
         return x[None, :] if x.ndim == 1 else x
 
-    def step(self, state, x):
-        """One tick for a batch of N rows, with the trace.
+    def step(self, state: State, x) -> tuple[State, jax.Array]:
+        """The hot path: one tick for a batch of N rows, without the trace (writing the trace
+        costs more than computing the outputs on large batches) and without dict building.
+
+        On the sparse path (`evaluation == "sparse"`: partitioned inputs, rule tables,
+        closed-form cells, docs/semantics.md §10) the values agree with `step_traced`'s to
+        within the kernel's rounding bound (§5.3); on the dense path they are its bits. Per
+        row the same bits whatever the batch.
 
         Args:
-            state: the dict `init_state(N)` returned, or the state a previous step returned
-                for the same N rows.
-            x: the inputs, in universe units (the runtime scales sensor values): an (N,
-                n_inputs) array (numpy, jax or nested lists of numbers) with columns in
-                `input_names` order; a 1-D (n_inputs,) array, read as one row (N = 1); or a
-                dict name -> scalar or (N,) values with exactly the names of `input_names`
-                (scalars broadcast to N; every array needs the same N). N = 0 is allowed.
+            state: `init_state(N)` or the state a previous step returned for the same N rows.
+            x: an (N, n_inputs) numpy or jax array (any real dtype; cast to the kernel's) or
+                nested list, columns in `input_names` order, universe units; N = 0 allowed.
+                Not a dict and not a 1-D row (pass x[None, :]): the checks are plain Python
+                on `x.shape`, so the call costs no extra transfer.
 
         Returns:
-            (state, outputs, trace): the new state (same keys and shapes as `init_state(N)`);
-            outputs a dict output name -> (N,) array in the kernel's dtype; trace a dict
-            "rules" (N, n_rules), "facts" (N, n_facts), "events" (N, n_events) bool,
-            "counters" (N, n_counters) int32, "status" (N, n_outputs) int32 bits (1
-            no_rule_fired, 2 sensor_fault, 4 clamped), and with trace_sets "sets".
+            (state, y): the new State; y an (N, n_outputs) array in the kernel's dtype,
+            columns in `output_names` order (`named(y)` for a dict).
 
         Rows with any NaN or ±inf input are faulted (docs/semantics.md §1): their outputs
         take the no-rule-fired value (the output's default, or its held value for `default
-        hold`), status 3 (no_rule_fired | sensor_fault), their state is left unchanged.
+        hold`) and their state is left unchanged; the status bits are in `step_traced`.
 
         Raises:
-            KernelInputError: x of a wrong shape (the message names the expected (N,
-                n_inputs) shape, the input names and the shape given, and says when it looks
-                transposed), non-numeric values, missing or unknown dict names, dict arrays
-                of unequal lengths, or a state for another batch size or another kernel.
+            KernelInputError: a dict (use `kernel(x)` or `step_traced`), any shape other than
+                (N, n_inputs) (named with the input names; a transposed matrix is called so),
+                non-numeric values, or a state for another batch size or another kernel.
+        """
+        if isinstance(x, dict):
+            raise input_error(
+                "step-dict", f"step takes an (N, {len(self.input_names)}) array with columns "
+                             f"in input_names order ({', '.join(self.input_names)}), not a dict",
+                hint="use kernel(x) or kernel.step_traced(state, x) for a dict name -> values")
+        if not isinstance(x, (jax.Array, np.ndarray)) or not _is_number_dtype(x.dtype):
+            x = _numbers(x, "step's x")  # lists become numpy; non-numbers raise
+        shape = x.shape
+        if len(shape) != 2 or shape[1] != len(self.input_names):
+            raise self._shape_error(shape, "step: ", one_row=False)
+        self._check_state(state, shape[0], "step: ")
+        return self._fast(self.params, state, x)[:2]
+
+    def step_traced(self, state: State, x) -> tuple[State, jax.Array, Trace]:
+        """One tick with its trace, always on the dense path (the trace's every rule).
+
+        Args:
+            state: as for `step`.
+            x: what `step` takes, or one (n_inputs,) row (N = 1), or a dict name -> scalar or
+                (N,) values with exactly the names of `input_names` (scalars broadcast to N;
+                every array needs the same N). Universe units.
+
+        Returns:
+            (state, y, trace): state and y as `step` gives them; trace a Trace
+            (contract.kernel_state): rules (N, n_rules), facts (N, n_facts), events (N,
+            n_events) bool, counters (N, n_counters) int32, status (N, n_outputs) int32 bits
+            (compiler.status: 1 no_rule_fired, 2 sensor_fault, 4 clamped), and with
+            trace_sets `sets`, a dict output name -> SampledSet(mu (N, G), grid (G,)).
+
+        A faulted row (any NaN or ±inf input) has status 3 (no_rule_fired | sensor_fault).
+
+        Raises:
+            KernelInputError: as `step`, and for a dict: missing or unknown names (with the
+                likely typo), arrays of unequal lengths.
         """
         x = self.as_matrix(x)
         self._check_state(state, x.shape[0])
-        state, outputs, trace = self._step(self.params, state, x)
-        named = {name: outputs[:, o] for o, name in enumerate(self.output_names)}
+        state, y, trace = self._step(self.params, state, x)
         if self.trace_sets:
-            trace = dict(trace)
-            trace["sets"] = {self.output_names[o]: {"mu": mu, "grid": grid}
-                             for o, (mu, grid) in trace["sets"].items()}
-        return state, named, trace
+            trace = trace._replace(sets={self.output_names[o]: SampledSet(mu, grid)
+                                         for o, (mu, grid) in trace.sets.items()})
+        return state, y, trace
+
+    def named(self, y) -> dict:
+        """The (N, n_outputs) outputs `step` returns as a dict output name -> (N,) column."""
+        return {name: y[:, o] for o, name in enumerate(self.output_names)}
 
     @functools.cached_property
     def fn(self):
-        """The pure dense step, `fn(params, state, x) -> (state, outputs, trace)` with
-        outputs an (N, n_outputs) array: no shape checks, no padding, nothing cached. Jit,
-        vmap or differentiate it, e.g. `jax.grad` of an output with respect to
-        `params["in_p0"]` (term parameters; docs/semantics.md §11); pass `kernel.params`
-        or a pytree of the same structure and dtype."""
+        """The pure dense step, `fn(params, state, x) -> (State, y, Trace)` with y an (N,
+        n_outputs) array: no shape checks, no padding, nothing cached. Jit, vmap or
+        differentiate it, e.g. `jax.grad` of an output with respect to `params["in_p0"]`
+        (term parameters; docs/semantics.md §11); pass `kernel.params` or a pytree of the
+        same structure and dtype."""
         return kernel_core.make_step(self.static)
 
     @property
     def evaluation(self) -> str:
-        """How `step_array` evaluates: "sparse", or "dense: <why the sparse path does not
-        apply>" (docs/semantics.md §10)."""
+        """How `step` evaluates: "sparse", or "dense: <why the sparse path does not apply>"
+        (docs/semantics.md §10)."""
         if isinstance(self.path, sparse.SparsePlan):
             return "sparse"
         return f"dense: {self.path.reason}"
@@ -301,53 +346,14 @@ class Kernel:
         if isinstance(self.path, sparse.SparsePlan):
             return _sparse_step(self.path, DTYPES[self.dtype])
         core = kernel_core.make_step(self.static)
-        return jax.jit(chunked(lambda p, s, x: core(p, s, x)[:2] + ({},), CHUNK))
-
-    def step_array(self, state, x):
-        """The hot path: one tick without the trace (writing the trace costs more than
-        computing the outputs on large batches) and no per-call dict building. Faulted
-        (NaN / ±inf) rows take the no-rule-fired value and keep their state, as in `step`
-        (the status bits are only in `step`'s trace). On the dense path the same bits as
-        `step`; on the sparse path (`evaluation == "sparse"`: partitioned inputs, rule
-        tables, closed-form cells, docs/semantics.md §10) the same values to within the
-        kernel's rounding bound (§5.3), and per row the same bits whatever the batch.
-
-        Args:
-            state: `init_state(N)` or the state a previous step returned for the same N rows.
-            x: an (N, n_inputs) numpy or jax array (any real dtype; cast to the kernel's),
-                columns in `input_names` order; N = 0 allowed. Not a dict and not a 1-D row
-                (pass x[None, :]): the checks are plain Python on `x.shape`, so the call
-                costs no extra transfer.
-
-        Returns:
-            (state, outputs): outputs an (N, n_outputs) array in the kernel's dtype, columns
-            in `output_names` order.
-
-        Raises:
-            KernelInputError: a dict (use `kernel(x)` / `step` for name -> values), any shape
-                other than (N, n_inputs) (named with the input names; a transposed matrix is
-                called so), non-numeric values, or a state for another batch size.
-        """
-        if isinstance(x, dict):
-            raise input_error(
-                "step-array-dict", f"step_array takes an (N, {len(self.input_names)}) array "
-                                   f"with columns in input_names order "
-                                   f"({', '.join(self.input_names)}), not a dict",
-                hint="use kernel(x) or kernel.step(state, x) for a dict name -> values")
-        if not isinstance(x, (jax.Array, np.ndarray)) or not _is_number_dtype(x.dtype):
-            x = _numbers(x, "step_array's x")  # lists become numpy; non-numbers raise
-        shape = x.shape
-        if len(shape) != 2 or shape[1] != len(self.input_names):
-            raise self._shape_error(shape, "step_array: ", one_row=False)
-        self._check_state(state, shape[0], "step_array: ")
-        return self._fast(self.params, state, x)[:2]
+        return jax.jit(chunked(lambda p, s, x: core(p, s, x)[:2] + (None,), CHUNK))
 
     def tick(self, batch: int, rules: bool = True) -> Tick:
         """The controller's single-call path for a fixed batch of `batch` rows: one jitted
         call per tick on one packed parameter array and one packed state, returning one
         packed readout (outputs, facts, events, counters, status and, with `rules`, the
         rule strengths), so a tick is one dispatch and one device-to-host copy. Same bits
-        as `step` (tests/compiler/test_kernel_tick.py). Cached per (batch, rules)."""
+        as `step_traced` (tests/compiler/test_kernel_tick.py). Cached per (batch, rules)."""
         try:
             rows = operator.index(batch)
         except TypeError:
@@ -364,11 +370,11 @@ class Kernel:
     def _ticks(self) -> dict:
         return {}
 
-    def __call__(self, x):
-        """Outputs of one tick from `init_state(N)`: `kernel(x)` = `step(init_state(N), x)[1]`.
+    def __call__(self, x) -> dict:
+        """Outputs of one tick from `init_state(N)`: `named(step_traced(init_state(N), x)[1])`.
 
         Args:
-            x: as for `step`: an (N, n_inputs) array or nested list with columns in
+            x: as for `step_traced`: an (N, n_inputs) array or nested list with columns in
                 `input_names` order, one (n_inputs,) row, or a dict name -> scalar or (N,)
                 values (exactly the input names; scalars broadcast). Universe units.
 
@@ -379,14 +385,14 @@ class Kernel:
 
         Rows with any NaN or ±inf input are faulted (docs/semantics.md §1): each output takes
         its no-rule-fired value (its default; for `default hold`, the universe midpoint
-        `init_state` holds), never a non-finite number, and the row's status (in `step`'s
-        trace) is 3 = no_rule_fired | sensor_fault.
+        `init_state` holds), never a non-finite number, and the row's status (in
+        `step_traced`'s trace) is 3 = no_rule_fired | sensor_fault.
 
         Raises:
-            KernelInputError: as `step` (wrong shape, names, values).
+            KernelInputError: as `step_traced` (wrong shape, names, values).
         """
         x = self.as_matrix(x)
-        return self.step(self.init_state(x.shape[0]), x)[1]
+        return self.named(self.step_traced(self.init_state(x.shape[0]), x)[1])
 
     def with_params(self, params: dict) -> Kernel:
         """Same structure, new numbers (merged over the current ones); no retrace unless
@@ -402,6 +408,20 @@ class Kernel:
             self.path.reason == SPARSE_OFF else sparse.plan(ir)  # the numbers decide it too
         return Kernel(ir, self.dtype, self.trace_sets, cast_params(merged, self.dtype), static,
                       step, path)
+
+
+def _kernel_leaves(kernel: Kernel):
+    return (kernel.params,), kernel
+
+
+def _kernel_from_leaves(template: Kernel, leaves) -> Kernel:
+    """A kernel with the template's structure over new parameter leaves (tracers under jit
+    or grad): dense, since the sparse plan holds the numbers it was planned for."""
+    return dataclasses.replace(template, params=leaves[0], path=sparse.NotSparse(FROM_LEAVES))
+
+
+jax.tree_util.register_pytree_node(Kernel, _kernel_leaves, _kernel_from_leaves)
+FROM_LEAVES = "rebuilt from its pytree leaves (use with_params to re-plan new numbers)"
 
 
 class Tick:
@@ -436,8 +456,7 @@ class Tick:
         self.width = ends[-1]
         # packed state: counts, prev, since, hold (ints as their bits)
         cuts = np.cumsum([n_c, n_c, n_c, n_o]).tolist()
-        self._state_cols = dict(zip(STATE_KEYS, (slice(e - w, e) for e, w in
-                                                  zip(cuts, (n_c, n_c, n_c, n_o)))))
+        self._state_cols = State(*(slice(e - w, e) for e, w in zip(cuts, (n_c, n_c, n_c, n_o))))
         self.state_width = cuts[-1]
         self._shape = (batch, len(kernel.input_names))
         core = chunked(kernel_core.make_step(static, kernel.trace_sets), CHUNK)
@@ -447,16 +466,16 @@ class Tick:
             return {k: flat[offsets[k]:offsets[k] + sizes[k]].reshape(shapes[k]) for k in keys}
 
         def run(flat, packed, x):
-            state = {k: packed[:, sl] for k, sl in self._state_cols.items()}
-            state["counts"] = from_bits(state["counts"])
-            state["since"] = from_bits(state["since"])
+            cols = self._state_cols
+            state = State(from_bits(packed[:, cols.counts]), packed[:, cols.prev],
+                          from_bits(packed[:, cols.since]), packed[:, cols.hold])
             state, outputs, trace = core(unflatten(flat), state, x)
-            packed = jnp.concatenate([to_bits(state["counts"]), state["prev"],
-                                      to_bits(state["since"]), state["hold"]], axis=1)
-            parts = [outputs, trace["facts"], trace["events"].astype(dtype),
-                     to_bits(trace["counters"]), to_bits(trace["status"])]
+            packed = jnp.concatenate([to_bits(state.counts), state.prev,
+                                      to_bits(state.since), state.hold], axis=1)
+            parts = [outputs, trace.facts, trace.events.astype(dtype),
+                     to_bits(trace.counters), to_bits(trace.status)]
             if rules:
-                parts.append(trace["rules"])
+                parts.append(trace.rules)
             return packed, jnp.concatenate([p.astype(dtype) if p.dtype != dtype else p
                                             for p in parts], axis=1)
 
@@ -468,20 +487,18 @@ class Tick:
         state = host_initial_state(self.kernel.static, self.batch, self.kernel.params, self.dtype)
         return jax.device_put(self.pack_state(state))
 
-    def pack_state(self, state: dict) -> np.ndarray:
-        """A `Kernel.init_state`-style dict as this tick's packed state (numpy)."""
+    def pack_state(self, state: State) -> np.ndarray:
+        """A `Kernel.init_state`-style State as this tick's packed state (numpy)."""
         enc = self._to_bits_host[0]
-        cols = [enc(np.asarray(state["counts"], np.int32)), np.asarray(state["prev"], self.dtype),
-                enc(np.asarray(state["since"], np.int32)), np.asarray(state["hold"], self.dtype)]
+        cols = [enc(np.asarray(state.counts, np.int32)), np.asarray(state.prev, self.dtype),
+                enc(np.asarray(state.since, np.int32)), np.asarray(state.hold, self.dtype)]
         return np.concatenate(cols, axis=1).astype(self.dtype, copy=False)
 
-    def unpack_state(self, packed) -> dict:
-        """The packed state as the dict `Kernel.step` takes and returns (numpy arrays)."""
-        packed = np.asarray(packed)
-        out = {k: packed[:, sl] for k, sl in self._state_cols.items()}
-        dec = self._to_bits_host[1]
-        out["counts"], out["since"] = dec(out["counts"]), dec(out["since"])
-        return out
+    def unpack_state(self, packed) -> State:
+        """The packed state as the State `Kernel.step` takes and returns (numpy arrays)."""
+        packed, cols, dec = np.asarray(packed), self._state_cols, self._to_bits_host[1]
+        return State(dec(packed[:, cols.counts]), packed[:, cols.prev],
+                     dec(packed[:, cols.since]), packed[:, cols.hold])
 
     def _shape_error(self, shape) -> KernelInputError:
         if len(shape) != 2 or shape[1] != self._shape[1]:
@@ -511,7 +528,7 @@ class Tick:
 
 
 def _sparse_step(plan: sparse.SparsePlan, dtype):
-    """step_array's function on the sparse path: (params, state, x) -> (state, y, {}). A
+    """step's function on the sparse path: (params, state, x) -> (state, y, None). A
     batch above SPARSE_PIECE rows runs as calls of that many rows (the same bits per row)."""
     fn = sparse.make_fn(plan)
     params = jax.device_put(plan.arrays(dtype))
@@ -525,11 +542,11 @@ def _sparse_step(plan: sparse.SparsePlan, dtype):
     def run(_, state, x):
         n = x.shape[0]
         if n <= SPARSE_PIECE:
-            y, hold = whole(x, state["hold"])
+            y, hold = whole(x, state.hold)
         else:
             y = jnp.concatenate([piece(x[i:i + SPARSE_PIECE]) for i in range(0, n, SPARSE_PIECE)])
-            hold = hold_of(x, y, state["hold"])
-        return {**state, "hold": hold}, y, {}
+            hold = hold_of(x, y, state.hold)
+        return state._replace(hold=hold), y, None
 
     return run
 
@@ -564,11 +581,12 @@ def _per_row(out, rows, grid):
     """Apply `rows` to every per-row array of a step's result and `grid` to the traced
     sets' grids (one per output, not per row)."""
     state, outputs, trace = out
-    trace = dict(trace)
-    sets = trace.pop("sets", None)
+    sets = trace.sets if trace is not None else None
+    if sets is not None:
+        trace = trace._replace(sets=None)
     state, outputs, trace = jax.tree.map(rows, (state, outputs, trace))
     if sets is not None:
-        trace["sets"] = {o: (rows(mu), grid(g)) for o, (mu, g) in sets.items()}
+        trace = trace._replace(sets={o: (rows(mu), grid(g)) for o, (mu, g) in sets.items()})
     return state, outputs, trace
 
 
@@ -611,13 +629,13 @@ def compile_ruleset(ruleset, dtype="float32", trace_sets=False, *, use_sparse=Tr
     Args:
         ruleset: a checked `dsl.ast.RuleSet` (from `digfuzz.load` / `digfuzz.parse`) or an IR.
         dtype: "float32" (default) or "float64" (needs JAX_ENABLE_X64=1); a numpy dtype works.
-        trace_sets: also trace each output's aggregated set on its grid (trace["sets"]).
-        use_sparse: let `step_array` take the sparse path where the ruleset allows it
+        trace_sets: also trace each output's aggregated set on its grid (`Trace.sets`).
+        use_sparse: let `step` take the sparse path where the ruleset allows it
             (`kernel.evaluation` says which path and why); False keeps it dense.
 
     Returns:
-        A Kernel: `kernel(x)` for outputs, `kernel.step(state, x)` for a tick with state and
-        trace, `kernel.step_array(state, x)` for the trace-free hot path, `init_state(N)`.
+        A Kernel: `kernel(x)` for named outputs, `kernel.step(state, x) -> (state, y)` the
+        hot path, `kernel.step_traced(state, x) -> (state, y, trace)`, `init_state(N)`.
         Nothing is traced until the first call with a given batch shape.
 
     Raises:

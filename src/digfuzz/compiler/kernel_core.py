@@ -4,9 +4,9 @@ This file, with norms.py, membership.py, exact.py and defuzz.py, is copied verba
 standalone modules (module.py), so it imports only numpy and jax; the sibling imports
 below are marked `# core-import` and dropped when the files are concatenated.
 
-`static` is the ruleset's structure (JSON-like lists, dicts, ints and vocabulary names);
-`params` holds every number as an array. `make_step(static)` returns
-`step(params, state, x) -> (state, outputs, trace)`; jitting it with params as an
+`static` is the ruleset's structure; `params` holds every number as an array.
+`make_step(static)` returns `step(params, state, x) -> (State, outputs, Trace)` (the typed
+pytrees of contract/kernel_state.py, also a core file); jitting it with params as an
 argument means new numbers never retrace.
 """
 
@@ -19,6 +19,7 @@ import numpy as np
 from .defuzz import grid_defuzzify, midpoint_grid, sugeno  # core-import
 from .exact import (cell_defuzzify, cell_intervals, defuzzify, intervals,  # core-import
                     sampled_set)  # core-import
+from ..contract.kernel_state import State, Trace  # core-import
 from .formula_ops import eval_formula  # core-import
 from .membership import (INVERSE_FUNCTIONS, SHAPE_FUNCTIONS, apply_hedges,  # core-import
                          to_local)  # core-import
@@ -35,12 +36,9 @@ SINCE_NONE = int(np.iinfo(np.int32).max)
 def initial_state(static, batch, params, dtype):
     n_c, n_o = len(static["counters"]), len(static["outputs"])
     mid = (params["out_lo"] + params["out_hi"]) / 2
-    return {
-        "counts": jnp.zeros((batch, n_c), jnp.int32),
-        "prev": jnp.zeros((batch, n_c), dtype),
-        "since": jnp.full((batch, n_c), SINCE_NONE, jnp.int32),
-        "hold": jnp.broadcast_to(jnp.asarray(mid, dtype), (batch, n_o)),
-    }
+    return State(counts=jnp.zeros((batch, n_c), jnp.int32), prev=jnp.zeros((batch, n_c), dtype),
+                 since=jnp.full((batch, n_c), SINCE_NONE, jnp.int32),
+                 hold=jnp.broadcast_to(jnp.asarray(mid, dtype), (batch, n_o)))
 
 
 # --- inputs (internally the batch is the last axis: rows of a table are contiguous) -------
@@ -396,33 +394,33 @@ def eval_cell_groups(static, params, alpha):
 def counters_update(static, params, state, alpha, resets, live):
     """(counts, prev, since) after this tick (§6); rows not live keep all three."""
     if not static["counters"]:
-        return state["counts"], state["prev"], state["since"]
+        return state.counts, state.prev, state.since
     rule = np.asarray([c[0] for c in static["counters"]], dtype=np.int32)
     strength = alpha[rule].T
     thr = params["counter_thr"]
     rearm = params.get("counter_rearm", thr)  # IR from before re-arm levels: R = T
     # §6: the armed flag is stored as prev < T; an edge disarms until the rule is below R
-    armed = state["prev"] < thr
+    armed = state.prev < thr
     rising = armed & (thr <= strength)
     below = strength < rearm
     armed = jnp.where(rising, below, armed | below)
     stored = jnp.where(armed, strength, jnp.maximum(strength, thr))
     # an edge inside the gap is consumed (disarmed above) but not counted
-    since = jnp.minimum(state["since"], SINCE_NONE - 1) + 1
+    since = jnp.minimum(state.since, SINCE_NONE - 1) + 1
     # a rule held on (not re-armed since its last count) counts again every `repeat` ticks
     repeat = _whole_ticks(params, "counter_repeat", thr)
-    held = ~(state["prev"] < thr) & (thr <= strength) & (state["since"] < SINCE_NONE)
+    held = ~(state.prev < thr) & (thr <= strength) & (state.since < SINCE_NONE)
     again = held & (repeat > 0) & (since >= repeat)
     counted = (rising & (since >= _whole_ticks(params, "counter_gap", thr))) | again
     since = jnp.where(counted, 0, since)
     reset_cols = [resets[c[1]] >= RESET_THRESHOLD if c[1] >= 0 else jnp.zeros_like(live)
                   for c in static["counters"]]
     reset = jnp.stack(reset_cols, axis=1)
-    counts = jnp.where(reset, 0, state["counts"] + counted.astype(jnp.int32))
+    counts = jnp.where(reset, 0, state.counts + counted.astype(jnp.int32))
     since = jnp.where(reset, SINCE_NONE, since)  # a reset ends the gap
     keep = ~live[:, None]
-    return (jnp.where(keep, state["counts"], counts), jnp.where(keep, state["prev"], stored),
-            jnp.where(keep, state["since"], since))
+    return (jnp.where(keep, state.counts, counts), jnp.where(keep, state.prev, stored),
+            jnp.where(keep, state.since, since))
 
 
 def _whole_ticks(params, key, thr):
@@ -440,7 +438,8 @@ def events_raised(static, params, alpha_cols, zero):
 
 
 def make_step(static, trace_sets=False):
-    """step(params, state, x) -> (state, outputs list, trace) for x (N, n_inputs)."""
+    """step(params, state, x) -> (State, outputs (N, n_outputs), Trace) for x (N, n_inputs);
+    Trace.sets, with trace_sets, maps output index -> (mu, grid)."""
 
     def step(params, state, x):
         dtype = params["in_lo"].dtype
@@ -448,7 +447,7 @@ def make_step(static, trace_sets=False):
         xc, faulted, clamped = check_inputs(x, params["in_lo"], params["in_hi"])
         live = ~faulted
         mu = fuzzify(static, params, xc.T)
-        alpha, facts, resets = run_rules(static, params, mu, state["counts"].T)
+        alpha, facts, resets = run_rules(static, params, mu, state.counts.T)
         alpha = jnp.where(live[None, :], alpha, 0)  # (n_rules, N), batch last
         alpha, triggered = activate(static, params, alpha, live)
         alpha_cols = {r: alpha[r] for r in set(sum(static["event_rules"], []))}
@@ -466,7 +465,7 @@ def make_step(static, trace_sets=False):
             else:
                 value, fires, traced = eval_output(out, o, params, strengths, xc,
                                                    static["ops"], trace_sets, tuple(values))
-            fallback = state["hold"][:, o] if out["hold"] else \
+            fallback = state.hold[:, o] if out["hold"] else \
                 jnp.asarray(jnp.nan, dtype) if out.get("nan") else params["out_default"][o]
             ok = fires & live
             values.append(jnp.where(ok, value, fallback))
@@ -475,17 +474,15 @@ def make_step(static, trace_sets=False):
             if traced is not None:
                 sets[o] = traced
         outputs = jnp.stack(values, axis=1) if values else jnp.zeros((x.shape[0], 0), dtype)
-        hold = jnp.where(live[:, None], outputs, state["hold"])
-        trace = {
-            "rules": alpha.T,
-            "facts": jnp.stack(facts, axis=1) if facts else jnp.zeros((x.shape[0], 0), dtype),
-            "events": events,
-            "counters": counts,
-            "status": (jnp.stack(statuses, axis=1) if statuses else
-                       jnp.zeros((x.shape[0], 0), jnp.int32)).astype(jnp.int32),
-        }
-        if trace_sets:
-            trace["sets"] = sets
-        return {"counts": counts, "prev": prev, "since": since, "hold": hold}, outputs, trace
+        hold = jnp.where(live[:, None], outputs, state.hold)
+        trace = Trace(
+            rules=alpha.T,
+            facts=jnp.stack(facts, axis=1) if facts else jnp.zeros((x.shape[0], 0), dtype),
+            events=events,
+            counters=counts,
+            status=(jnp.stack(statuses, axis=1) if statuses else
+                    jnp.zeros((x.shape[0], 0), jnp.int32)).astype(jnp.int32),
+            sets=sets if trace_sets else None)
+        return State(counts, prev, since, hold), outputs, trace
 
     return step

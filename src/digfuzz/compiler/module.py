@@ -16,15 +16,21 @@ import numpy as np
 from .ir import IR
 from .signature import signature_of_ir
 
+# contract files first (the kernel's State and Trace), then the compiler's core, in order
+CONTRACT_CORE_FILES = ("kernel_state.py",)
 CORE_FILES = ("status.py", "norms.py", "membership.py", "exact.py", "defuzz.py", "formula_ops.py",
               "kernel_core.py")
 _HERE = Path(__file__).resolve().parent
+_CONTRACT = _HERE.parent / "contract"
 
 HEADER = '''"""A digfuzz kernel as a standalone module (needs numpy and jax only).
 
-    state = init_state(batch)
-    state, outputs, trace = step(state, x)   # x: (batch, len(INPUT_NAMES)) or dict name -> (batch,)
-    outputs = evaluate(x)                    # one step from init_state; dict name -> (batch,)
+    state = init_state(batch)                  # State(counts, prev, since, hold)
+    state, y = step(state, x)                  # x, y: (batch, len(INPUT_NAMES / OUTPUT_NAMES))
+    state, y, trace = step_traced(state, x)    # trace: Trace(rules, facts, events, counters, status)
+    named(y)                                   # dict output name -> (batch,)
+    outputs = evaluate(x)                      # named outputs of one step from init_state;
+                                               # x may also be a dict name -> (batch,)
 
 SIGNATURE_JSON is the kernel's public signature (digfuzz.contract.Signature.from_json):
 what each input reads and each output drives on its machine, its roles and source hash.
@@ -65,6 +71,10 @@ def init_state(batch):
     return initial_state(_STATIC, batch, PARAMS, jnp.dtype(DTYPE))
 
 
+def named(y):
+    return {{n: y[:, o] for o, n in enumerate(OUTPUT_NAMES)}}
+
+
 def _matrix(x):
     if isinstance(x, dict):
         cols = [jnp.atleast_1d(jnp.asarray(x[n], DTYPE)) for n in INPUT_NAMES]
@@ -74,22 +84,25 @@ def _matrix(x):
     return x[None, :] if x.ndim == 1 else x
 
 
+def step_traced(state, x):
+    return _STEP(PARAMS, state, _matrix(x))
+
+
 def step(state, x):
-    state, outputs, trace = _STEP(PARAMS, state, _matrix(x))
-    return state, {{n: outputs[:, o] for o, n in enumerate(OUTPUT_NAMES)}}, trace
+    return step_traced(state, x)[:2]
 
 
 def evaluate(x):
     x = _matrix(x)
-    return step(init_state(x.shape[0]), x)[1]
+    return named(step(init_state(x.shape[0]), x)[1])
 '''
 
 
 def core_source() -> str:
     """The core files, concatenated, without their future and sibling imports."""
     parts = []
-    for name in CORE_FILES:
-        text = (_HERE / name).read_text(encoding="utf-8")
+    for path in [_CONTRACT / n for n in CONTRACT_CORE_FILES] + [_HERE / n for n in CORE_FILES]:
+        name, text = path.name, path.read_text(encoding="utf-8")
         keep = [line for line in text.splitlines()
                 if not line.rstrip().endswith("# core-import")
                 and line.strip() != "from __future__ import annotations"]

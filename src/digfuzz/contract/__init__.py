@@ -5,9 +5,11 @@ runtime and the simulator can all depend on it.
 
 - ``units``: the unit vocabulary (symbol, dimension, SI value);
 - ``profile``: machine profiles (sensor signals, actuation channels, roles) from TOML;
-- ``signature``: a kernel's public Signature and the KernelLike protocol.
+- ``signature``: a kernel's public Signature and the KernelLike protocol;
+- ``kernel_state``: a kernel's State and Trace (typed pytrees, every kernel form alike).
 """
 
+from .kernel_state import SampledSet, State, Trace
 from .profile import (GIVE_UP, OBSTACLE, TRIES, Channel, MachineProfile, Role, Signal,
                       load_profile, profile_names)
 from .signature import Gate, KernelLike, Port, RoleBinding, Signature

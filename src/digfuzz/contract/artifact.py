@@ -1,7 +1,11 @@
 """The export artifact's format, for its writer (compiler.export) and its readers
-(runtime.kernels.load_export) alike: a line `DIGFUZZ-EXPORT 1`, one line of JSON header
+(runtime.kernels.load_export) alike: a line `DIGFUZZ-EXPORT 2`, one line of JSON header
 (source SHA-256, digfuzz and jax versions, dtype, names, the kernel's Signature, the state's
-keys and initial row), then the bytes of `jax.export.Exported.serialize()`.
+fields and initial row), then the bytes of `jax.export.Exported.serialize()`: the function
+`(state, x) -> (state, y, trace)` with state the tuple of kernel_state.State's fields, y the
+(N, n_outputs) outputs and trace the tuple of Trace's fields but `sets`.
+
+Format 1 (a dict state, outputs and trace) is refused with the command that remakes it.
 
 Pure Python (no jax): what can be refused without deserializing anything is refused here,
 as a CompileError (code "export-mismatch") naming the file and what to do.
@@ -14,12 +18,19 @@ import json
 from pathlib import Path
 
 from ..errors import CompileError, Diagnostic
+from .kernel_state import INT_STATE, State, Trace
 
-MAGIC = b"DIGFUZZ-EXPORT 1\n"
+__all__ = ["FORMAT", "INT_STATE", "MAGIC", "STATE_KEYS", "TRACE_KEYS", "read", "refuse",
+           "sha256_text", "versions"]
+
+FORMAT = 2
+MAGIC_PREFIX = b"DIGFUZZ-EXPORT "
+MAGIC = MAGIC_PREFIX + str(FORMAT).encode("ascii") + b"\n"
 # The state the exported step takes; an artifact with another layout is refused, not
-# called with a state it cannot read ("since" came with counter gaps).
-STATE_KEYS = ["counts", "prev", "since", "hold"]
-INT_STATE = ("counts", "since")  # int32 parts of the state; the others are in the kernel's dtype
+# called with a state it cannot read.
+STATE_KEYS = list(State._fields)
+# the Trace fields an artifact returns, in order (the sampled sets are not exported)
+TRACE_KEYS = [k for k in Trace._fields if k != "sets"]
 
 
 def versions() -> dict:
@@ -50,6 +61,11 @@ def read(path, source: str | Path | None = None, versions: dict | None = None) -
     read), or made with other ``versions`` ({"digfuzz": ..., "jax": ...}; None: not checked)."""
     blob = Path(path).read_bytes()
     if not blob.startswith(MAGIC):
+        if blob.startswith(MAGIC_PREFIX):
+            found = blob[len(MAGIC_PREFIX):].partition(b"\n")[0].decode("ascii", "replace")
+            refuse(f"{path}: export artifact format {found[:20]}, this digfuzz reads format "
+                   f"{FORMAT}; recompile it with `digfuzz compile FILE.fz --format export -o "
+                   f"{Path(path).name}`")
         refuse(f"{path}: not a digfuzz export artifact")
     head, _, payload = blob[len(MAGIC):].partition(b"\n")
     try:
@@ -66,7 +82,7 @@ def read(path, source: str | Path | None = None, versions: dict | None = None) -
         if header.get(key) != have:
             refuse(f"{path}: artifact was made with {key} {header.get(key)}, this is {have}; "
                    "recompile it")
-    state = header.get("state", ["counts", "prev", "hold"])  # headers before counter gaps
+    state = header.get("state")
     if state != STATE_KEYS:
         refuse(f"{path}: artifact takes the kernel state {state}, this digfuzz keeps "
                f"{STATE_KEYS}; recompile it")

@@ -141,12 +141,16 @@ class Signature:
 @runtime_checkable
 class KernelLike(Protocol):
     """What the runtime needs of a kernel: its signature, a batched initial state and one
-    step. ``step(state, x)`` takes (N, n_inputs) universe values in signature order and
-    returns (state, outputs name -> (N,), trace with "facts" (N, n_facts), "events"
-    (N, n_events) and "counters" (N, n_counters))."""
+    step, in the one convention of every kernel form (a compiled Kernel, a standalone
+    module, a loaded export): ``step(state, x) -> (state, y)`` and ``step_traced(state, x)
+    -> (state, y, trace)`` take (N, n_inputs) universe values in signature order and give y
+    (N, n_outputs) in signature order, state and trace the State and Trace of
+    kernel_state."""
 
     signature: Signature
 
     def init_state(self, batch: int) -> Any: ...
 
-    def step(self, state: Any, x: Any) -> tuple[Any, dict, dict]: ...
+    def step(self, state: Any, x: Any) -> tuple[Any, Any]: ...
+
+    def step_traced(self, state: Any, x: Any) -> tuple[Any, Any, Any]: ...

@@ -194,15 +194,14 @@ class KernelIo:
         return kstate, eff, tries, events[:, self.give_up_col], (rules, r[:, cols["facts"]], events, outputs)
 
     def _run_generic(self, kstate, x):
-        kstate, outputs, trace = self.kernel.step(kstate, x)
-        if not isinstance(outputs, dict):  # a loaded export yields an (N, n_outputs) array
-            outputs = {name: outputs[:, o] for o, name in enumerate(self.output_names)}
-        u = np.column_stack([np.asarray(outputs[self.output_names[o]], float) for o in self.eff_cols]) \
-            if len(self.eff_cols) else np.zeros((len(x), 0))
+        kstate, y, trace = self.kernel.step_traced(kstate, x)
+        y = np.asarray(y)
+        outputs = {name: y[:, o] for o, name in enumerate(self.output_names)}
+        u = np.asarray(y[:, self.eff_cols], float)
         eff = np.zeros((len(x), len(EFFECTS)))
         eff[:, self.eff_slots] = self._physical(u)
-        events = np.asarray(trace["events"]).astype(bool)
-        tries = np.asarray(trace["counters"])[:, self.tries_col].astype(int)
-        rules = trace.get("rules") if self.rules else None
+        events = np.asarray(trace.events).astype(bool)
+        tries = np.asarray(trace.counters)[:, self.tries_col].astype(int)
+        rules = np.asarray(trace.rules) if self.rules else None
         return kstate, eff, tries, events[:, self.give_up_col], (
-            rules, np.asarray(trace["facts"]), events, outputs)
+            rules, np.asarray(trace.facts), events, outputs)

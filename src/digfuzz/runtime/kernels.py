@@ -12,22 +12,32 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from ..contract import Signature
+from ..contract import Signature, State, Trace
 from ..contract import artifact
 
 
 @dataclass(frozen=True, eq=False)
 class ModuleKernel:
-    """A standalone module as a KernelLike: its signature, init_state and step."""
+    """A standalone module as a KernelLike: its signature, init_state, step, step_traced
+    and named. The module carries its own copy of the State and Trace classes (it needs no
+    digfuzz); these return the contract's, with the same fields."""
 
     module: ModuleType
     signature: Signature
 
-    def init_state(self, batch: int) -> Any:
-        return self.module.init_state(batch)
+    def init_state(self, batch: int) -> State:
+        return State(*self.module.init_state(batch))
 
-    def step(self, state, x):
-        return self.module.step(state, x)
+    def step(self, state: State, x) -> tuple[State, Any]:
+        new, y = self.module.step(state, x)
+        return State(*new), y
+
+    def step_traced(self, state: State, x) -> tuple[State, Any, Trace]:
+        new, y, trace = self.module.step_traced(state, x)
+        return State(*new), y, Trace(*trace)
+
+    def named(self, y) -> dict:
+        return self.module.named(y)
 
 
 def load_module(path) -> ModuleKernel:
@@ -47,8 +57,9 @@ def load_module(path) -> ModuleKernel:
 
 @dataclass(frozen=True, eq=False)
 class ExportKernel:
-    """A loaded export artifact as a KernelLike. ``step`` returns (state, outputs (N,
-    n_outputs) array, trace dict), as the exported function does."""
+    """A loaded export artifact as a KernelLike: ``step(state, x) -> (state, y)`` and
+    ``step_traced(state, x) -> (state, y, trace)`` with y (N, n_outputs), as a Kernel's
+    (the trace has no sampled sets)."""
 
     header: dict
     exported: Any
@@ -71,18 +82,25 @@ class ExportKernel:
         dtype = jnp.dtype(self.header["dtype"])
         return {k: jnp.int32 if k in artifact.INT_STATE else dtype for k in artifact.STATE_KEYS}
 
-    def init_state(self, batch: int) -> dict:
+    def init_state(self, batch: int) -> State:
         """The compiled kernel's initial state, every row the one stored in the header."""
         import jax.numpy as jnp
 
         dtypes, rows = self._dtypes(), self.header["init_state"]
-        return {k: jnp.broadcast_to(jnp.asarray(rows[k], dtypes[k]), (batch, len(rows[k])))
-                for k in artifact.STATE_KEYS}
+        return State(*(jnp.broadcast_to(jnp.asarray(rows[k], dtypes[k]), (batch, len(rows[k])))
+                       for k in artifact.STATE_KEYS))
 
-    def step(self, state, x):
+    def step_traced(self, state: State, x) -> tuple[State, Any, Trace]:
         import jax.numpy as jnp
 
-        return self.exported.call(state, jnp.asarray(x, self.header["dtype"]))
+        new, y, trace = self.exported.call(tuple(state), jnp.asarray(x, self.header["dtype"]))
+        return State(*new), y, Trace(*trace)
+
+    def step(self, state: State, x) -> tuple[State, Any]:
+        return self.step_traced(state, x)[:2]
+
+    def named(self, y) -> dict:
+        return {name: y[:, o] for o, name in enumerate(self.output_names)}
 
 
 def load_export(path, source=None, check_versions: bool = True) -> ExportKernel:

@@ -6,7 +6,7 @@
 
 A property is checked two ways (docs/testing.md): `search` (hypothesis draws situations and
 shrinks a failing one) and `sweep` (a dense grid through the compiled kernel's
-`step_array`). `pytest_plugin` collects properties as pytest items.
+`step`). `pytest_plugin` collects properties as pytest items.
 
 Nothing is imported until used: the pytest plugin loads this package in every pytest run
 of an environment where digfuzz is installed, before any conftest has configured jax.

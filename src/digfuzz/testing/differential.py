@@ -74,7 +74,7 @@ def differential(ruleset: ast.RuleSet, sequences: int = 40, ticks: int = 25,
     ref_states = [None] * sequences
     mismatches, worst, worst_ratio = 0, None, -1.0
     for t in range(ticks):
-        state, y = kernel.step_array(state, x[:, t, :].astype(np.float32))
+        state, y = kernel.step(state, x[:, t, :].astype(np.float32))
         y = np.asarray(y, np.float64)
         for s in range(sequences):
             row = dict(zip(names, x[s, t]))

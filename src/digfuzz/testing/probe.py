@@ -1,5 +1,5 @@
 """The probe: the user's ruleset compiled with a few read-outs added, so that one
-`step_array` call gives, per row, the outputs *and* what the properties need to know.
+`step` call gives, per row, the outputs *and* what the properties need to know.
 
 For each property the probe adds Sugeno outputs on [0, 1] with one `constant(1)` term and
 the `weighted_sum` defuzzifier: Σ w·1 clamped to [0, 1] is exactly the aggregated strength
@@ -130,17 +130,18 @@ class Probe:
         self.counter_names = tuple(c.name for c in ruleset.counters)
         self._jvp = {}
 
-    def state(self, n: int, counts=None, hold=None, prev=None, since=None) -> dict:
+    def state(self, n: int, counts=None, hold=None, prev=None, since=None):
+        """A kernel State (numpy arrays) for n rows with the given parts set."""
         from ..compiler.kernel_core import SINCE_NONE
 
-        state = {k: np.array(v) for k, v in self.kernel.init_state(n).items()}
-        if counts is not None and state["counts"].shape[1]:
-            state["counts"][:] = counts
+        state = type(self.kernel.init_state(0))(*(np.array(v) for v in self.kernel.init_state(n)))
+        if counts is not None and state.counts.shape[1]:
+            state.counts[:] = counts
         if hold is not None and self.plan.n_outputs:
-            state["hold"][:, : self.plan.n_outputs] = hold
+            state.hold[:, : self.plan.n_outputs] = hold
         if prev is not None:
-            state["prev"][:] = prev
-        state["since"][:] = SINCE_NONE if since is None else since
+            state.prev[:] = prev
+        state.since[:] = SINCE_NONE if since is None else since
         return state
 
     def step(self, x, state):
@@ -151,8 +152,8 @@ class Probe:
         size = _bucket(n)
         if size != n:
             x, state = _pad(x, state, size)
-        new, y = self.kernel.step_array(state, x)
-        new = {k: np.asarray(v)[:n] for k, v in new.items()}
+        new, y = self.kernel.step(state, x)
+        new = type(new)(*(np.asarray(v)[:n] for v in new))
         return new, np.asarray(y, np.float64)[:n]
 
     def derivative(self, x, state, wrt: int, chunk: int = 16384):
@@ -204,7 +205,7 @@ def _pad(x, state, size: int):
         tail = np.repeat(a[-1:], pad, 0) if n else np.zeros((pad,) + a.shape[1:], a.dtype)
         return np.concatenate([a, tail])
 
-    return grow(x), {k: grow(v) for k, v in state.items()}
+    return grow(x), type(state)(*(grow(v) for v in state))
 
 
 # --- what a property depends on ---------------------------------------------------------

@@ -78,7 +78,7 @@ def distance_to_path(points: np.ndarray, xy: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class DiggingConfig:
-    kernel: Any  # compiled Kernel: input_names, init_state, step
+    kernel: Any  # compiled Kernel: input_names, init_state, step_traced, named
     io: IoSpec
     plan: DigPlan
     arm: arm.ArmConfig = field(default_factory=arm.ArmConfig)
@@ -193,7 +193,8 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     else:
         dp = p - state.p_prev[:, 0]
     x = kernel_inputs(cfg.io, obs, dp)
-    kstate, outputs, ktrace = cfg.kernel.step(state.kernel, x)
+    kstate, y, ktrace = cfg.kernel.step_traced(state.kernel, x)
+    outputs, ktrace = cfg.kernel.named(y), ktrace._asdict()
     eff = _effects(cfg, outputs)
     digging = state.mode == DIGGING
 

@@ -136,7 +136,7 @@ def signal_value(name: str, obs: Obs, dp: np.ndarray):
 
 
 def kernel_inputs(io: IoSpec, obs: Obs, dp: np.ndarray) -> dict[str, np.ndarray]:
-    """name -> (N,) universe values, ready for ``kernel.step``."""
+    """name -> (N,) universe values, ready for ``kernel.step_traced``."""
     return {v.name: v.to_universe(signal_value(v.name, obs, dp)) for v in io.inputs}
 
 
