@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from digfuzz.compiler import compile_ruleset
+from digfuzz.compiler import compile_ruleset, named_tables, with_table
 from tests.compiler.test_kernel import grid_table
 
 H = 1e-6  # central-difference step
@@ -19,7 +19,7 @@ TOLERANCE = 1e-7
 # stay inside (0.05, 0.95)); of the output's uniform partition only M's peak. Its feet sit on
 # the universe's edges or on each other at 0, where a move changes which terms cross (the
 # kernel's fixed structure, IR "pairs"), so the one-sided derivatives differ there.
-CHECKED = {"in_p0": None, "o0_x": [(1, 1)]}
+CHECKED = {"in_terms[0]": None, "outputs[0].xs": [(1, 1)]}
 
 
 @pytest.fixture(scope="module")
@@ -31,8 +31,8 @@ def kernel():
 def test_grad_matches_central_differences(kernel, key):
     x = jnp.asarray(np.random.default_rng(4).uniform(0.05, 0.95, (6, 2)))
     state = kernel.init_state(len(x))
-    total = jax.jit(lambda p: kernel.fn({**kernel.params, key: p}, state, x)[1].sum())
-    p0 = jnp.asarray(kernel.params[key])
+    total = jax.jit(lambda p: kernel.fn(with_table(kernel.params, key, p), state, x)[1].sum())
+    p0 = jnp.asarray(dict(named_tables(kernel.params))[key])
     grad = np.asarray(jax.grad(total)(p0))
     entries = CHECKED[key] or list(np.ndindex(p0.shape))
     fd = []

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from digfuzz.compiler import compile_ruleset
+from digfuzz.compiler import compile_ruleset, with_table
 from digfuzz.compiler.export import write_export
 from digfuzz.compiler.module import write_module
 from digfuzz.contract import SampledSet, State, Trace
@@ -83,16 +83,16 @@ def test_a_derivative_through_the_kernels_leaves_is_the_one_through_fn():
                                      rule(A.Is("a", "L"), ("y", "L"))], inputs=("a",)),
                             dtype="float64", use_sparse=False)
     x = jnp.asarray(np.random.default_rng(12).uniform(0.05, 0.95, (4, 1)))
-    state, key = small.init_state(4), "in_p0"
+    state = small.init_state(4)
 
     def through_kernel(k):  # the kernel as the argument: its leaves are what grad sees
         return k.fn(k.params, state, x)[1].sum()
 
     def through_fn(p):
-        return small.fn({**small.params, key: p}, state, x)[1].sum()
+        return small.fn(with_table(small.params, "in_terms[0]", p), state, x)[1].sum()
 
-    by_kernel = jax.jit(jax.grad(through_kernel))(small).params[key]
-    by_fn = jax.jit(jax.grad(through_fn))(small.params[key])
+    by_kernel = jax.jit(jax.grad(through_kernel))(small).params.in_terms[0]
+    by_fn = jax.jit(jax.grad(through_fn))(small.params.in_terms[0])
     np.testing.assert_allclose(np.asarray(by_kernel), np.asarray(by_fn), rtol=0, atol=1e-12)
     assert np.abs(np.asarray(by_fn)).max() > 0
 

@@ -183,25 +183,25 @@ def test_rows_of_a_batch_equal_single_row_runs_bit_for_bit():
 
 def test_with_params_changes_the_gap_without_retracing():
     plain = kernel("")
-    gapped = plain.with_params({"counter_gap": np.asarray([4.0])})
+    gapped = plain.with_params(plain.ir.params._replace(counter_gap=np.asarray([4.0])))
     assert gapped._step is plain._step
     assert kernel_run("", XS, k=gapped) == kernel_run(" gap 4 ticks", XS)
     assert kernel_run("", XS, k=plain) == kernel_run("", XS)
     with pytest.raises(CompileError, match="counter_gap"):
-        plain.with_params({"counter_gap": np.asarray([-2.0])})
+        plain.with_params(plain.ir.params._replace(counter_gap=np.asarray([-2.0])))
 
 
 def test_float32_kernels_compare_gaps_exactly():
     k32 = compile_ruleset(ruleset(" gap 4 ticks"), "float32")
     assert kernel_run("", XS, k=k32) == reference_run(" gap 4 ticks", XS)
-    at_limit = k32.with_params({"counter_gap": np.asarray([1e7])})
-    assert float(at_limit.params["counter_gap"][0]) == 1e7  # exact in float32
+    at_limit = k32.with_params(k32.ir.params._replace(counter_gap=np.asarray([1e7])))
+    assert float(at_limit.params.counter_gap[0]) == 1e7  # exact in float32
     assert kernel_run("", XS, k=at_limit)[0] == [1] * len(XS)
 
 
 def test_lowering_stores_the_gap_as_a_parameter():
-    assert lower(ruleset(" gap 25 ticks")).params["counter_gap"].tolist() == [25.0]
-    assert lower(ruleset()).params["counter_gap"].tolist() == [0.0]
+    assert lower(ruleset(" gap 25 ticks")).params.counter_gap.tolist() == [25.0]
+    assert lower(ruleset()).params.counter_gap.tolist() == [0.0]
 
 
 def test_a_standalone_module_keeps_the_gap(tmp_path):

@@ -112,6 +112,6 @@ def test_rearm_survives_lowering_as_a_parameter():
     from digfuzz.compiler import lower
 
     ir = lower(ruleset(" rearm below 0.1"))
-    assert ir.params["counter_rearm"].tolist() == [0.1]
-    assert lower(ruleset()).params["counter_rearm"].tolist() == [0.5]
+    assert ir.params.counter_rearm.tolist() == [0.1]
+    assert lower(ruleset()).params.counter_rearm.tolist() == [0.5]
     assert dataclasses.is_dataclass(ruleset().counters[0]) and ruleset().counters[0].rearm is None

@@ -5,6 +5,8 @@ worked out by hand."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
 from digfuzz.compiler import ir as ir_mod
@@ -69,11 +71,11 @@ def test_repeat_round_trips_and_is_inspectable():
     assert "counter n counts rule 1 rearm below 0.2 gap 4 ticks repeat 200 ticks reset when" in text
     assert format_ruleset(parse(text)) == text
     ir = lower(rs)
-    assert ir.params["counter_repeat"].tolist() == [200.0]
+    assert ir.params.counter_repeat.tolist() == [200.0]
     assert "gap 4 ticks repeat 200 ticks" in ir_text(ir)
 
 
 def test_ir_validate_refuses_a_fractional_repeat():
     ir = lower(ruleset(" repeat 3 ticks"))
-    ir.params["counter_repeat"] = ir.params["counter_repeat"] + 0.5
+    ir = replace(ir, params=ir.params._replace(counter_repeat=ir.params.counter_repeat + 0.5))
     assert any("counter_repeat must hold whole numbers" in p for p in ir_mod._problems(ir))

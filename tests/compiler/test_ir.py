@@ -33,9 +33,9 @@ def test_lowering_tables(chained):
     ir = chained
     assert ir.input_names == ("a", "b") and ir.output_names == ("y",)
     assert ir.input_term_names == ("a.S", "a.M", "a.L", "b.S", "b.M", "b.L")
-    np.testing.assert_array_equal(ir.params["in_p0"][2], [0.5, 1.0, 1.0])
-    np.testing.assert_array_equal(ir.params["weights"], [1.0, 1.0, 0.5])
-    np.testing.assert_array_equal(ir.params["event_thr"], [0.3])
+    np.testing.assert_array_equal(ir.params.in_terms[0][2], [0.5, 1.0, 1.0])
+    np.testing.assert_array_equal(ir.params.weights, [1.0, 1.0, 0.5])
+    np.testing.assert_array_equal(ir.params.event_thr, [0.3])
     st = ir.static
     assert st.premises[1] == Is(2, ("very",))
     assert st.counters == (Counter(2, Not(FactIs(0))),) and st.event_rules == ((2,),)
@@ -73,6 +73,16 @@ def output(**fields):
     return lambda ir: static(outputs=(replace(ir.static.outputs[0], **fields),))(ir)
 
 
+def tables(**fields):
+    """An edit replacing tables of the IR's Params."""
+    return lambda ir: replace(ir, params=ir.params._replace(**fields))
+
+
+def output_tables(**fields):
+    """An edit replacing tables of the first output's OutputParams."""
+    return lambda ir: tables(outputs=(ir.params.outputs[0]._replace(**fields),))(ir)
+
+
 BREAKS = {
     "term index": premise(1, Is(99, ("very",))),
     "hedge": premise(1, Is(2, ("loudly",))),
@@ -81,11 +91,18 @@ BREAKS = {
     "empty or": premise(0, Or(())),
     "deep fact index": premise(0, And((Is(0), Not(Or((Is(1), FactIs(7))))))),
     "operator": lambda ir: static(ops=replace(ir.static.ops, conjunction="maybe"))(ir),
-    "weights shape": lambda ir: ir.params.__setitem__("weights", np.ones(2)),
-    "non-finite": lambda ir: ir.params["weights"].__setitem__(0, np.nan),
-    "universe": lambda ir: ir.params["in_hi"].__setitem__(0, -1.0),
-    "unsorted": lambda ir: ir.params["o0_x"].__setitem__(0, [0.5, 0.0, 1.0]),
-    "membership": lambda ir: ir.params["o0_y"].__setitem__((0, 1), 2.0),
+    "weights shape": tables(weights=np.ones(2)),
+    "non-finite": lambda ir: ir.params.weights.__setitem__(0, np.nan),
+    "universe": lambda ir: ir.params.in_hi.__setitem__(0, -1.0),
+    "unsorted": lambda ir: ir.params.outputs[0].xs.__setitem__(0, [0.5, 0.0, 1.0]),
+    "membership": lambda ir: ir.params.outputs[0].ys.__setitem__((0, 1), 2.0),
+    "input tables": tables(in_terms=()),
+    "input table rows": lambda ir: tables(in_terms=(ir.params.in_terms[0][:2],))(ir),
+    "output tables": tables(outputs=()),
+    "exact table missing": output_tables(yr=None),
+    "exact table shape": lambda ir: output_tables(ys=ir.params.outputs[0].ys[:, :2])(ir),
+    "table of another kind": output_tables(coef=np.zeros((3, 3))),
+    "not an OutputParams": tables(outputs=({"xs": None},)),
     "cycle": static(levels=((0, 1, 2),)),
     "order": static(order=(0, 1, 2)),
     "missing rule": static(levels=((1,), (0,))),
@@ -99,24 +116,24 @@ BREAKS = {
     "pair": output(pairs=((0, 0),)),
     "group": lambda ir: static(in_groups=(replace(ir.static.in_groups[0], inputs=(5, 0, 0)),)
                                + ir.static.in_groups[1:])(ir),
-    "rearm missing": lambda ir: ir.params.pop("counter_rearm"),
-    "gap shape": lambda ir: ir.params.__setitem__("counter_gap", np.zeros(2)),
-    "gap negative": lambda ir: ir.params["counter_gap"].__setitem__(0, -1.0),
-    "gap fraction": lambda ir: ir.params["counter_gap"].__setitem__(0, 2.5),
-    "gap too long": lambda ir: ir.params["counter_gap"].__setitem__(0, 1e7 + 1),
-    "gap non-finite": lambda ir: ir.params["counter_gap"].__setitem__(0, np.inf),
+    "rearm missing": tables(counter_rearm=None),
+    "gap shape": tables(counter_gap=np.zeros(2)),
+    "gap negative": lambda ir: ir.params.counter_gap.__setitem__(0, -1.0),
+    "gap fraction": lambda ir: ir.params.counter_gap.__setitem__(0, 2.5),
+    "gap too long": lambda ir: ir.params.counter_gap.__setitem__(0, 1e7 + 1),
+    "gap non-finite": lambda ir: ir.params.counter_gap.__setitem__(0, np.inf),
 }
 
 
 def test_counter_gap_is_a_parameter_and_explain_prints_rearm_and_gap(chained):
-    np.testing.assert_array_equal(chained.params["counter_gap"], [0.0])  # no clause: 0
+    np.testing.assert_array_equal(chained.params.counter_gap, [0.0])  # no clause: 0
     assert "counter 0 'c' counts r2 above 0.5 rearm below 0.5 gap 0 ticks, reset when" in \
         ir_text(chained)
     counter = A.CounterDecl("c", 3, 0.6, A.Not(A.FactRef("f")), rearm=0.2, gap=40)
     ir = lower(ruleset(
         [rule(A.FactRef("f"), ("y", "L"), number=1), rule(A.Is("a", "L"), "f", number=3)],
         facts=(A.FactDecl("f"),), counters=(counter,)))
-    np.testing.assert_array_equal(ir.params["counter_gap"], [40.0])
+    np.testing.assert_array_equal(ir.params.counter_gap, [40.0])
     assert "counts r1 above 0.6 rearm below 0.2 gap 40 ticks, reset when not fact[0:f]" in \
         ir_text(ir)
 
@@ -177,3 +194,7 @@ def test_an_ir_of_the_old_dict_layout_is_a_compile_error(chained):
     with pytest.raises(CompileError):
         IR(chained.name, old, chained.params, chained.input_names, chained.output_names,
            chained.input_term_names, chained.output_term_names, chained.rule_labels)
+    with pytest.raises(CompileError) as err:  # the string-keyed tables of the older layout
+        replace(chained, params={"in_lo": chained.params.in_lo})
+    assert err.value.first.code == "invalid-ir" and "compiler.params.Params" in \
+        err.value.first.message

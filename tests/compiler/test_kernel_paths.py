@@ -20,14 +20,14 @@ def test_an_eligible_ruleset_runs_sparse_and_explain_says_so():
 def test_use_sparse_false_keeps_it_dense_through_with_params():
     kernel = compile_ruleset(grid_table(), dtype="float64", use_sparse=False)
     assert kernel.evaluation == "dense: compiled with use_sparse=False"
-    assert kernel.with_params({}).evaluation == kernel.evaluation
+    assert kernel.with_params(kernel.ir.params).evaluation == kernel.evaluation
 
 
 def test_with_params_plans_again_from_the_new_numbers():
     kernel = compile_ruleset(grid_table(), dtype="float64")
-    p = np.array(kernel.ir.params["in_p0"])
+    p = np.array(kernel.ir.params.in_terms[0])
     p[0] = (0.0, 0.0, 0.7)  # a's S now reaches past L's foot: S, M and L overlap at 0.6
-    moved = kernel.with_params({"in_p0": p})
+    moved = kernel.with_params(kernel.ir.params._replace(in_terms=(p,)))
     assert moved.evaluation.startswith("dense: ") and "'a'" in moved.evaluation
     assert "step: dense (" in ir_text(moved.ir)
     x = np.random.default_rng(3).random((9, 2))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from digfuzz.compiler import compile_ruleset, kernel_core
+from digfuzz.compiler import compile_ruleset, kernel_core, with_table
 from tests.compiler.test_kernel import grid_table
 
 
@@ -37,9 +37,9 @@ def test_changed_parameters_never_retrace(counted):
     for _ in range(100):
         weights = rng.uniform(0.1, 1.0, kernel.ir.n_rules)
         peaks = np.sort(rng.uniform(0.3, 0.7, 1))
-        in_p = np.asarray(kernel.ir.params["in_p0"]).copy()
+        in_p = np.asarray(kernel.ir.params.in_terms[0]).copy()
         in_p[1, 1] = peaks[0]  # a.M's peak moves; the triangle stays sorted
-        new = kernel.with_params({"weights": weights, "in_p0": in_p})
+        new = kernel.with_params(kernel.ir.params._replace(weights=weights, in_terms=(in_p,)))
         results.append(np.asarray(new(x)["y"]))
     assert counted["n"] == 1
     assert not np.allclose(results[0], first)  # the numbers did take effect
@@ -50,9 +50,9 @@ def test_new_overlaps_are_a_new_structure(counted):
     kernel = compile_ruleset(grid_table(), dtype="float64")
     x = np.random.default_rng(0).random((4, 2))
     kernel(x)
-    xs = np.asarray(kernel.ir.params["o0_x"]).copy()
+    xs = np.asarray(kernel.ir.params.outputs[0].xs).copy()
     xs[0] = [-1.0, -1.0, 0.5]  # S now reaches into L's support: a new crossing pair
-    wider = kernel.with_params({"o0_x": xs})
+    wider = kernel.with_params(with_table(kernel.ir.params, "outputs[0].xs", xs))
     assert (0, 2) in wider.static.outputs[0].pairs
     wider(x)
     assert counted["n"] == 2

@@ -156,7 +156,7 @@ def number_tolerance(namespace: dict) -> float:
     from digfuzz.compiler.kernel import Kernel
 
     widths = [float(hi - lo) for k in namespace.values() if isinstance(k, Kernel)
-              for lo, hi in zip(k.params["out_lo"], k.params["out_hi"])]
+              for lo, hi in zip(k.params.out_lo, k.params.out_hi)]
     return 1e-3 * max(widths, default=1.0)
 
 

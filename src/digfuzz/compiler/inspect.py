@@ -8,6 +8,7 @@ import numpy as np
 from . import sparse
 from .ir import IR
 from .lower import lower
+from .param_names import named_tables
 from .static import EXACT, And, CounterCmp, FactIs, Is, IsAny, Not, transform
 
 
@@ -41,9 +42,9 @@ def _table(name: str, arr) -> str:
 def _rearm_gap_text(ir: IR, c: int) -> str:
     """Counter c's re-arm level and gap, always printed."""
     p = ir.params
-    repeat = int(p["counter_repeat"][c])
+    repeat = int(p.counter_repeat[c])
     again = f" repeat {repeat} ticks" if repeat else ""
-    return f" rearm below {float(p['counter_rearm'][c]):g} gap {int(p['counter_gap'][c])} ticks{again}"
+    return f" rearm below {float(p.counter_rearm[c]):g} gap {int(p.counter_gap[c])} ticks{again}"
 
 
 def ir_text(ruleset_or_ir) -> str:
@@ -58,17 +59,17 @@ def ir_text(ruleset_or_ir) -> str:
     for g, group in enumerate(st.in_groups):
         lines.append(f"  group {g} {group.shape}: terms {list(group.terms)} of inputs "
                      f"{list(group.inputs)}")
-        lines.append(_table(f"in_p{g}", ir.params[f"in_p{g}"]))
+        lines.append(_table(f"in_terms[{g}]", ir.params.in_terms[g]))
     lines.append(f"rules (topological order {list(st.order)}):")
     for level, rule_ids in enumerate(st.levels):
         for r in rule_ids:
-            w = float(ir.params["weights"][r])
+            w = float(ir.params.weights[r])
             lines.append(f"  L{level} r{r} [{ir.rule_labels[r]}] w={w:g}: "
                          f"{_premise_text(st.premises[r], ir)}")
         if st.facts_after[level]:
             lines.append(f"  -> facts ready: {list(st.facts_after[level])}")
     for k, block in enumerate(st.activations):
-        thr = float(ir.params["activation_thr"][k])
+        thr = float(ir.params.activation_thr[k])
         lines.append(f"activation {block.method} of rules {list(block.rules)}: count "
                      f"{block.count}, threshold {thr:g}"
                      + (f" ({block.comparison})" if block.method == "threshold" else ""))
@@ -79,14 +80,14 @@ def ir_text(ruleset_or_ir) -> str:
         lines.append(f"fact {f} {ir.fact_names[f]!r} <- rules {list(rules)}")
     for e, rules in enumerate(st.event_rules):
         lines.append(f"event {e} {ir.event_names[e]!r} <- rules {list(rules)} "
-                     f"threshold {float(ir.params['event_thr'][e]):g}")
+                     f"threshold {float(ir.params.event_thr[e]):g}")
     for c, counter in enumerate(st.counters):
         reset_text = "never" if counter.reset is None else _premise_text(counter.reset, ir)
         lines.append(f"counter {c} {ir.counter_names[c]!r} counts r{counter.rule} above "
-                     f"{float(ir.params['counter_thr'][c]):g}{_rearm_gap_text(ir, c)}, "
+                     f"{float(ir.params.counter_thr[c]):g}{_rearm_gap_text(ir, c)}, "
                      f"reset when {reset_text}")
     for o, out in enumerate(st.outputs):
-        default = "nan" if out.nan else f"{float(ir.params['out_default'][o]):g}"
+        default = "nan" if out.nan else f"{float(ir.params.out_default[o]):g}"
         lines.append(f"output {o} {ir.output_names[o]!r}: {out.kind} {out.defuzzifier} "
                      f"hold={out.hold} default={default} aggregation={out.aggregation} "
                      f"terms {list(ir.output_term_names[o])}")
@@ -102,8 +103,8 @@ def ir_text(ruleset_or_ir) -> str:
             lines.append(f"  group {g} {group.shape}: terms {list(group.terms)}")
         for f in out.formulas:
             lines.append(f"  term {f.term} formula {f.tree}")
-        for key in sorted(k for k in ir.params if k.startswith(f"o{o}_")):
-            lines.append(_table(key, ir.params[key]))
+        for key, table in named_tables(ir.params.outputs[o]):
+            lines.append(_table(f"outputs[{o}].{key}", table))
     path = sparse.plan(ir)  # what Kernel.step runs (docs/semantics.md §10)
     lines.append(path.describe() if isinstance(path, sparse.SparsePlan)
                  else f"step: dense ({path.reason})")

@@ -3,9 +3,9 @@
 One convention: `kernel.step(state, x) -> (state, y)` on arrays is the hot path,
 `kernel.step_traced(state, x) -> (state, y, trace)` adds the trace, `kernel.named(y)` the
 dict; states and traces are the typed pytrees of contract.kernel_state. A Kernel is itself
-a pytree (its leaves are its parameters). Structure is traced once per Kernel; `with_params`
-swaps numbers without retracing (unless new numbers change which output terms can cross,
-a structural fact).
+a pytree (its leaves are its parameters, the tables of a params.Params). Structure is
+traced once per Kernel; `with_params` swaps numbers without retracing (unless new numbers
+change which output terms can cross, a structural fact).
 """
 
 from __future__ import annotations
@@ -24,8 +24,9 @@ from ..contract.kernel_state import SampledSet, State, Trace
 from ..contract.signature import Signature
 from ..errors import CompileError, Diagnostic, KernelInputError
 from . import kernel_core, sparse
-from .ir import IR
+from .ir import IR, invalid_ir, table_problems
 from .lower import lower, refresh_structure
+from .params import Params, map_params
 from .signature import signature_of_ir
 from .static import Static
 
@@ -44,20 +45,20 @@ def resolve_dtype(dtype) -> str:
     return name
 
 
-def cast_params(params: dict, dtype: str) -> dict:
+def cast_params(params: Params, dtype: str) -> Params:
     # cast on the host (numpy rounds to float32 the same way), then a plain transfer of a
     # fresh copy: an eager jnp cast, or jnp.asarray, is an XLA compile per parameter shape
     # (7 for arm_digging, ~0.06 s each)
-    return {k: jax.device_put(np.array(v, dtype=np.dtype(DTYPES[dtype])))
-            for k, v in params.items()}
+    return jax.tree.map(lambda v: jax.device_put(np.array(v, dtype=np.dtype(DTYPES[dtype]))),
+                        params)
 
 
-def host_initial_state(static: Static, batch: int, params: dict, dtype) -> State:
+def host_initial_state(static: Static, batch: int, params: Params, dtype) -> State:
     """kernel_core.initial_state in numpy (the same numbers: (lo + hi) / 2 in the kernel's
     dtype); eager jnp there is an XLA compile per op and shape, ~0.7 s for a first state."""
     n_c, n_o = len(static.counters), len(static.outputs)
     dtype = np.dtype(dtype)
-    lo, hi = (np.asarray(params[k]).astype(dtype, copy=False) for k in ("out_lo", "out_hi"))
+    lo, hi = (np.asarray(v).astype(dtype, copy=False) for v in (params.out_lo, params.out_hi))
     mid = (lo + hi) / dtype.type(2)
     return State(counts=np.zeros((batch, n_c), np.int32), prev=np.zeros((batch, n_c), dtype),
                  since=np.full((batch, n_c), kernel_core.SINCE_NONE, np.int32),
@@ -110,7 +111,7 @@ class Kernel:
     ir: IR
     dtype: str
     trace_sets: bool
-    params: dict
+    params: Params  # ir.params cast to the kernel's dtype, on the device
     static: Static
     _step: object = field(repr=False)
     # How `step` evaluates: the sparse path's plan, or why the ruleset stays dense.
@@ -395,11 +396,33 @@ class Kernel:
         x = self.as_matrix(x)
         return self.named(self.step_traced(self.init_state(x.shape[0]), x)[1])
 
-    def with_params(self, params: dict) -> Kernel:
-        """Same structure, new numbers (merged over the current ones); no retrace unless
-        the numbers change which output terms overlap."""
-        merged = {**{k: np.asarray(v) for k, v in self.ir.params.items()},
-                  **{k: np.asarray(v) for k, v in params.items()}}
+    def with_params(self, params: Params) -> Kernel:
+        """Same structure, new numbers; no retrace unless the numbers change which output
+        terms overlap.
+
+        Args:
+            params: a whole params.Params in universe units, shaped like `ir.params`
+                (float64; any real array or nested list per table). Change some tables
+                with `kernel.with_params(kernel.ir.params._replace(weights=w))`; an
+                output's with `outputs=...` of `OutputParams._replace`.
+
+        Raises:
+            CompileError: "bad-params" for anything but a Params (a dict of the older
+                string-keyed layout included), "invalid-ir" for tables of the wrong shape
+                or values the kernel cannot take (e.g. a gap that is not a whole number).
+        """
+        if not isinstance(params, Params):
+            got = f"a dict with keys {sorted(params)}" if isinstance(params, dict) else \
+                type(params).__name__
+            raise CompileError(Diagnostic(
+                "error", f"with_params takes a compiler.params.Params, not {got}",
+                hint="change tables of the current ones: "
+                     "kernel.with_params(kernel.ir.params._replace(weights=w))",
+                code="bad-params"))
+        merged = _as_tables(params)
+        layout = list(table_problems(self.static, merged))  # what refresh_structure reads
+        if layout:
+            raise invalid_ir(layout)
         ir = dataclasses.replace(self.ir, params=merged)
         static = refresh_structure(ir, merged)
         ir = dataclasses.replace(ir, static=static).validate()
@@ -408,6 +431,19 @@ class Kernel:
             self.path.reason == SPARSE_OFF else sparse.plan(ir)  # the numbers decide it too
         return Kernel(ir, self.dtype, self.trace_sets, cast_params(merged, self.dtype), static,
                       step, path)
+
+
+def _as_tables(params: Params) -> Params:
+    """Every table as a float64 numpy array (what an IR holds); a table that is not an
+    array of numbers raises an invalid-ir CompileError naming it."""
+    def table(value):
+        try:
+            return np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError) as e:
+            raise invalid_ir([f"a parameter table is not an array of real numbers ({e})"]) \
+                from None
+
+    return map_params(table, params)
 
 
 def _kernel_leaves(kernel: Kernel):
@@ -440,11 +476,12 @@ class Tick:
         self.kernel, self.batch, self.rules = kernel, batch, rules
         dtype = np.dtype(DTYPES[kernel.dtype])
         self.dtype = dtype
-        keys = sorted(kernel.params)
-        shapes = {k: tuple(np.shape(kernel.params[k])) for k in keys}
-        sizes = {k: int(np.prod(shapes[k], dtype=np.int64)) for k in keys}
-        offsets = dict(zip(keys, np.cumsum([0] + [sizes[k] for k in keys]).tolist()))
-        flat = [np.asarray(kernel.params[k]).astype(dtype, copy=False).ravel() for k in keys]
+        # the leaves in jax's flattening order (Params' field order), one after another
+        leaves, treedef = jax.tree_util.tree_flatten(kernel.params)
+        shapes = [tuple(np.shape(leaf)) for leaf in leaves]
+        sizes = [int(np.prod(shape, dtype=np.int64)) for shape in shapes]
+        offsets = np.cumsum([0] + sizes).tolist()
+        flat = [np.asarray(leaf).astype(dtype, copy=False).ravel() for leaf in leaves]
         self._params = jax.device_put(np.concatenate(flat) if flat else np.zeros(0, dtype))
         static = kernel.static
         n_o, n_c = len(static.outputs), len(static.counters)
@@ -463,7 +500,9 @@ class Tick:
         to_bits, from_bits = _int_codec(dtype)
 
         def unflatten(flat):
-            return {k: flat[offsets[k]:offsets[k] + sizes[k]].reshape(shapes[k]) for k in keys}
+            return jax.tree_util.tree_unflatten(treedef, [
+                flat[start:start + size].reshape(shape)
+                for start, size, shape in zip(offsets, sizes, shapes)])
 
         def run(flat, packed, x):
             cols = self._state_cols

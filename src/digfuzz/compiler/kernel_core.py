@@ -5,10 +5,10 @@ standalone modules (module.py), so it imports only numpy and jax; the sibling im
 below are marked `# core-import` and dropped when the files are concatenated.
 
 `static` is the ruleset's structure, a frozen static.Static (static.py, also a core file);
-`params` holds every number as an array. `make_step(static)` returns
-`step(params, state, x) -> (State, outputs, Trace)` (the typed pytrees of
-contract/kernel_state.py, also a core file); jitting it with params as an
-argument means new numbers never retrace.
+`params` holds every number, a params.Params pytree of arrays (params.py, also a core
+file). `make_step(static)` returns `step(params, state, x) -> (State, outputs, Trace)`
+(the typed pytrees of contract/kernel_state.py, also a core file); jitting it with params
+as an argument means new numbers never retrace.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ SINCE_NONE = int(np.iinfo(np.int32).max)
 
 def initial_state(static, batch, params, dtype):
     n_c, n_o = len(static.counters), len(static.outputs)
-    mid = (params["out_lo"] + params["out_hi"]) / 2
+    mid = (params.out_lo + params.out_hi) / 2
     return State(counts=jnp.zeros((batch, n_c), jnp.int32), prev=jnp.zeros((batch, n_c), dtype),
                  since=jnp.full((batch, n_c), SINCE_NONE, jnp.int32),
                  hold=jnp.broadcast_to(jnp.asarray(mid, dtype), (batch, n_o)))
@@ -61,7 +61,7 @@ def fuzzify(static, params, xt):
     rows, order = [], []
     for g, group in enumerate(static.in_groups):
         xs = xt[np.asarray(group.inputs, dtype=np.int32)]
-        rows.append(SHAPE_FUNCTIONS[group.shape](xs, params[f"in_p{g}"][:, None, :]))
+        rows.append(SHAPE_FUNCTIONS[group.shape](xs, params.in_terms[g][:, None, :]))
         order.extend(group.terms)
     if not rows:
         return jnp.zeros((0, xt.shape[1]), xt.dtype)
@@ -170,7 +170,7 @@ def run_rules(static, params, mu, counts):
     for f, rules in enumerate(static.fact_rules):
         if not rules:  # a fact no rule concludes has degree 0
             env["facts"][f] = zero
-    weights = params["weights"]
+    weights = params.weights
     for level, fact_ids in zip(static.levels, static.facts_after):
         for ids, block in eval_level([(r, static.premises[r]) for r in level], env):
             alpha_rows.add(ids, block * weights[np.asarray(ids, dtype=np.int32)][:, None])
@@ -226,7 +226,7 @@ def activate(static, params, alpha, live):
         if not len(idx):
             continue
         a, on = triggered_in_block(block.method, alpha[idx], block.count,
-                                   params["activation_thr"][k], block.comparison)
+                                   params.activation_thr[k], block.comparison)
         on = on & live[None, :]
         alpha = alpha.at[idx].set(jnp.where(on, a, 0))
         triggered = triggered.at[idx].set(on)
@@ -275,7 +275,7 @@ def grid_set(out, o, params, alpha, ops, grid, origin):
     relative to `origin`."""
     mu_t = jnp.zeros((out.n_terms, grid.shape[0]), grid.dtype)
     for g, group in enumerate(out.groups):
-        table = to_local(group.shape, params[f"o{o}_g{g}"], origin)
+        table = to_local(group.shape, params.outputs[o].groups[g], origin)
         vals = SHAPE_FUNCTIONS[group.shape](grid[None, :], table[:, None, :])
         mu_t = mu_t.at[np.asarray(group.terms, dtype=np.int32)].set(vals)
     imp, agg = IMPLICATIONS[ops.implication], ops.aggregation
@@ -303,7 +303,7 @@ def tsukamoto(out, o, params, alpha, origin):
     for r, t in sorted(out.conclusions):
         g, row = where[t]
         shape = out.groups[g].shape
-        p = to_local(shape, params[f"o{o}_g{g}"][row], origin)
+        p = to_local(shape, params.outputs[o].groups[g][row], origin)
         a = alpha[r]
         live = a > 0
         z = INVERSE_FUNCTIONS[shape](jnp.where(live, a, 1), p)
@@ -315,8 +315,8 @@ def tsukamoto(out, o, params, alpha, origin):
 
 def local_terms(params, o, origin):
     """Output o's piecewise-linear term tables (xs, ys, yl, yr) with xs relative to origin."""
-    xs, ys, yl, yr = (params[f"o{o}_{k}"] for k in ("x", "y", "yl", "yr"))
-    return xs - origin, ys, yl, yr
+    op = params.outputs[o]
+    return op.xs - origin, op.ys, op.yl, op.yr
 
 
 def to_universe(value, lo, hi):
@@ -329,14 +329,14 @@ def eval_output(out, o, params, alpha, xc, ops, trace_sets, earlier=()):
     earlier the final values of outputs 0..o-1 in this tick (what its formulas may read).
     Mamdani sets are built and defuzzified in the output's local coordinates y - lo, so
     float32 rounding is relative to the universe's width wherever it lies (§5.3)."""
-    lo, hi = params["out_lo"][o], params["out_hi"][o]
+    lo, hi = params.out_lo[o], params.out_hi[o]
     width = hi - lo
     zero = jnp.zeros_like(lo)
     method = out.defuzzifier
     if out.kind == SUGENO:
         w = term_strengths(out, alpha, out.aggregation).T
         z = {f.term: eval_formula(f.tree, xc, earlier) for f in out.formulas}
-        value, fires = sugeno(w, params[f"o{o}_coef"], xc, method, lo, hi, z)
+        value, fires = sugeno(w, params.outputs[o].coef, xc, method, lo, hi, z)
         return value, fires, None
     if method == "tsukamoto":
         value, fires = tsukamoto(out, o, params, alpha, lo)
@@ -370,7 +370,7 @@ def eval_cell_groups(static, params, alpha):
     groups: dict = {}
     for o, out in enumerate(static.outputs):
         if out.kind == EXACT and out.cells is not None:
-            key = (out.cells, out.defuzzifier, params[f"o{o}_x"].shape)
+            key = (out.cells, out.defuzzifier, params.outputs[o].xs.shape)
             groups.setdefault(key, []).append(o)
     implication = static.ops.implication
     result = {}
@@ -378,8 +378,8 @@ def eval_cell_groups(static, params, alpha):
         out0 = static.outputs[members[0]]
         spec = ExactSpec(implication, cells=out0.cells)
         method = out0.defuzzifier
-        lo = params["out_lo"][np.asarray(members, dtype=np.int32)]
-        hi = params["out_hi"][np.asarray(members, dtype=np.int32)]
+        lo = params.out_lo[np.asarray(members, dtype=np.int32)]
+        hi = params.out_hi[np.asarray(members, dtype=np.int32)]
         terms = tuple(jnp.stack(parts) for parts in zip(*(
             local_terms(params, o, lo[k]) for k, o in enumerate(members))))
         beta = jnp.stack([term_strengths(static.outputs[o], alpha, "max") for o in members])
@@ -402,8 +402,8 @@ def counters_update(static, params, state, alpha, resets, live):
         return state.counts, state.prev, state.since
     rule = np.asarray([c.rule for c in static.counters], dtype=np.int32)
     strength = alpha[rule].T
-    thr = params["counter_thr"]
-    rearm = params["counter_rearm"]
+    thr = params.counter_thr
+    rearm = params.counter_rearm
     # §6: the armed flag is stored as prev < T; an edge disarms until the rule is below R
     armed = state.prev < thr
     rising = armed & (thr <= strength)
@@ -413,10 +413,10 @@ def counters_update(static, params, state, alpha, resets, live):
     # an edge inside the gap is consumed (disarmed above) but not counted
     since = jnp.minimum(state.since, SINCE_NONE - 1) + 1
     # a rule held on (not re-armed since its last count) counts again every `repeat` ticks
-    repeat = params["counter_repeat"].astype(jnp.int32)  # whole numbers (IR.validate)
+    repeat = params.counter_repeat.astype(jnp.int32)  # whole numbers (IR.validate)
     held = ~(state.prev < thr) & (thr <= strength) & (state.since < SINCE_NONE)
     again = held & (repeat > 0) & (since >= repeat)
-    counted = (rising & (since >= params["counter_gap"].astype(jnp.int32))) | again
+    counted = (rising & (since >= params.counter_gap.astype(jnp.int32))) | again
     since = jnp.where(counted, 0, since)
     reset_cols = [resets[c] >= RESET_THRESHOLD if counter.reset is not None
                   else jnp.zeros_like(live) for c, counter in enumerate(static.counters)]
@@ -432,7 +432,7 @@ def events_raised(static, params, alpha_cols, zero):
     cols = [aggregate(static, alpha_cols, rules, zero) for rules in static.event_rules]
     if not cols:
         return jnp.zeros((zero.shape[0], 0), bool)
-    return jnp.stack(cols, axis=1) >= params["event_thr"]
+    return jnp.stack(cols, axis=1) >= params.event_thr
 
 
 def make_step(static, trace_sets=False):
@@ -440,9 +440,9 @@ def make_step(static, trace_sets=False):
     Trace.sets, with trace_sets, maps output index -> (mu, grid)."""
 
     def step(params, state, x):
-        dtype = params["in_lo"].dtype
+        dtype = params.in_lo.dtype
         x = jnp.asarray(x, dtype)
-        xc, faulted, clamped = check_inputs(x, params["in_lo"], params["in_hi"])
+        xc, faulted, clamped = check_inputs(x, params.in_lo, params.in_hi)
         live = ~faulted
         mu = fuzzify(static, params, xc.T)
         alpha, facts, resets = run_rules(static, params, mu, state.counts.T)
@@ -464,7 +464,7 @@ def make_step(static, trace_sets=False):
                 value, fires, traced = eval_output(out, o, params, strengths, xc,
                                                    static.ops, trace_sets, tuple(values))
             fallback = state.hold[:, o] if out.hold else \
-                jnp.asarray(jnp.nan, dtype) if out.nan else params["out_default"][o]
+                jnp.asarray(jnp.nan, dtype) if out.nan else params.out_default[o]
             ok = fires & live
             values.append(jnp.where(ok, value, fallback))
             statuses.append(jnp.where(ok, 0, NO_RULE_FIRED) + jnp.where(faulted, SENSOR_FAULT, 0)

@@ -18,6 +18,7 @@ from ..errors import CompileError, Diagnostic
 from ..span import NO_SPAN
 from .formula_keys import with_formula_keys
 from .ir import IR
+from .params import OutputParams, Params, map_params
 from .signature import signature_of
 from .static import (EXACT, GRID, SUGENO, ActivationBlock, And, CellLayout, Counter,
                      CounterCmp, FactIs, Formula, HedgedRow, InputGroup, Is, IsAny, Not, Ops, Or,
@@ -398,8 +399,9 @@ def _formulas(out, input_index, output_index) -> tuple[Formula, ...]:
               "an output declared before it", out.span, "bad-formula")
 
 
-def lower_output(o, out, ops, conclusions, params, input_names, output_names=()) -> Output:
-    """Output o's static node; its numbers go into `params`."""
+def lower_output(o, out, ops, conclusions, input_names,
+                 output_names=()) -> tuple[Output, OutputParams]:
+    """Output o's static node and its numbers."""
     n_inputs = len(input_names)
     input_index = {name: k for k, name in enumerate(input_names)}
     output_index = {name: k for k, name in enumerate(output_names[:o])}
@@ -413,11 +415,11 @@ def lower_output(o, out, ops, conclusions, params, input_names, output_names=())
             "n_terms": len(out.terms), "conclusions": tuple(conclusions),
             "combine": COMBINE.get(aggregation, "sum"), "aggregation": aggregation}
     if kind == SUGENO:
-        params[f"o{o}_coef"] = np.asarray([sugeno_coef(t, n_inputs) for t in out.terms])
+        tables = OutputParams(coef=np.asarray([sugeno_coef(t, n_inputs) for t in out.terms]))
         fields["formulas"] = _formulas(out, input_index, output_index)
     elif kind == EXACT:
         xs, ys, yl, yr = exact_tables(out.terms)
-        params.update({f"o{o}_x": xs, f"o{o}_y": ys, f"o{o}_yl": yl, f"o{o}_yr": yr})
+        tables = OutputParams(xs=xs, ys=ys, yl=yl, yr=yr)
         fields["outer"] = bool(np.any(yl > 0) or np.any(yr > 0))
         if fields["combine"] == "max":
             fields["pairs"] = overlapping_pairs(xs, yl, yr, out.span, out.name)
@@ -425,9 +427,8 @@ def lower_output(o, out, ops, conclusions, params, input_names, output_names=())
     else:
         groups, tables = group_terms(out.terms)
         fields["groups"] = tuple(TermGroup(shape, tuple(ids)) for shape, ids in groups)
-        for g, table in enumerate(tables):
-            params[f"o{o}_g{g}"] = table
-    return Output(**fields)
+        tables = OutputParams(groups=tuple(tables))
+    return Output(**fields), tables
 
 
 # --- the ruleset -------------------------------------------------------------------------
@@ -465,7 +466,6 @@ def lower(ruleset: ast.RuleSet) -> IR:
     term_index = {(rs.inputs[v].name, t.name): i for i, (v, t) in enumerate(in_terms)}
     names = _Names(rs, term_index)
     groups, tables = group_terms([t for _, t in in_terms])
-    params = {f"in_p{g}": table for g, table in enumerate(tables)}
     in_groups = tuple(InputGroup(shape, tuple(ids), tuple(in_terms[i][0] for i in ids))
                       for shape, ids in groups)
 
@@ -503,27 +503,27 @@ def lower(ruleset: ast.RuleSet) -> IR:
                              None if c.reset is None else lower_expr(c.reset, names))
                      for c in rs.counters)
 
-    outputs = [lower_output(o, out, ops, out_concl[o], params, [v.name for v in rs.inputs],
+    lowered = [lower_output(o, out, ops, out_concl[o], [v.name for v in rs.inputs],
                             [v.name for v in rs.outputs])
                for o, out in enumerate(rs.outputs)]
-    activations, params["activation_thr"] = lower_activations(rs.blocks)
-    params.update({
-        "in_lo": np.asarray([v.universe.lo for v in rs.inputs], dtype=np.float64),
-        "in_hi": np.asarray([v.universe.hi for v in rs.inputs], dtype=np.float64),
-        "weights": np.asarray([1.0 if r.weight is None else r.weight for r in rules]),
-        "event_thr": np.asarray([e.threshold for e in rs.events], dtype=np.float64),
-        "counter_thr": np.asarray([c.threshold for c in rs.counters], dtype=np.float64),
-        "counter_rearm": np.asarray([c.threshold if c.rearm is None else c.rearm
-                                     for c in rs.counters], dtype=np.float64),
-        "counter_gap": np.asarray([c.gap or 0 for c in rs.counters], dtype=np.float64),
-        "counter_repeat": np.asarray([c.repeat or 0 for c in rs.counters], dtype=np.float64),
-        "out_lo": np.asarray([v.universe.lo for v in rs.outputs], dtype=np.float64),
-        "out_hi": np.asarray([v.universe.hi for v in rs.outputs], dtype=np.float64),
-        "out_default": np.asarray([(v.universe.lo + v.universe.hi) / 2
-                                   if v.default in (ast.HOLD, ast.NAN) else float(v.default)
-                                   for v in rs.outputs]),
-    })
-    params = {k: np.asarray(v, dtype=np.float64) for k, v in params.items()}
+    outputs = [node for node, _ in lowered]
+    activations, activation_thr = lower_activations(rs.blocks)
+    params = Params(
+        in_lo=[v.universe.lo for v in rs.inputs], in_hi=[v.universe.hi for v in rs.inputs],
+        in_terms=tuple(tables),
+        weights=[1.0 if r.weight is None else r.weight for r in rules],
+        event_thr=[e.threshold for e in rs.events],
+        counter_thr=[c.threshold for c in rs.counters],
+        counter_rearm=[c.threshold if c.rearm is None else c.rearm for c in rs.counters],
+        counter_gap=[c.gap or 0 for c in rs.counters],
+        counter_repeat=[c.repeat or 0 for c in rs.counters],
+        activation_thr=activation_thr,
+        out_lo=[v.universe.lo for v in rs.outputs], out_hi=[v.universe.hi for v in rs.outputs],
+        out_default=[(v.universe.lo + v.universe.hi) / 2
+                     if v.default in (ast.HOLD, ast.NAN) else float(v.default)
+                     for v in rs.outputs],
+        outputs=tuple(op for _, op in lowered))
+    params = map_params(lambda v: np.asarray(v, dtype=np.float64), params)
     static = Static(
         ops=Ops(ops["and"], ops["or"], ops["implication"], ops["aggregation"]),
         in_groups=in_groups, premises=premises,
@@ -550,14 +550,15 @@ def lower(ruleset: ast.RuleSet) -> IR:
     return ir.validate()
 
 
-def refresh_structure(ir: IR, params: dict) -> Static:
+def refresh_structure(ir: IR, params: Params) -> Static:
     """The static structure for new numbers: only the exact max outputs' crossing pairs,
     cells and outer flag can change (they depend on which supports overlap)."""
     outputs = list(ir.static.outputs)
     for o, out in enumerate(outputs):
         if out.kind == EXACT and out.combine == "max":
-            xs, ys, yl, yr = (np.asarray(params[f"o{o}_{k}"]) for k in ("x", "y", "yl", "yr"))
-            lo, hi = float(params["out_lo"][o]), float(params["out_hi"][o])
+            op = params.outputs[o]
+            xs, ys, yl, yr = (np.asarray(t) for t in (op.xs, op.ys, op.yl, op.yr))
+            lo, hi = float(params.out_lo[o]), float(params.out_hi[o])
             outputs[o] = dataclasses.replace(
                 out, pairs=overlapping_pairs(xs, yl, yr), cells=fast_cells(xs, ys, yl, yr, lo, hi),
                 outer=bool(np.any(yl > 0) or np.any(yr > 0)) or out.outer)

@@ -11,15 +11,14 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
 from .ir import IR
+from .params import params_to_json
 from .signature import signature_of_ir
 from .static import to_json
 
 # contract files first (the kernel's State and Trace), then the compiler's core, in order
 CONTRACT_CORE_FILES = ("kernel_state.py",)
-CORE_FILES = ("status.py", "static.py", "norms.py", "membership.py", "exact.py", "defuzz.py",
+CORE_FILES = ("status.py", "static.py", "params.py", "norms.py", "membership.py", "exact.py", "defuzz.py",
               "formula_ops.py", "kernel_core.py")
 _HERE = Path(__file__).resolve().parent
 _CONTRACT = _HERE.parent / "contract"
@@ -46,7 +45,6 @@ import json
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 '''
 
 FOOTER = '''
@@ -64,8 +62,7 @@ SIGNATURE_JSON = {signature}
 RULESET_NAME = _NAMES["ruleset"]
 INPUT_NAMES = tuple(_NAMES["inputs"])
 OUTPUT_NAMES = tuple(_NAMES["outputs"])
-PARAMS = {{k: jnp.asarray(np.asarray(v["data"], dtype=DTYPE).reshape(v["shape"]))
-          for k, v in _TABLES.items()}}
+PARAMS = jax.tree.map(jnp.asarray, params_from_json(_TABLES, DTYPE))
 _STEP = jax.jit(make_step(_STATIC))
 
 
@@ -117,11 +114,6 @@ def _literal(value) -> str:
     return repr(json.dumps(value, ensure_ascii=True, allow_nan=True))
 
 
-def tables(ir: IR) -> dict:
-    return {k: {"shape": list(np.shape(v)), "data": np.asarray(v, dtype=np.float64).ravel().tolist()}
-            for k, v in ir.params.items()}
-
-
 def names(ir: IR) -> dict:
     return {"ruleset": ir.name, "inputs": list(ir.input_names), "outputs": list(ir.output_names),
             "rules": list(ir.rule_labels), "facts": list(ir.fact_names),
@@ -133,7 +125,7 @@ def module_source(ir: IR, dtype: str = "float32", source_sha256: str | None = No
     if source_sha256 is not None:
         signature = replace(signature, source_sha256=source_sha256)
     footer = FOOTER.format(dtype=_literal(dtype), static=_literal(to_json(ir.static)),
-                           names=_literal(names(ir)), params=_literal(tables(ir)),
+                           names=_literal(names(ir)), params=_literal(params_to_json(ir.params)),
                            sha=_literal(source_sha256), signature=repr(signature.to_json()))
     return HEADER + "\n\n" + core_source() + "\n" + footer
 

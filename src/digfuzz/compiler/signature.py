@@ -86,6 +86,6 @@ def signature_of_ir(ir) -> Signature:
         return tuple(out)
 
     return Signature(ir.name, None,
-                     ports(ir.input_names, p["in_lo"], p["in_hi"], ir.input_scale, ir.input_units),
-                     ports(ir.output_names, p["out_lo"], p["out_hi"], ir.output_scale, ir.output_units),
+                     ports(ir.input_names, p.in_lo, p.in_hi, ir.input_scale, ir.input_units),
+                     ports(ir.output_names, p.out_lo, p.out_hi, ir.output_scale, ir.output_units),
                      tuple(ir.fact_names), tuple(ir.event_names), tuple(ir.counter_names))

@@ -67,7 +67,7 @@ class IoSpec:
 
 def io_from_ir(ir) -> IoSpec:
     """Read the declared universes, scales and units off a compiled kernel's IR
-    (``input_names``, ``params['in_lo'/'in_hi'/'out_lo'/'out_hi']``, ``input_scale`` rows
+    (``input_names``, ``params.in_lo/in_hi/out_lo/out_hi``, ``input_scale`` rows
     (s0, s1) with NaN for none, ``input_units``; the same for outputs)."""
     def side(names, lo, hi, scale, units):
         out = []
@@ -81,8 +81,8 @@ def io_from_ir(ir) -> IoSpec:
         return tuple(out)
 
     p = ir.params
-    return IoSpec(side(ir.input_names, p["in_lo"], p["in_hi"], ir.input_scale, ir.input_units),
-                  side(ir.output_names, p["out_lo"], p["out_hi"], ir.output_scale, ir.output_units))
+    return IoSpec(side(ir.input_names, p.in_lo, p.in_hi, ir.input_scale, ir.input_units),
+                  side(ir.output_names, p.out_lo, p.out_hi, ir.output_scale, ir.output_units))
 
 
 def io_from_ruleset(ruleset) -> IoSpec:

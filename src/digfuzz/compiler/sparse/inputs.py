@@ -119,10 +119,10 @@ def input_partitions(ir, used: list[int]) -> dict[int, InputPartition] | str:
     for g, group in enumerate(ir.static.in_groups):
         for row, (t, v) in enumerate(zip(group.terms, group.inputs)):
             if v in by_var:
-                by_var[v].append((t, group.shape, tuple(float(p) for p in ir.params[f"in_p{g}"][row])))
+                by_var[v].append((t, group.shape, tuple(float(p) for p in ir.params.in_terms[g][row])))
     found = {}
     for v in used:
-        universe = (float(ir.params["in_lo"][v]), float(ir.params["in_hi"][v]))
+        universe = (float(ir.params.in_lo[v]), float(ir.params.in_hi[v]))
         part = partition_of(v, ir.input_names[v], sorted(by_var[v]), ir.input_term_names,
                             universe)
         if isinstance(part, str):

@@ -109,7 +109,7 @@ def _state_problem(ir) -> str | None:
                         ("counter", ir.counter_names)):
         if names:
             return f"the ruleset has {what}s ({', '.join(names)})"
-    if np.any(ir.params["weights"] != 1):
+    if np.any(ir.params.weights != 1):
         return "a rule has a weight other than 1"
     if st.hedged_rows:
         return "a conclusion has hedges"
@@ -172,13 +172,13 @@ def plan(ir) -> SparsePlan | NotSparse:
         table = output_table(o, rules, pairs, name) if rules else None
         if isinstance(table, str):
             return NotSparse(table)
-        cells = output_cells(p[f"o{o}_x"], p[f"o{o}_y"], p[f"o{o}_yl"], p[f"o{o}_yr"],
-                             float(p["out_lo"][o]), float(p["out_hi"][o]),
+        op = p.outputs[o]
+        cells = output_cells(op.xs, op.ys, op.yl, op.yr, float(p.out_lo[o]), float(p.out_hi[o]),
                              ir.output_term_names[o])
         if isinstance(cells, str):
             return NotSparse(f"output {name!r}: {cells}")
         outputs.append(SparseOutput(o, name, table, cells, out.nan, out.n_terms))
     return SparsePlan(
         ir.n_inputs, ir.static.ops.conjunction, tuple(parts[v] for v in used), tuple(outputs),
-        *(tuple(float(v) for v in p[k]) for k in ("in_lo", "in_hi", "out_lo", "out_hi",
-                                                   "out_default")))
+        *(tuple(float(v) for v in values) for values in (p.in_lo, p.in_hi, p.out_lo, p.out_hi,
+                                                         p.out_default)))
