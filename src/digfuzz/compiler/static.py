@@ -133,7 +133,8 @@ class Ops:
 
 @dataclass(frozen=True)
 class InputGroup:
-    """Input terms of one shape, evaluated together; params in_p{g} (len(terms), arity)."""
+    """Input terms of one shape, evaluated together; its table is params.in_terms[g]
+    (len(terms), arity)."""
 
     shape: str  # a vocabulary shape or a membership formula key (formula_ops.FORMULA_KEY)
     terms: tuple[int, ...]  # input term ids
@@ -160,7 +161,7 @@ class HedgedRow:
 @dataclass(frozen=True)
 class ActivationBlock:
     """A block whose activation method is not general (semantics.md §4.1); its threshold
-    is params activation_thr[k]."""
+    is params.activation_thr[k]."""
 
     method: str
     rules: tuple[int, ...]
@@ -170,7 +171,8 @@ class ActivationBlock:
 
 @dataclass(frozen=True)
 class TermGroup:
-    """Grid output terms of one shape; params o{i}_g{g} (len(terms), arity)."""
+    """Grid output terms of one shape; its table is params.outputs[i].groups[g]
+    (len(terms), arity)."""
 
     shape: str
     terms: tuple[int, ...]
