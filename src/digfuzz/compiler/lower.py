@@ -354,13 +354,10 @@ def output_kind(out: ast.OutputVar, ops) -> str:
 
 
 def output_defuzzifier(out, kind, ops):
-    allowed = voc.SUGENO_DEFUZZIFIERS if kind == SUGENO else voc.MAMDANI_DEFUZZIFIERS
-    if out.defuzzifier is not None:
-        if out.defuzzifier not in voc.output_defuzzifiers(kind):
-            _fail(f"defuzzifier {out.defuzzifier!r} does not fit output {out.name!r}",
-                  out.span, "bad-defuzzifier")
-        return out.defuzzifier
-    return ops["defuzzifier"] if ops["defuzzifier"] in allowed else allowed[0]
+    if out.defuzzifier is not None and out.defuzzifier not in voc.output_defuzzifiers(kind):
+        _fail(f"defuzzifier {out.defuzzifier!r} does not fit output {out.name!r}",
+              out.span, "bad-defuzzifier")
+    return voc.chosen_defuzzifier(out.defuzzifier, ops["defuzzifier"], kind == SUGENO)
 
 
 def sugeno_coef(term, n_inputs):

@@ -67,13 +67,7 @@ def _operators(rs: ast.RuleSet) -> dict[str, str | int]:
 
 def _output_plan(var: ast.OutputVar, ops: Mapping[str, str | int]) -> OutputPlan:
     sugeno = bool(var.terms) and vocabulary.output_kind(t.shape for t in var.terms) == "sugeno"
-    kind = vocabulary.SUGENO_DEFUZZIFIERS if sugeno else vocabulary.MAMDANI_DEFUZZIFIERS
-    if var.defuzzifier is not None:
-        how = var.defuzzifier
-    elif ops["defuzzifier"] in kind:
-        how = str(ops["defuzzifier"])
-    else:  # a ruleset-wide choice of the other kind: this output keeps its kind's default
-        how = kind[0]
+    how = vocabulary.chosen_defuzzifier(var.defuzzifier, ops["defuzzifier"], sugeno)
     exact = (not sugeno and all(t.shape in rm.PIECEWISE_LINEAR for t in var.terms)
              and ops["implication"] in vocabulary.EXACT_IMPLICATIONS
              and ops["aggregation"] in EXACT_AGGREGATIONS and var.grid is None)

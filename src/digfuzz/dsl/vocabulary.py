@@ -125,6 +125,15 @@ def output_defuzzifiers(kind: str) -> tuple[str, ...]:
     """What an output's own `defuzzifier` may name: kind "sugeno" or Mamdani."""
     return SUGENO_DEFUZZIFIERS if kind == "sugeno" else MAMDANI_DEFUZZIFIERS + (TSUKAMOTO,)
 
+
+def chosen_defuzzifier(own: str | None, ruleset_wide, sugeno: bool) -> str:
+    """The defuzzifier an output uses: its own; else the ruleset's `defuzzifier` setting where
+    it fits the output's kind; else its kind's default (centroid, weighted_average)."""
+    if own is not None:
+        return own
+    fits = SUGENO_DEFUZZIFIERS if sugeno else MAMDANI_DEFUZZIFIERS
+    return str(ruleset_wide) if ruleset_wide in fits else fits[0]
+
 # operators { key = value }: what each key accepts and its default (the paper's min-max).
 OPERATOR_KEYS: dict[str, tuple[tuple[str, ...] | None, str | int]] = {
     "and": (T_NORMS, "min"),
