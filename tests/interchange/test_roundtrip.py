@@ -10,7 +10,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from digfuzz.compiler import lower
+from digfuzz.compiler import lower, named_tables
 from digfuzz.compiler import reference as ref
 from digfuzz.compiler.static import SUGENO, Static
 from digfuzz.dsl import check
@@ -31,9 +31,10 @@ def read_ops(ir) -> Static:
 
 
 def same_ir(a, b) -> bool:
-    if read_ops(a) != read_ops(b) or set(a.params) != set(b.params):
+    tables_a, tables_b = named_tables(a.params), named_tables(b.params)
+    if read_ops(a) != read_ops(b) or [n for n, _ in tables_a] != [n for n, _ in tables_b]:
         return False
-    return all(np.array_equal(a.params[k], b.params[k]) for k in a.params)
+    return all(np.array_equal(t, u) for (_, t), (_, u) in zip(tables_a, tables_b))
 
 
 def checker_clean(rs) -> bool:
