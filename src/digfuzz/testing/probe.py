@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..contract import State
 from ..dsl import ast
 
 
@@ -134,7 +135,7 @@ class Probe:
         """A kernel State (numpy arrays) for n rows with the given parts set."""
         from ..compiler.kernel_core import SINCE_NONE
 
-        state = type(self.kernel.init_state(0))(*(np.array(v) for v in self.kernel.init_state(n)))
+        state = State(*(np.array(v) for v in self.kernel.init_state(n)))  # writable copies
         if counts is not None and state.counts.shape[1]:
             state.counts[:] = counts
         if hold is not None and self.plan.n_outputs:
