@@ -125,8 +125,14 @@ def test_membership_outputs_are_on_the_grid(compiled):
     assert [o.kind for o in compiled[1].static.outputs] == ["grid", "grid"]
 
 
+# Inputs within 1e-290 of 0 (but not 0) are left out: tri's strength 2x then makes grid
+# areas 2x * (1 / 150) below float64's smallest normal, which the kernel flushes to 0 and the
+# reference keeps (semantics.md §1.2). At 1e-290 they are 1e-292, far above 2.2e-308.
+NOT_NEAR_ZERO = st.floats(-0.2, 1.2, allow_subnormal=False).filter(lambda v: v == 0 or abs(v) >= 1e-290)
+
+
 @settings(max_examples=examples(6), deadline=None)
-@given(st.lists(st.floats(-0.2, 1.2, allow_subnormal=False), min_size=8, max_size=8))  # XLA: no subnormals
+@given(st.lists(NOT_NEAR_ZERO, min_size=8, max_size=8))
 def test_ruleset_kernel_matches_reference(compiled, xs):
     rs, kernel = compiled
     x = np.asarray(xs, np.float64)[:, None]
