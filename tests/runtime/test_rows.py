@@ -14,7 +14,7 @@ from digfuzz.experiments.campaign import run_episode as run_alone
 from digfuzz.experiments.episode import compiled, prepare, ruleset_path
 from digfuzz.runtime import setup
 from digfuzz.runtime.digging import DigPlan
-from digfuzz.runtime.loop import run_episode, run_rows
+from digfuzz.runtime.loop import RowTicks, run_episode, run_rows
 from digfuzz.runtime.workcycle import TransportPlan
 from digfuzz.sim.config import get_machine
 from digfuzz.sim.env import Command
@@ -89,3 +89,15 @@ def test_batches_cut_seeds_in_order():
     assert batches([7], 8) == [(7,)]
     with pytest.raises(ValueError):
         batches([1], 0)
+
+
+def test_a_rows_ticks_are_the_batch_ticks_cut_to_the_row_and_its_end():
+    batch = [{"t": np.array(float(k)), "p": np.array([[k, 10 + k], [20 + k, 30 + k]]), "tag": "x"}
+             for k in range(5)]
+    ticks = RowTicks(batch, row=1, end=2)
+    assert len(ticks) == 3
+    assert [t["p"].tolist() for t in ticks] == [[[20, 30]], [[21, 31]], [[22, 32]]]
+    assert ticks[-1]["p"].tolist() == [[22, 32]] and ticks[0]["t"] == 0.0 and ticks[0]["tag"] == "x"
+    assert [t["p"].tolist() for t in ticks[1:]] == [[[21, 31]], [[22, 32]]]
+    with pytest.raises(IndexError):
+        ticks[3]

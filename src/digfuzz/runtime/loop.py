@@ -11,6 +11,7 @@ working when ``max_time`` runs out gets a ``time_limit`` fault record.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from collections.abc import Sequence
 from typing import Any, Callable
 
 import numpy as np
@@ -52,7 +53,7 @@ class LoopConfig:
 class Episode:
     """Per tick lists (stacked by ``arrays``), the fault records and the last ground truth."""
 
-    ticks: list[dict[str, Any]] = field(default_factory=list)
+    ticks: Sequence[dict[str, Any]] = field(default_factory=list)  # a batch's row: RowTicks
     truth: list[list[dict]] = field(default_factory=list)  # per tick, per row: env.info()
     faults: list[dict] = field(default_factory=list)
     # the stacked ticks when they are known already (a batch's row: sliced from the batch's)
@@ -212,11 +213,31 @@ def _run(envs, controller, command_cls, cfg: LoopConfig, seeds, observe, record_
     return episode, ends, fault_ticks
 
 
+class RowTicks(Sequence):
+    """Row ``row`` of a batch's per-tick records up to and with tick ``end``, each tick's
+    dict cut to the row when it is read: the campaign reads a row's ticks only through its
+    stacked arrays, so the batch does not copy every tick for every row."""
+
+    def __init__(self, ticks: list[dict[str, Any]], row: int, end: int):
+        self._ticks, self._row, self._len = ticks, row, end + 1
+
+    def __len__(self) -> int:
+        return self._len
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(self._len))]
+        if not -self._len <= k < self._len:
+            raise IndexError(k)
+        r = self._row
+        return {key: (v[r:r + 1] if isinstance(v, np.ndarray) and v.ndim else v)
+                for key, v in self._ticks[k % self._len].items()}
+
+
 def _row_episode(episode: Episode, stacked, fault_ticks, row: int, end: int) -> Episode:
     """Row ``row`` of a batch's record, up to and with tick ``end``, as a one-row Episode
     (its fault records renumbered to row 0); ``stacked``: the batch's ``arrays()``."""
-    ticks = [{key: (v[row:row + 1] if isinstance(v, np.ndarray) and v.ndim else v)
-              for key, v in tick.items()} for tick in episode.ticks[:end + 1]]
+    ticks = RowTicks(episode.ticks, row, end)
     truth = [[per_row[row]] for per_row in episode.truth[:end + 1]]
     faults = [dict(f, row=0) for f, k in zip(episode.faults, fault_ticks)
               if f.get("row") == row and k <= end]
