@@ -4,6 +4,7 @@ variation, ruleset and law per batch, and each row's result its run's alone."""
 from __future__ import annotations
 
 from digfuzz.experiments.backends import rows_for
+from digfuzz.experiments.batch import BATCH_ROWS
 from digfuzz.experiments.runner import batch_groups, run_spec, run_specs
 from digfuzz.experiments.spec import RunSpec
 
@@ -23,7 +24,8 @@ def test_batches_hold_consecutive_runs_of_one_kind_at_most_rows_long():
 
 def test_rows_per_batch_leave_no_worker_idle():
     assert rows_for(8, 2) == 4
-    assert rows_for(1000, 2) == 8
+    assert rows_for(1000, 2) == BATCH_ROWS
+    assert rows_for(1000, 2, batch_rows=8) == 8
     assert rows_for(1, 4) == 1
 
 
