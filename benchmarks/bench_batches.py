@@ -2,7 +2,7 @@
 jittered copies of one scenario stepped together: experiments.batch), in one run.
 
 Run: .venv/bin/python benchmarks/bench_batches.py [--seeds 250] [--first-seed 2000]
-     [--workers 2] [--rows 32] [--against-rows 8] [--compare-seeds 16] [--one-core-seeds 16]
+     [--workers 2] [--rows 8] [--against-rows 32] [--compare-seeds 16] [--one-core-seeds 32]
      [--one-core CPU] [--skip-1000] [--quick]
 
 1. "one core": S-a on ``--one-core-seeds`` seeds in this process pinned to one CPU, one
@@ -42,20 +42,20 @@ def one_core(seeds, rows: int, against: int) -> tuple[float, float, float]:
     init_worker(kernels_needed(["S-a"], None, load=False))
     for n in (against, rows):
         run_batch("S-a", seeds[:n])  # the batch shape's compile, outside the timing
-    alone_t = small_t = batch_t = 0.0
+    alone_t = other_t = batch_t = 0.0
     for _ in range(2):
         t = time.perf_counter()
         alone = [run_episode("S-a", s) for s in seeds]
         alone_t += time.perf_counter() - t
         t = time.perf_counter()
-        small = [r for chunk in batches(seeds, against) for r in run_batch("S-a", chunk)]
-        small_t += time.perf_counter() - t
+        other = [r for chunk in batches(seeds, against) for r in run_batch("S-a", chunk)]
+        other_t += time.perf_counter() - t
         t = time.perf_counter()
         batched = [r for chunk in batches(seeds, rows) for r in run_batch("S-a", chunk)]
         batch_t += time.perf_counter() - t
-        assert batched == alone and small == alone, "a batched S-a episode differs from its run alone"
+        assert batched == alone and other == alone, "a batched S-a episode differs from its run alone"
     sim = 2 * sum(r.sim_seconds for r in alone)
-    return sim / alone_t, sim / small_t, sim / batch_t
+    return sim / alone_t, sim / other_t, sim / batch_t
 
 
 def campaign(out: Path, seeds, workers: int, rows: int) -> float:
@@ -80,9 +80,9 @@ def main(argv=None) -> int:
     p.add_argument("--first-seed", type=int, default=2000)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--rows", type=int, default=BATCH_ROWS)
-    p.add_argument("--against-rows", type=int, default=8, help="the batch size to compare with")
+    p.add_argument("--against-rows", type=int, default=32, help="the batch size to compare with")
     p.add_argument("--compare-seeds", type=int, default=16)
-    p.add_argument("--one-core-seeds", type=int, default=16)
+    p.add_argument("--one-core-seeds", type=int, default=32)  # a full batch of each size
     p.add_argument("--one-core", type=int, default=0, metavar="CPU")
     p.add_argument("--skip-1000", action="store_true")
     p.add_argument("--quick", action="store_true", help="smoke run: few seeds")
@@ -98,9 +98,9 @@ def main(argv=None) -> int:
         saved = os.sched_getaffinity(0)
         os.sched_setaffinity(0, {args.one_core})
     seeds = list(range(first, first + args.one_core_seeds))
-    alone, small, batched = one_core(seeds, args.rows, args.against_rows)
+    alone, other, batched = one_core(seeds, args.rows, args.against_rows)
     print(f"one core, S-a x {len(seeds)} seeds: real-time factor one after another {alone:.1f}x, "
-          f"in batches of {args.against_rows} {small:.1f}x, of {args.rows} {batched:.1f}x; "
+          f"in batches of {args.against_rows} {other:.1f}x, of {args.rows} {batched:.1f}x; "
           f"results identical", flush=True)
     if pinned:
         os.sched_setaffinity(0, saved)
@@ -120,12 +120,12 @@ def main(argv=None) -> int:
             for rows in (args.against_rows, args.rows):
                 path = Path(tmp) / f"big{rows}.parquet"
                 runs[rows] = (campaign(path, seeds, args.workers, rows), rows_of(path))
-            (t_small, small), (t, rows) = runs[args.against_rows], runs[args.rows]
+            (t_other, other), (t, rows) = runs[args.against_rows], runs[args.rows]
             counts = {n: sum(r["ok"] for r in rows if r["scenario"] == n) for n in DIGGING}
             print(f"{len(rows)} digging episodes (seeds {first}-{first + args.seeds - 1}), "
                   f"digfuzz campaign --workers {args.workers}: --batch-rows {args.against_rows} "
-                  f"{t_small:.0f} s, --batch-rows {args.rows} {t:.0f} s wall, ratio {t_small / t:.2f}; "
-                  f"rows {'identical' if small == rows else 'DIFFER'}; passed "
+                  f"{t_other:.0f} s, --batch-rows {args.rows} {t:.0f} s wall, ratio {t_other / t:.2f}; "
+                  f"rows {'identical' if other == rows else 'DIFFER'}; passed "
                   + ", ".join(f"{n} {c}/{args.seeds}" for n, c in counts.items()), flush=True)
     print(f"load average at end: {os.getloadavg()[0]:.1f}")
     return 0

@@ -20,10 +20,10 @@ from typing import NamedTuple
 
 from .campaign import EpisodeResult, raise_worker_error
 
-# rows per batch: the controller tick's per-call cost is shared by the rows (benchmarks/README.md,
-# "Batches of episodes": S-a gains up to 32 rows, not at 64); the envs' cost is per row, and a
-# batch is the unit a campaign reports and resumes
-BATCH_ROWS = 32
+# rows per batch: the controller's per-call cost is shared by the rows, the envs' is not; past 8
+# rows a 2-worker campaign on 2 cores gains nothing measurable (benchmarks/README.md, "Batches of
+# episodes"), and a batch is the unit a campaign reports and resumes
+BATCH_ROWS = 8
 
 
 def batches(seeds, rows: int = BATCH_ROWS) -> list[tuple[int, ...]]:
