@@ -16,7 +16,7 @@ import jax.numpy as jnp
 
 from ..membership import trapezoid
 from ..norms import T_NORMS
-from .plan import SparsePlan
+from .plan import SparseArrays, SparsePlan
 from .rules import CODE_BITS, NO_RULE, PER_WORD
 
 TILE = 16  # rows: every batch is padded to a multiple (no row in a scalar loop remainder)
@@ -95,22 +95,20 @@ def _rows(plan: SparsePlan):
     slot_of = {p.var: k for k, p in enumerate(plan.partitions)}
     overlaps = {out.index: out.overlaps for out in plan.outputs}
 
-    def rows(params, x):
+    def rows(params: SparseArrays, x):
         """x (n_inputs, B), columns contiguous -> list of (B,) outputs."""
-        lo, hi = params["in_lo"][:, None], params["in_hi"][:, None]
+        lo, hi = params.in_lo[:, None], params.in_hi[:, None]
         finite = jnp.isfinite(x)
         live = jnp.all(finite, axis=0)
         xc = jnp.clip(jnp.where(finite, x, lo), lo, hi)
-        active = [ruspini_terms(xc[p.var], params[f"c{k}"], params[f"q{k}"])
-                  if p.peaks is not None else
-                  active_terms(xc[p.var], params[f"p{k}"], params[f"c{k}"])
-                  for k, p in enumerate(plan.partitions)]
+        active = [ruspini_terms(xc[p.var], a.bounds, a.peaks) if p.peaks is not None else
+                  active_terms(xc[p.var], a.trapezoids, a.bounds)
+                  for p, a in zip(plan.partitions, params.partitions)]
         values = []
-        for out in plan.outputs:
+        for out, arrays in zip(plan.outputs, params.outputs):
             o = out.index
-            olo, ohi = params["out_lo"][o], params["out_hi"][o]
-            fallback = jnp.asarray(jnp.nan, x.dtype) if out.nan_default else \
-                params["out_default"][o]
+            olo, ohi = params.out_lo[o], params.out_hi[o]
+            fallback = jnp.asarray(jnp.nan, x.dtype) if out.nan_default else params.out_default[o]
             if out.table is None:
                 values.append(jnp.broadcast_to(fallback, live.shape))
                 continue
@@ -118,10 +116,10 @@ def _rows(plan: SparsePlan):
             index = 0
             for k in slots:  # row-major pair cell
                 index = index * plan.partitions[k].n_pairs + active[k][0]
-            words = jnp.take(params[f"t{o}"].T, index, axis=1)
+            words = jnp.take(arrays.table.T, index, axis=1)
             beta = term_strengths(out.table, words, [active[k][1:] for k in slots],
                                   out.n_terms, plan.conjunction)
-            coefficients = (params[f"a{o}"], params[f"m{o}"], params[f"h{o}"])
+            coefficients = (arrays.area, arrays.moment, arrays.overlap)
             area, moment = cell_sums(overlaps[o], coefficients, beta)
             fires = (area > 0) & live
             local = jnp.clip(moment / jnp.where(fires, area, 1), 0, ohi - olo)
@@ -148,8 +146,8 @@ def make_fn(plan: SparsePlan):
     rows = _rows(plan)
     n_out = len(plan.outputs)
 
-    def fn(params, x):
-        x = jnp.asarray(x, params["in_lo"].dtype)
+    def fn(params: SparseArrays, x):
+        x = jnp.asarray(x, params.in_lo.dtype)
         n = x.shape[0]
         if n == 0:
             return jnp.zeros((0, n_out), x.dtype)

@@ -4,6 +4,7 @@ compile time from the IR's structure and numbers."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -20,6 +21,35 @@ class NotSparse:
     """Why a ruleset stays on the dense kernel."""
 
     reason: str
+
+
+class PartitionArrays(NamedTuple):
+    """One partitioned input's numbers."""
+
+    trapezoids: np.ndarray  # (n_terms, 4) each term's trapezoid corners
+    bounds: np.ndarray  # (n_pairs - 1,) switch points between pairs of active terms
+    peaks: np.ndarray | None  # (n_terms,) Ruspini triangles' peaks; None: terms in order
+
+
+class OutputArrays(NamedTuple):
+    """One output's numbers."""
+
+    table: np.ndarray | None  # int32 packed conclusion codes; None: no rule concludes it
+    area: np.ndarray  # (n_terms, 2) the area's polynomial in a term's strength, per term
+    moment: np.ndarray  # (n_terms, 3) the moment's, per term
+    overlap: np.ndarray  # (n_overlaps, 2) area and moment of each meeting of two ramps
+
+
+class SparseArrays(NamedTuple):
+    """The parameter pytree of `make_fn(plan)`'s function (`SparsePlan.arrays`)."""
+
+    in_lo: np.ndarray  # (n_inputs,) universes
+    in_hi: np.ndarray
+    out_lo: np.ndarray  # (n_outputs,)
+    out_hi: np.ndarray
+    out_default: np.ndarray  # (n_outputs,) the value when no rule fires
+    partitions: tuple[PartitionArrays, ...]  # in SparsePlan.partitions' order
+    outputs: tuple[OutputArrays, ...]  # in SparsePlan.outputs' order
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,23 +83,20 @@ class SparsePlan:
     out_hi: tuple[float, ...]
     out_default: tuple[float, ...]
 
-    def arrays(self, dtype) -> dict:
+    def arrays(self, dtype) -> SparseArrays:
         """The parameter pytree of `make_fn(plan)`'s function, in `dtype` (tables int32)."""
         f = lambda v: np.asarray(v, dtype=dtype)
-        params = {"in_lo": f(self.in_lo), "in_hi": f(self.in_hi), "out_lo": f(self.out_lo),
-                  "out_hi": f(self.out_hi), "out_default": f(self.out_default)}
-        for k, part in enumerate(self.partitions):
-            params[f"p{k}"] = f(part.trapezoids).reshape(-1, 4)
-            params[f"c{k}"] = f(part.bounds).reshape(-1)
-            if part.peaks is not None:
-                params[f"q{k}"] = f(part.peaks)
+        partitions = tuple(
+            PartitionArrays(f(part.trapezoids).reshape(-1, 4), f(part.bounds).reshape(-1),
+                            None if part.peaks is None else f(part.peaks))
+            for part in self.partitions)
+        outputs = []
         for out in self.outputs:
-            if out.table is not None:
-                params[f"t{out.index}"] = out.table.words
             area, moment, overlap, _ = term_coefficients(out.cells, out.n_terms)
-            params[f"a{out.index}"], params[f"m{out.index}"] = f(area), f(moment)
-            params[f"h{out.index}"] = f(overlap)
-        return params
+            table = out.table.words if out.table is not None else None
+            outputs.append(OutputArrays(table, f(area), f(moment), f(overlap)))
+        return SparseArrays(f(self.in_lo), f(self.in_hi), f(self.out_lo), f(self.out_hi),
+                            f(self.out_default), partitions, tuple(outputs))
 
     def describe(self) -> str:
         """One line per input and output, for `explain --stage ir`."""
