@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -89,18 +90,34 @@ class WatchdogConfig:
             "swing_speed_max": machine.swing.speed_max, **overrides})
 
     @functools.cached_property
-    def arrays(self) -> dict[str, np.ndarray]:
+    def arrays(self) -> CylinderArrays:
         """The per-cylinder numbers as read-only arrays, built once (the config is frozen)."""
         a, b, ratio = np.array(self.pin_a), np.array(self.pin_b), np.array(self.ratio)
         ah, ar = np.array(self.area_head), np.array(self.area_rod)
-        out = {"gamma_lo": np.array(self.gamma_lo), "ratio": ratio, "theta_lo": np.array(self.theta_lo),
-               "a2b2": a**2 + b**2, "two_ab": 2.0 * a * b, "r_ab": ratio * a * b,
-               "hold_torque": np.array(self.hold_torque), "area": np.concatenate([ah, ar]),
-               "back": self.p_back * np.concatenate([ar / ah, ah / ar]),
-               "backoff_speed": self.backoff_fraction * np.array(self.v_max)}
-        for v in out.values():
+        out = CylinderArrays(
+            gamma_lo=np.array(self.gamma_lo), ratio=ratio, theta_lo=np.array(self.theta_lo),
+            a2b2=a**2 + b**2, two_ab=2.0 * a * b, r_ab=ratio * a * b,
+            hold_torque=np.array(self.hold_torque), area=np.concatenate([ah, ar]),
+            back=self.p_back * np.concatenate([ar / ah, ah / ar]),
+            backoff_speed=self.backoff_fraction * np.array(self.v_max))
+        for v in out:
             v.setflags(write=False)
         return out
+
+
+class CylinderArrays(NamedTuple):
+    """WatchdogConfig's per-cylinder numbers (boom, arm, bucket; head then rod side where 6)."""
+
+    gamma_lo: np.ndarray  # (3,) rad, pin angle at the joint's lower limit
+    ratio: np.ndarray  # (3,) the triangle law's ratio
+    theta_lo: np.ndarray  # (3,) rad, joint lower limits (theta2..theta4)
+    a2b2: np.ndarray  # (3,) m^2, a^2 + b^2 of the pin triangle
+    two_ab: np.ndarray  # (3,) m^2, 2 a b
+    r_ab: np.ndarray  # (3,) m^2, ratio x a b
+    hold_torque: np.ndarray  # (3,) N m, bound on the gravity torque about each joint
+    area: np.ndarray  # (6,) m^2, head then rod areas
+    back: np.ndarray  # (6,) Pa, what the back pressure on the other side adds to each side
+    backoff_speed: np.ndarray  # (3,) m/s, backoff_fraction x the flow-limited speed
 
 
 def _each(cylinders, name: str) -> tuple[float, float, float]:
@@ -170,8 +187,8 @@ def moment_arms(theta, cfg: WatchdogConfig) -> np.ndarray:
     """(N, 3) m: dL/dtheta of boom, arm and bucket cylinders at joint angles theta (N, 4)
     (the triangle law of sim.config.Cylinder: joint torque = cylinder force x arm)."""
     k = cfg.arrays
-    gamma = k["gamma_lo"] + k["ratio"] * (np.asarray(theta)[:, 1:] - k["theta_lo"])
-    return k["r_ab"] * np.sin(gamma) / np.sqrt(k["a2b2"] - k["two_ab"] * np.cos(gamma))
+    gamma = k.gamma_lo + k.ratio * (np.asarray(theta)[:, 1:] - k.theta_lo)
+    return k.r_ab * np.sin(gamma) / np.sqrt(k.a2b2 - k.two_ab * np.cos(gamma))
 
 
 def hold_pressures(theta, cfg: WatchdogConfig, arms=None) -> np.ndarray:
@@ -179,8 +196,8 @@ def hold_pressures(theta, cfg: WatchdogConfig, arms=None) -> np.ndarray:
     gravity torque at this pose, with the back pressure on the other side."""
     k = cfg.arrays
     arms = moment_arms(theta, cfg) if arms is None else arms
-    force = k["hold_torque"] / np.maximum(arms, 1e-6)
-    return np.concatenate([force, force], axis=1) / k["area"] + k["back"]
+    force = k.hold_torque / np.maximum(arms, 1e-6)
+    return np.concatenate([force, force], axis=1) / k.area + k.back
 
 
 def free_motion_bounds(theta, cfg: WatchdogConfig, arms=None) -> np.ndarray:
@@ -242,7 +259,7 @@ def backoff_command(pressures, bounds, arms, swing_back, cfg: WatchdogConfig):
     high: forward) at backoff_fraction of its flow-limited speed; swing torque 0; swing
     velocity ``swing_back``."""
     head, rod = pressures[:, :3] > bounds[:, :3], pressures[:, 3:] > bounds[:, 3:]
-    rate = cfg.arrays["backoff_speed"] / np.maximum(arms, 1e-6)
+    rate = cfg.arrays.backoff_speed / np.maximum(arms, 1e-6)
     out = np.zeros((len(pressures), 5))
     joints = np.where(head, -rate, 0.0) + np.where(rod, rate, 0.0)
     out[:, :3] = np.where(np.isfinite(joints), joints, 0.0)
