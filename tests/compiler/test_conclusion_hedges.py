@@ -88,3 +88,30 @@ block k {
     diags = [d for d in check(parse(text)) if d.severity == "error"]
     assert [d.code for d in diags] == ["term-on-fact"]
     assert "hedge" in diags[0].message and diags[0].span.line == 6
+
+
+UNBOUNDED = """ruleset u
+operators { and = product  or = unbounded_sum }
+input x in [0, 1] { t = triangle(0, 0.5, 1) }
+output y in [0, 1] default 0.5 { a = constant(0)  b = constant(1) }
+output w in [0, 1] default 0.5 { a = constant(0)  b = constant(1) }
+block k {
+  rule: if (x is any or x is any) and x is any then y is seldom a and w is somewhat not a
+  rule: if x is t then y is b and w is b
+}
+"""
+
+
+@pytest.mark.parametrize("x, y, w", [(0.0, 0.0, 0.5), (0.25, 1 / 3, 1.0), (0.5, 0.5, 1.0)])
+def test_a_hedge_reads_a_strength_above_one_as_one_in_kernel_and_reference(x, y, w):
+    # or = unbounded_sum gives rule 1 the strength 2: seldom(2) has no real value (fuzzylite:
+    # NaN), so a hedge reads its degree clipped to [0, 1] (semantics.md §3): seldom 1 = 1 on
+    # y's a, somewhat(not 1) = 0 on w's a (at x = 0 nothing else fires: w's default); found by the
+    # FLL round trip's property
+    rs = parse_checked(UNBOUNDED)
+    _, out, trace = ref.evaluate(rs, {"x": x})
+    assert trace["rules"][0] == 2.0
+    assert out == pytest.approx({"y": y, "w": w}, abs=1e-15)
+    got = compile_ruleset(rs, dtype="float64")(np.array([[x]]))
+    assert float(got["y"][0]) == pytest.approx(y, abs=1e-15)
+    assert float(got["w"][0]) == pytest.approx(w, abs=1e-15)

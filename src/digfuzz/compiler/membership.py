@@ -304,7 +304,10 @@ HEDGE_FUNCTIONS = {
 
 
 def apply_hedges(hedges, mu):
-    """Hedges written left to right apply right to left: `not very L` = not(very(L))."""
+    """Hedges written left to right apply right to left: `not very L` = not(very(L)), on the
+    degree clipped to [0, 1], where every hedge is defined (semantics.md §3)."""
+    if hedges:
+        mu = jnp.clip(mu, 0, 1)
     for name in reversed(hedges):
         mu = HEDGE_FUNCTIONS[name](mu)
     return mu

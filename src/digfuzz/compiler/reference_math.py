@@ -323,7 +323,9 @@ HEDGES = {
 
 
 def apply_hedges(hedges: Sequence[str], m: float) -> float:
-    """Right to left: ("not", "very") is not(very(m))."""
+    """Right to left: ("not", "very") is not(very(m)), on m clipped to [0, 1] (NaN stays NaN)."""
+    if hedges:
+        m = 0.0 if m < 0.0 else (1.0 if m > 1.0 else m)
     for h in reversed(hedges):
         m = HEDGES[h](m)
     return m
