@@ -1,11 +1,13 @@
 """The shipped rulesets and the machines they are written for: each default ruleset checks
-against its machine's profile, and the 20 t one is the lab one with only its pressure
-scales changed (times the relief ratio), so both machines run the same strategy."""
+against its machine's profile, and the 20 t one is the lab one with its pressure scales
+changed (times the relief ratio) and one input and rule of its own (a bucket pinned on a
+stone's top, docs/runtime.md), so both machines run the same strategy."""
 
 from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 import digfuzz
@@ -22,9 +24,16 @@ def test_each_default_ruleset_is_written_for_its_machine(machine):
     assert [d for d in check(ruleset, machine=machine) if d.severity == "error"] == []
 
 
+# what arm_digging_20t.fz has that the lab ruleset has not: the boom's rod pressure and the
+# rule that reads it
+OWN_20T_INPUTS = ("p2r",)
+OWN_20T_RULES = ("pinned",)
+
+
 def _unscaled(ruleset, ratio):
-    """The ruleset with its pressure scales divided by ``ratio`` and the header of the lab
-    one (name, description, machine): what must equal arm_digging.fz."""
+    """The ruleset with its pressure scales divided by ``ratio``, without its own input and
+    rule, and with the header of the lab one (name, description, machine): what must equal
+    arm_digging.fz."""
     lab = digfuzz.load(rulesets.path("arm_digging"))
     pressure = load_profile("20t")
 
@@ -35,8 +44,11 @@ def _unscaled(ruleset, ratio):
         lo, hi = v.scale.lo / ratio, v.scale.hi / ratio
         return replace(v, scale=replace(v.scale, lo=round(lo, 3), hi=round(hi, 3)))
 
+    blocks = tuple(replace(b, rules=tuple(r for r in b.rules if r.name not in OWN_20T_RULES))
+                   for b in ruleset.blocks)
     return replace(ruleset, name=lab.name, description=lab.description, machine=lab.machine,
-                   inputs=tuple(back(v) for v in ruleset.inputs))
+                   inputs=tuple(back(v) for v in ruleset.inputs if v.name not in OWN_20T_INPUTS),
+                   blocks=blocks)
 
 
 def test_the_20t_ruleset_is_the_lab_one_with_its_pressure_scales_times_the_relief_ratio():
@@ -47,7 +59,36 @@ def test_the_20t_ruleset_is_the_lab_one_with_its_pressure_scales_times_the_relie
     assert _unscaled(big, ratio) == lab
 
 
+def test_the_20t_rulesets_own_rule_reads_the_booms_rod_side_and_raises_the_obstacle():
+    big = digfuzz.load(rulesets.path("arm_digging_20t"))
+    (p2r,) = [v for v in big.inputs if v.name in OWN_20T_INPUTS]
+    assert p2r.sensor == "boom.p_rod"
+    assert (p2r.scale.lo, p2r.scale.hi) == (0.0, MACHINES["20t"].relief / 1e6)
+    (rule,) = [r for b in big.blocks for r in b.rules if r.name in OWN_20T_RULES]
+    assert [c.target for c in rule.conclusions] == ["obstacle"]
+
+
 def test_the_lab_ruleset_does_not_check_against_the_20t_profile():
     ruleset = digfuzz.load(rulesets.path("arm_digging"))
     errors = [d for d in check(ruleset, machine="20t") if d.severity == "error"]
     assert errors and errors[0].span.line > 0
+
+
+def _obstacle(name: str, **universe) -> float:
+    """The obstacle fact's degree after one tick at these inputs (universe units, [0, 1]);
+    every other input at its middle."""
+    kernel = digfuzz.compile(digfuzz.load(rulesets.path(name)))
+    x = np.array([[universe.get(n, 0.5) for n in kernel.input_names]])
+    _, _, trace = kernel.step_traced(kernel.init_state(1), x)
+    return float(np.asarray(trace.facts)[0, kernel.ir.fact_names.index("obstacle")])
+
+
+def test_a_20t_boom_pushing_down_at_relief_on_an_unloaded_bucket_is_an_obstacle():
+    """The lip plate on a stone's top: the boom's rod side at relief, the arm at M (which the
+    lab rules do not read as an obstacle), the bucket cylinder unloaded. In the soil the
+    bucket cylinder is loaded, and the same boom pressure is no obstacle."""
+    resting = dict(p2r=1.0, p3=0.5, p4=0.02)  # 35, 10.7 and 0.7 MPa
+    assert _obstacle("arm_digging_20t", **resting) == pytest.approx(1 - 0.02 * 6)  # p4 ST
+    assert _obstacle("arm_digging", p3=0.5, p4=0.02) == 0.0
+    assert _obstacle("arm_digging_20t", **{**resting, "p4": 0.75}) == 0.0  # 26 MPa: cutting
+    assert _obstacle("arm_digging_20t", **{**resting, "p2r": 0.5}) == 0.0  # the boom not at relief

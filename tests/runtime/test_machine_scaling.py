@@ -126,7 +126,11 @@ def test_the_20t_ruleset_reads_a_machines_pressures_as_the_lab_one_reads_the_lab
     dp = np.array([[0.0, 2e6 * BIG.pressure, 0.0]])
     big_x = big.inputs(obs([[1e6 * BIG.pressure, CAT320.relief, 1e6 * BIG.pressure]]), dp)
     lab_x = lab.inputs(obs([[1e6, LAB.relief, 1e6]]), dp / BIG.pressure)
-    assert big_x == pytest.approx(lab_x, abs=1e-5)  # the 20t scales are written to 6 digits
+    # the 20 t ruleset's own input (the boom's rod side, tests/rulesets) has no lab twin
+    names = [v.name for v in digfuzz.load(rulesets.path("arm_digging_20t")).inputs]
+    shared = [i for i, name in enumerate(names) if name != "p2r"]
+    assert len(shared) == lab_x.shape[1]
+    assert big_x[:, shared] == pytest.approx(lab_x, abs=1e-5)  # the 20t scales are written to 6 digits
 
 
 def test_setup_builds_the_20t_controller_in_its_own_units():

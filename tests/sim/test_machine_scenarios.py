@@ -201,11 +201,11 @@ def test_carry_dump_and_obstacles_are_inside_the_20t_workspace(name, seed):
 
 # Closed loop at one seed. Strict: a fix shows as XPASS and its mark must go.
 KNOWN_FAILURES = {
-    "S-c@20t": "the lip plate lands on the stone's top corner with the teeth 0.15-0.26 m short "
-               "of the face and rests there: the 20 t back-off leaves the target ahead of the "
-               "stalled tip, so the teeth never go down the face, and with p3 at 10-11 MPa (M on "
-               "the 20 t scale) the obstacle fact only flickers until the fourth flicker gives "
-               "up (9 of seeds 0-19 dig out; docs/runtime.md, dig out on hard stones)",
+    "S-d@20t": "returns after four counted tries, but one is the arm stalled in the deep cut, not "
+               "a push on the stone: the obstacle that the 20 t ruleset's rule 24 holds while the "
+               "bucket rests on the stone's top takes it to the depth bound, where the soil alone "
+               "holds the arm at relief (docs/runtime.md, dig out on hard stones; 19 of seeds "
+               "0-19 and 173 of 9000-9199 pass)",
 }
 SEED = 0
 QUICK = ("S-b@20t", "T-2@20t")  # one of each kind in the default run; the rest under -m slow
@@ -269,6 +269,25 @@ def test_20t_runs_that_failed_before_the_retune(name, seed):
 
     run = run_one(name, seed)
     assert run.verdict.ok, run.verdict.line()
+
+
+# S-c@20t seeds whose bucket rested on the stone's top corner until the 20 t ruleset read the
+# boom's rod side (its rule 24, "pinned"; docs/runtime.md, "Dig out on hard stones")
+PINNED = [0, 1]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", PINNED)
+def test_a_20t_bucket_pinned_on_the_stones_top_backs_off_and_digs_it_out(seed):
+    import digfuzz
+    from digfuzz import rulesets
+    from digfuzz.experiments.episode import run_one
+
+    run = run_one("S-c@20t", seed)
+    assert run.verdict.ok and run.verdict.metrics["rock_freed"], run.verdict.line()
+    ruleset = digfuzz.load(rulesets.path("arm_digging_20t"))
+    pinned = [r.name for b in ruleset.blocks for r in b.rules].index("pinned")
+    assert run.episode.arrays()["dig_rules"][:, 0, pinned].max() > 0.5
 
 
 def test_a_campaign_plan_carries_the_machine_in_the_name():
