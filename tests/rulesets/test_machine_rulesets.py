@@ -5,6 +5,7 @@ stone's top, docs/runtime.md), so both machines run the same strategy."""
 
 from __future__ import annotations
 
+import functools
 from dataclasses import replace
 
 import numpy as np
@@ -74,10 +75,15 @@ def test_the_lab_ruleset_does_not_check_against_the_20t_profile():
     assert errors and errors[0].span.line > 0
 
 
+@functools.cache
+def _kernel(name: str):
+    return digfuzz.compile(digfuzz.load(rulesets.path(name)))
+
+
 def _obstacle(name: str, **universe) -> float:
     """The obstacle fact's degree after one tick at these inputs (universe units, [0, 1]);
     every other input at its middle."""
-    kernel = digfuzz.compile(digfuzz.load(rulesets.path(name)))
+    kernel = _kernel(name)
     x = np.array([[universe.get(n, 0.5) for n in kernel.input_names]])
     _, _, trace = kernel.step_traced(kernel.init_state(1), x)
     return float(np.asarray(trace.facts)[0, kernel.ir.fact_names.index("obstacle")])
