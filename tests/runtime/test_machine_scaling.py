@@ -127,8 +127,9 @@ def test_the_20t_ruleset_reads_a_machines_pressures_as_the_lab_one_reads_the_lab
     big_x = big.inputs(obs([[1e6 * BIG.pressure, CAT320.relief, 1e6 * BIG.pressure]]), dp)
     lab_x = lab.inputs(obs([[1e6, LAB.relief, 1e6]]), dp / BIG.pressure)
     # the 20 t ruleset's own input (the boom's rod side, tests/rulesets) has no lab twin
+    lab_names = {v.name for v in digfuzz.load(rulesets.path("arm_digging")).inputs}
     names = [v.name for v in digfuzz.load(rulesets.path("arm_digging_20t")).inputs]
-    shared = [i for i, name in enumerate(names) if name != "p2r"]
+    shared = [i for i, name in enumerate(names) if name in lab_names]
     assert len(shared) == lab_x.shape[1]
     assert big_x[:, shared] == pytest.approx(lab_x, abs=1e-5)  # the 20t scales are written to 6 digits
 

@@ -204,7 +204,7 @@ KNOWN_FAILURES = {
     "S-d@20t": "returns after four counted tries, but one is the arm stalled in the deep cut, not "
                "a push on the stone: the obstacle that the 20 t ruleset's rule 24 holds while the "
                "bucket rests on the stone's top takes it to the depth bound, where the soil alone "
-               "holds the arm at relief (docs/runtime.md, dig out on hard stones; 19 of seeds "
+               "loads the arm past rule 21's LT (docs/runtime.md, dig out on hard stones; 19 of seeds "
                "0-19 and 173 of 9000-9199 pass)",
 }
 SEED = 0
