@@ -163,3 +163,27 @@ def test_check_on_a_cp1252_console_reports_an_error_at_a_greek_name(tmp_path):
              "--stage", "tree", encoding="cp1252")
     assert ok.returncode == 0 and "\\u03b1" in ok.stdout
     no_crash(ok)
+
+
+@pytest.mark.parametrize("args, flag, message", [
+    (("run", "S-a", "--seed", "-1"), "--seed", "a seed is an integer >= 0, got -1"),
+    (("demo", "--seed", "-2"), "--seed", "a seed is an integer >= 0, got -2"),
+    (("test", ARM, "--seed", "-1"), "--seed", "a seed is an integer >= 0, got -1"),
+    (("test", ARM, "--examples", "0"), "--examples", "must be at least 1, got 0"),
+    (("test", ARM, "--points", "-4"), "--points", "must be at least 1, got -4"),
+    (("campaign", "--scenarios", "S-a", "--first-seed", "-5"), "--first-seed",
+     "a seed is an integer >= 0, got -5"),
+    (("sim", "run-all", "--out", "{tmp}", "--seed", "-1"), "--seed", "a seed is an integer >= 0"),
+    (("sim", "run-all", "--out", "{tmp}", "--jitter-seed", "x"), "--jitter-seed",
+     "expected a seed (an integer >= 0), got 'x'"),
+])
+def test_a_bad_seed_or_count_is_a_usage_error_naming_its_flag(args, flag, message, tmp_path,
+                                                              capsys):
+    from digfuzz.cli import main
+
+    with pytest.raises(SystemExit) as exc:  # argparse's usage error, before anything runs
+        main([a.format(tmp=tmp_path) for a in args])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument {flag}: {message}" in err and "internal error" not in err
+    assert not any(tmp_path.iterdir())

@@ -12,6 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..argtypes import positive_int, seconds, seed
 from ..experiments.batch import BATCH_ROWS
 from ..experiments.campaign import default_workers
 from ..sim.__main__ import import_pybullet_quietly, scenario_name
@@ -21,28 +22,6 @@ DEFAULT_SEEDS = 10
 FLAG_NAME = "campaign"  # the experiment name of a campaign given by flags
 VARY_NAME = "vary"  # ... and of one given with --vary
 SPEC_FLAGS = ("seeds", "first_seed", "scenarios", "machine", "ruleset", "law", "vary", "name")
-
-
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1 (otherwise a usage error)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
-
-
-def seconds(text: str) -> float:
-    """argparse type: a duration in seconds >= 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return value
 
 
 def variation_name(value: str) -> str:
@@ -177,7 +156,7 @@ def register(subparsers, machine_names) -> None:
     c.add_argument("--name", help=f"the experiment's name (default {FLAG_NAME}, with --vary {VARY_NAME})")
     c.add_argument("--seeds", type=positive_int, default=None, metavar="N",
                    help=f"seeds per scenario (default {DEFAULT_SEEDS})")
-    c.add_argument("--first-seed", type=int, default=None, metavar="SEED", help="the first seed (default 0)")
+    c.add_argument("--first-seed", type=seed, default=None, metavar="SEED", help="the first seed (default 0)")
     c.add_argument("--scenarios", nargs="*", type=scenario_name, help="default: all")
     c.add_argument("--machine", choices=machine_names,
                    help="run every scenario on this machine (S-a -> S-a@20t; docs/sim-api.md)")

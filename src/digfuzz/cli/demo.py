@@ -11,6 +11,7 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
+from ..argtypes import seed
 from ..sim.__main__ import import_pybullet_quietly, scenario_name
 
 DEMO_SCENARIOS = ("S-a", "S-b", "S-c", "S-d", "T-1", "T-2", "T-3")
@@ -89,7 +90,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     p.add_argument("--report", default="out/report", metavar="DIR",
                    help="folder of the results file and report page (default out/report)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--ruleset", help="rule file or shipped name (default arm_digging)")
     p.add_argument("--scenarios", nargs="*", type=scenario_name, help=f"default: {' '.join(DEMO_SCENARIOS)}")
     p.set_defaults(func=cmd_demo)

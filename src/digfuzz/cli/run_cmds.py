@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import sys
 
+from ..argtypes import seed
 from ..experiments.episode import DEFAULT_RULESET, run_one, save
 from ..sim.__main__ import import_pybullet_quietly, scenario_name
 from . import campaign_cmds
@@ -52,7 +53,7 @@ def register(subparsers) -> None:
     p.add_argument("--machine", choices=machine_names(),
                    help="run the scenario on this machine (its lengths scaled; docs/sim-api.md)")
     p.add_argument("--ruleset", help=f"rule file or shipped name (default {DEFAULT_RULESET})")
-    p.add_argument("--seed", type=int, default=0, help="jitter seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="jitter seed (default 0)")
     p.add_argument("--law", choices=("impedance", "apf"), default="impedance",
                    help="swing law: the paper's eq. 3 or the APF baseline")
     p.add_argument("--gui", action="store_true", help="open the pybullet GUI")

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import sys
 
+from ..argtypes import positive_int, seed
+
 
 def with_property_file(path: str) -> str:
     """A ruleset's sibling property file (`x.fz` -> `x.properties.fz`, which holds the
@@ -55,11 +57,11 @@ def register(sub) -> None:
                         "file (properties for ...)")
     p.add_argument("-k", metavar="NAME", help="only the properties whose name matches this "
                    "glob (an unnamed one by its line number)")
-    p.add_argument("--examples", type=int, default=DEFAULT_EXAMPLES,
+    p.add_argument("--examples", type=positive_int, default=DEFAULT_EXAMPLES,
                    help=f"hypothesis examples per property (default {DEFAULT_EXAMPLES})")
-    p.add_argument("--points", type=int, default=DEFAULT_POINTS,
+    p.add_argument("--points", type=positive_int, default=DEFAULT_POINTS,
                    help=f"grid points per property for the sweep (default {DEFAULT_POINTS:,})")
-    p.add_argument("--seed", type=int, default=0, help="seed of the search and the sweep's "
+    p.add_argument("--seed", type=seed, default=0, help="seed of the search and the sweep's "
                    "sampled inputs (default 0)")
     p.add_argument("--skip", action="append", choices=("search", "sweep"),
                    help="leave one method out")

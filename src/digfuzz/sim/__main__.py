@@ -9,14 +9,16 @@ import os
 import sys
 from pathlib import Path
 
+from ..argtypes import seed
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="sim_command", metavar="SIMCOMMAND", required=True)
     sub.add_parser("list", help="list the scenario files").set_defaults(func=cmd_list)
     run_all = sub.add_parser("run-all", help="run every scenario with the scripted planned path, write PNGs")
     run_all.add_argument("--out", required=True, help="output directory for the PNGs")
-    run_all.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
-    run_all.add_argument("--jitter-seed", type=int, default=None, help="sample the scenario jitter ranges")
+    run_all.add_argument("--seed", type=seed, default=0, help="sensor-noise seed")
+    run_all.add_argument("--jitter-seed", type=seed, default=None, help="sample the scenario jitter ranges")
     run_all.add_argument("--only", nargs="*", default=None, type=scenario_name,
                          help="scenario names to run (default: all)")
     run_all.add_argument("--camera", action="store_true", help="also write a camera image per scenario")
