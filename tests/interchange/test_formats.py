@@ -250,6 +250,16 @@ def test_fcl_syntax_errors_are_positioned():
     assert (e.value.first.code, e.value.first.span.line) == ("unsupported-term", 11)
 
 
+def test_a_truncated_fcl_file_is_an_error_at_its_end():
+    cut = FCL[:FCL.index("END_RULEBLOCK")]
+    with pytest.raises(DslError) as e:
+        import_text(cut, "p.fcl", "fcl")
+    first = e.value.first
+    last = cut.rstrip("\n").split("\n")
+    assert (first.code, first.message) == ("fcl-syntax", "unexpected end of file")
+    assert (first.span.line, first.span.col) == (len(last), len(last[-1]) + 1)
+
+
 @settings(max_examples=examples(60), deadline=None)
 @given(fmt=st.sampled_from(["fll", "fis", "fcl"]), data=st.data())
 def test_a_damaged_file_is_a_positioned_error_never_a_crash(fmt, data):

@@ -10,6 +10,7 @@ from functools import lru_cache
 
 from ..dsl import ast
 from ..dsl.limits import MAX_DEPTH
+from ..dsl.syntax_errors import end_span
 from ..span import NO_SPAN, Span
 from . import vocab
 from .build import Choice, is_sugeno, kind_default, operator_settings
@@ -55,10 +56,14 @@ class FclReader:
         try:
             return parser().parse(self.text)
         except UnexpectedInput as e:
-            span = span_at(self.file, e.line if e.line > 0 else 1, e.column if e.column > 0 else 1)
             expected = sorted(getattr(e, "expected", None) or getattr(e, "allowed", None) or ())
-            found = getattr(e, "token", None) or getattr(e, "char", "")
             hint = f"expected one of {', '.join(expected[:8])}" if expected else None
+            token = getattr(e, "token", None)
+            if token is not None and token.type == "$END":  # lark places it on the last token
+                raise self.err("fcl-syntax", "unexpected end of file", end_span(self.text, self.file),
+                               hint) from None
+            span = span_at(self.file, e.line if e.line > 0 else 1, e.column if e.column > 0 else 1)
+            found = token or getattr(e, "char", "")
             raise self.err("fcl-syntax", f"unexpected '{found}'", span, hint) from None
 
     def term(self, node, output: bool) -> ast.Term:
