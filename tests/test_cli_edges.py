@@ -187,3 +187,12 @@ def test_a_bad_seed_or_count_is_a_usage_error_naming_its_flag(args, flag, messag
     err = capsys.readouterr().err
     assert f"argument {flag}: {message}" in err and "internal error" not in err
     assert not any(tmp_path.iterdir())
+
+
+def test_a_bad_campaign_spec_is_an_error_without_the_banner(tmp_path):
+    spec = write(tmp_path, '[experiment]\nname = "x"\nseeds = 2\nfoo = 1\n', "e.toml")
+    proc = run("campaign", str(spec), cwd=tmp_path)
+    assert proc.returncode == 1
+    no_crash(proc)
+    assert "e.toml: [experiment] unknown key 'foo'" in proc.stderr
+    assert BANNER not in proc.stdout + proc.stderr

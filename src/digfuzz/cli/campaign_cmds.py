@@ -81,6 +81,7 @@ def _campaign(args) -> int:
     from ..experiments.results import ResultsStore, read_results
     from ..experiments.runner import run_experiment
 
+    import_pybullet_quietly()  # a spec file's scenarios load the simulator
     experiment = experiment_of(args)
     backend = backends.backend(args.backend, args.workers, args.address, args.batch_rows)
     out = Path(args.out) if args.out else DEFAULT_OUT_DIR / f"{experiment.name}.parquet"
@@ -90,7 +91,6 @@ def _campaign(args) -> int:
     print(f"{experiment.name}: {len(runs)} runs, {skipped} already in {out}", file=sys.stderr)
     if skipped < len(runs):
         enable_compile_cache()
-        import_pybullet_quietly()
     with progress.reporter(len(runs), skipped, args.quiet) as report:
         outcome = run_experiment(experiment, store, backend, report)
     keys = {r.run_key for r in runs}
