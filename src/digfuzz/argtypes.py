@@ -22,7 +22,8 @@ def seed(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a seed (an integer >= 0), got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected a seed (an integer >= 0), got {text!r}") from None
     if value < 0:
         raise argparse.ArgumentTypeError(f"a seed is an integer >= 0, got {value}")
     return value

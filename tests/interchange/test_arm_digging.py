@@ -1,11 +1,9 @@
 """The shipped arm_digging ruleset (facts, an event, a counter, machine bindings) through
 each format: refused by name without --strip-runtime; with it, FLL and FCL hold its outputs
-exactly, FIS writes nested rules as one row per conjunct and refuses by name the three rules
-no FIS row can say (docs/interchange.md)."""
+exactly, and FIS writes nested rules as one row per conjunct and `not obstacle` with a term
+it adds for "neither L nor LT" (docs/interchange.md)."""
 
 from __future__ import annotations
-
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -47,41 +45,49 @@ def test_the_stripped_export_reimports_to_the_same_outputs(arm, fmt):
         assert ref.evaluate(plan_a, x)[1] == ref.evaluate(plan_b, x)[1]
 
 
-# The rules reading `not obstacle`: its DNF has the conjunct `p3 is not L and p3 is not LT
-# and p4 is not LT`, 1 - max(mu_L, mu_LT) of one input, which no FIS row (one column per
-# input) and no MATLAB shape can say.
-FIS_REFUSED = {14, 17, 18}
 ROUNDING = 1e-12  # the closed form over a split rule's extra clip points (test_fis_split.py)
 
 
-def test_fis_names_every_rule_it_cannot_write(arm):
-    with pytest.raises(InterchangeError) as e:
-        export_ruleset(arm, "fis", strip_runtime=True)
-    refused = {int(d.message.split(":")[0].split()[1]) for d in e.value.diagnostics}
-    assert refused == FIS_REFUSED
-    assert all("reads 'p3' twice ('p3 is not L', 'p3 is not LT')" in d.message
-               and d.span.line > 0 for d in e.value.diagnostics)
-
-
-def without(rs, numbers):
-    blocks = tuple(replace(b, rules=tuple(r for r in b.rules if r.number not in numbers))
-                   for b in rs.blocks)
-    return replace(rs, blocks=blocks)
-
-
-def test_the_rest_exports_to_fis_as_split_rows_with_the_fll_paths_outputs(arm):
-    """Nested rules and rules reading an input twice (3, 4, 7, 8, 13, 15, 16, 22) go out
-    as one FIS row per conjunct; the FIS and FLL round trips agree."""
-    rest = without(arm, FIS_REFUSED)
-    text = export_ruleset(rest, "fis", strip_runtime=True)
+def test_fis_writes_not_obstacle_with_a_term_for_neither_l_nor_lt(arm):
+    """Rules 14, 17 and 18 read `not obstacle`, whose disjunctive normal form holds the
+    conjunct `p3 is not L and p3 is not LT and p4 is not LT`: 1 - max(mu_L, mu_LT) of p3,
+    which no FIS row reads in one column. It is the max of two trapezoids reaching 1, LR
+    and a new term rising to 1 at 0 and falling from 0.5 to 0 at 2/3 (fis_terms.py)."""
+    text = export_ruleset(arm, "fis", strip_runtime=True)
+    assert "MF8='not_L_not_LT':'trapmf',[0 0 0.5 0.6666666666666666]" in text
+    assert text.count("'not_L_not_LT'") == 1 and "NumMFs=8" in text  # p3's own 7 and it
     # rows: 3, 4, 13, 15, 16 three each ((p3 L and Δp3 L) or p3 LT or p4 LT); 7, 8, 22 two;
-    # 1, 6, 9, 10, 11, 12, 19, 20 one each (11, 12, 20 one 'or' row of distinct inputs)
-    assert int(text.split("NumRules=")[1].split()[0]) == 5 * 3 + 3 * 2 + 8
+    # 1, 6, 9, 10, 11, 12, 19, 20 one each (11, 12, 20 one 'or' row of distinct inputs);
+    # 14 and 17 three (two humps for the conjunct reading p3 twice, one row for the one with
+    # Δp3), 18 four (it adds 'p3 is not L': both conjuncts read p3 twice)
+    assert int(text.split("NumRules=")[1].split()[0]) == 5 * 3 + 3 * 2 + 8 + 3 + 3 + 4
+
+
+def test_the_stripped_fis_export_has_the_fll_paths_outputs(arm):
+    """Every rule goes out, nested ones as one FIS row per conjunct; the FIS and FLL round
+    trips agree within the closed form's rounding over the split rows' clip points, and the
+    new term's own formula (a few steps of 1 in its degree)."""
+    text = export_ruleset(arm, "fis", strip_runtime=True)
     via_fis = ref.prepare(import_text(text, "arm.fis", "fis").ruleset)
-    via_fll = ref.prepare(import_text(export_ruleset(rest, "fll", strip_runtime=True), "arm.fll",
+    via_fll = ref.prepare(import_text(export_ruleset(arm, "fll", strip_runtime=True), "arm.fll",
                                       "fll").ruleset)
-    for row in np.random.default_rng(7).random((200, len(arm.inputs))):
+    rows = np.random.default_rng(7).random((300, len(arm.inputs)))
+    p3 = [v.name for v in arm.inputs].index("p3")
+    rows[:100, p3] = np.linspace(0, 1, 100)  # through both of not_L_not_LT's edges
+    for row in rows:
         x = {v.name: float(u) for v, u in zip(arm.inputs, row)}
         want, got = ref.evaluate(via_fll, x)[1], ref.evaluate(via_fis, x)[1]
         assert got.keys() == want.keys()
         assert all(abs(got[k] - want[k]) <= ROUNDING for k in want), (x, got, want)
+
+
+def test_the_20t_rulesets_not_obstacle_reads_two_neighbouring_terms_and_is_refused_for_fis():
+    """Rule 24 adds `not (p4 is ST or p4 is SR)` to `not obstacle`: the min of the two
+    complements dips to 0.5 where ST and SR cross, which no FIS term says."""
+    t20 = digfuzz.load(ruleset_path("arm_digging_20t"))
+    with pytest.raises(InterchangeError) as e:
+        export_ruleset(t20, "fis", strip_runtime=True)
+    refused = {int(d.message.split(":")[0].split()[1]) for d in e.value.diagnostics}
+    assert refused == {14, 17, 18}
+    assert all("reads 'p4' twice" in d.message and "turns at 0.5 (x = 0.0833333)" in d.message
+               for d in e.value.diagnostics)

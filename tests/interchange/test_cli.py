@@ -58,5 +58,6 @@ def test_export_refuses_by_name_and_strips_on_request(tmp_path, capsys):
     assert code == 1 and out == "" and "FLL has no counter 'tries'" in err
     code, out, _ = run(["export", arm, "--to", "fll", "--strip-runtime"], capsys)
     assert code == 0 and out.startswith("Engine: arm_digging\n")
-    code, _, err = run(["export", arm, "--to", "fis", "--strip-runtime"], capsys)
-    assert code == 1 and "rule 14: the conjunct 'p3 is not L and p3 is not LT" in err
+    code, out, _ = run(["export", arm, "--to", "fis", "--strip-runtime"], capsys)
+    assert code == 0 and out.startswith("[System]\nName='arm_digging'\n")
+    assert "MF8='not_L_not_LT':'trapmf'" in out  # rules 14, 17 and 18's `not obstacle`

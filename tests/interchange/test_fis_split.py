@@ -74,13 +74,66 @@ def test_inexact_splits_are_refused_at_the_rule(ops, out_terms, needle):
     assert d.span.line == 9
 
 
-def test_a_conjunct_reading_one_input_twice_is_refused_naming_both_terms():
-    rs = system("rule 1: if a is L and (a is not H or b is H) then y is Z")
+def test_a_conjunct_whose_min_of_one_input_is_no_trapezoid_is_refused_naming_both_terms():
+    rs = system("rule 1: if a is L and (a is H or b is H) then y is Z")
     with pytest.raises(InterchangeError) as e:
         export_ruleset(rs, "fis")
     (d,) = e.value.diagnostics
-    assert "'a is L and a is not H'" in d.message and "reads 'a' twice" in d.message
+    assert "'a is L and a is H'" in d.message and "reads 'a' twice" in d.message
+    assert "their degree turns at 0.166667 (x = 0.5), not at 0 or 1" in d.message
     assert d.span.line == 8
+
+
+def test_a_conjunct_whose_min_is_one_of_the_terms_reads_that_term():
+    # min(L, 1 - H) is L itself: L is below 1 - H all over [0, 1]
+    rs = system("rule 1: if a is L and (a is not H or b is H) then y is Z")
+    assert rows(rs) == ["1 0 0, 1 (1) : 1", "1 2 0, 1 (1) : 1"]
+
+
+def uniform5(rules: str, extra: str = "") -> ast.RuleSet:
+    return parse_checked(f"""ruleset u
+terms five = uniform A B C D E
+input x in [0, 1] uses five {extra}
+input w in [0, 1] {{ M = triangle(0, 0.5, 1) }}
+output y in [0, 1] default 0.5 {{ Z = triangle(0, 0.3, 0.6)  P = triangle(0.4, 0.7, 1) }}
+block k {{
+{rules}
+}}""")
+
+
+def test_not_b_and_not_d_is_a_or_c_or_e():
+    # 1 - max(B, D): 1 at 0 down to 0 at B's peak, up to 1 between, down at D's peak, up
+    assert rows(uniform5("rule 1: if x is not B and x is not D and w is M then y is P")) == [
+        "1 1, 2 (1) : 1", "3 1, 2 (1) : 1", "5 1, 2 (1) : 1"]
+
+
+def test_not_c_and_not_e_adds_a_term_for_a_to_b():
+    # 1 - max(C, E): 1 on [0, 0.25], down to 0 at C's peak, D between C and E; B and C
+    # would dip to 0.5 where they cross, so only terms with one between them split so
+    rule = "rule 1: if x is not C and x is not E then y is Z"
+    text = export_ruleset(uniform5(rule), "fis")
+    assert "MF6='not_C_not_E':'trapmf',[0 0 0.25 0.5]" in text and "NumMFs=6" in text
+    assert text.split("[Rules]\n")[1].split() == ["6", "0,", "1", "(1)", ":", "1",
+                                                   "4", "0,", "1", "(1)", ":", "1"]
+    back = import_text(text, "u.fis", "fis").ruleset
+    for k in range(201):  # the added term's own formula: within a few steps of 1
+        row = {"x": k / 200, "w": 0.5}
+        mine = ref.output_membership(uniform5(rule), row, "y")
+        theirs = ref.output_membership(back, row, "y")
+        assert all(abs(mine(j / 40) - theirs(j / 40)) <= 4e-16 for j in range(41)), row
+
+
+def test_a_conjunct_that_is_zero_everywhere_is_left_out():
+    assert rows(uniform5("rule 1: if (x is A and x is E) or w is M then y is Z")) == [
+        "0 1, 1 (1) : 1"]
+
+
+def test_a_term_that_is_not_piecewise_linear_is_refused_by_name():
+    rs = uniform5("rule 1: if x is G and x is not C then y is Z", "{ G = gaussian(0.5, 0.1) }")
+    with pytest.raises(InterchangeError) as e:
+        export_ruleset(rs, "fis")
+    (d,) = e.value.diagnostics
+    assert "reads 'x' twice" in d.message and "'G' is a gaussian, not piecewise linear" in d.message
 
 
 TERMS = {"a": ("L", "H"), "b": ("L", "H"), "c": ("M",)}

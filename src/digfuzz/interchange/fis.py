@@ -14,13 +14,28 @@ from ..dsl import ast
 from ..errors import Diagnostic
 from ..span import Span
 from . import vocab
-from .build import Choice, distinct_terms, is_sugeno, kind_default, operator_settings
-from .build import widen_empty_range
-from .fis_split import Row, split_rows
-from .common import (
-    InterchangeError, check_name, check_rule_count, check_size, effective_defuzzifier, effective_operators, fail,
-    number, spell, span_at,
+from .build import (
+    Choice,
+    distinct_terms,
+    is_sugeno,
+    kind_default,
+    operator_settings,
+    widen_empty_range,
 )
+from .common import (
+    InterchangeError,
+    check_name,
+    check_rule_count,
+    check_size,
+    effective_defuzzifier,
+    effective_operators,
+    fail,
+    number,
+    span_at,
+    spell,
+)
+from .fis_split import Row, split_rows
+from .fis_terms import DerivedTerms
 from .options import ImportOptions
 
 _MF = re.compile(r"'([^']*)'\s*:\s*'([^']*)'\s*,\s*\[([^\]]*)\]\s*$")
@@ -256,9 +271,13 @@ def _fis_term(t: ast.Term, k: int) -> str:
     return f"MF{k}='{t.name}':'{kind}',[{' '.join(spell(v) for v in values)}]"
 
 
-def _rows(r: ast.Rule, rs: ast.RuleSet, ops: dict) -> list[tuple[list[int], int]]:
-    """A rule as FIS rows (fis_split: several where one cannot hold it and that is exact)."""
-    return [_columns(r, row, rs.inputs) for row in split_rows(r, rs, ops)]
+def _rows(r: ast.Rule, rs: ast.RuleSet, ops: dict,
+          derived: DerivedTerms) -> list[tuple[list[int], int]]:
+    """A rule as FIS rows (fis_split: several where one cannot hold it and that is exact;
+    the terms it makes for an input read twice go into ``derived``)."""
+    rows = split_rows(r, rs, ops, derived)
+    inputs = [derived.extended(v) for v in rs.inputs]
+    return [_columns(r, row, inputs) for row in rows]
 
 
 def _columns(r: ast.Rule, row: Row, inputs) -> tuple[list[int], int]:
@@ -313,9 +332,10 @@ def write_fis(rs: ast.RuleSet) -> str:
             "DefuzzMethod": (vocab.FIS_DEFUZZ, method)}
     rules = list(rs.rules)
     flat, problems = [], []
+    derived = DerivedTerms({v.name: v for v in rs.inputs})
     for r in rules:  # every rule FIS cannot hold, in one error
         try:
-            flat += [(r, row) for row in _rows(r, rs, {**ops, "aggregation": agg})]
+            flat += [(r, row) for row in _rows(r, rs, {**ops, "aggregation": agg}, derived)]
         except InterchangeError as err:
             problems += err.diagnostics
     if problems:
@@ -329,7 +349,8 @@ def write_fis(rs: ast.RuleSet) -> str:
         if value not in names:
             raise fail("export-unsupported", f"FIS has no {key} for {value}", rs.span)
         out.append(f"{key}='{names[value]}'")
-    for kind, vars_ in (("Input", rs.inputs), ("Output", rs.outputs)):
+    inputs = tuple(derived.extended(v) for v in rs.inputs)
+    for kind, vars_ in (("Input", inputs), ("Output", rs.outputs)):
         for i, v in enumerate(vars_, start=1):
             out += ["", f"[{kind}{i}]", f"Name='{v.name}'",
                     f"Range=[{spell(v.universe.lo)} {spell(v.universe.hi)}]",

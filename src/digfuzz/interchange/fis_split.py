@@ -11,8 +11,12 @@ Exact, bit for bit in each degree, when (all checked, each refusal named):
   De Morgan on min/max, 1 - x);
 * within a conjunct each input is read once, up to repeats of one atom (min(a, a) = a)
   and `x is any` (1, which min leaves alone).
-What a FIS row cannot say in a conjunct (two terms of one input, a hedge other than `not`)
-stays an error naming it.
+A conjunct that reads one input through several terms (`p3 is not L and p3 is not LT`) is
+written with their min as terms of that input where it is a maximum of trapezoids reaching 1
+(fis_terms: one row per such term, each an existing term or one the export adds). That is
+exact in real arithmetic and within a few rounding steps of 1 in each degree, not bit for bit.
+What a FIS row cannot say in a conjunct (terms of one input whose min is no such maximum, a
+hedge other than `not`) stays an error naming it.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from itertools import product
 
 from ..dsl import ast
 from .common import fail
+from .fis_terms import DerivedTerms, NotTrapezoids, base_name, humps
 
 MAX_ROWS_PER_RULE = 256  # conjuncts one rule may expand to (a product of or-widths)
 EXACT_OPERATORS = {"and": ("min",), "or": ("max",), "aggregation": ("max",),
@@ -79,9 +84,10 @@ def _refuse_inexact(r: ast.Rule, rs: ast.RuleSet, ops: dict, why: str) -> None:
                        r.span)
 
 
-def split_rows(r: ast.Rule, rs: ast.RuleSet, ops: dict) -> list[Row]:
+def split_rows(r: ast.Rule, rs: ast.RuleSet, ops: dict, derived: DerivedTerms) -> list[Row]:
     """The FIS rows of rule r: the premise as one row where it is one, else one row per
-    conjunct of its disjunctive normal form where that is exact (module docstring)."""
+    conjunct of its disjunctive normal form where that is exact (module docstring); terms
+    made for an input read twice go into ``derived``."""
     row = one_row(r.premise)
     if row is not None:
         return [row]
@@ -100,19 +106,40 @@ def split_rows(r: ast.Rule, rs: ast.RuleSet, ops: dict) -> list[Row]:
         distinct = tuple(dict.fromkeys((a.var, a.term, a.hedges) for a in atoms))
         kept = tuple(next(a for a in atoms if (a.var, a.term, a.hedges) == key)
                      for key in distinct)
-        by_var: dict[str, ast.Is] = {}
+        by_var: dict[str, list[ast.Is]] = {}
         for a in kept:
-            if a.var in by_var:
-                first = by_var[a.var]
-                raise fail("export-unsupported", f"rule {r.label}: the conjunct "
-                           f"'{_words(kept)}' of its premise (disjunctive normal form) reads "
-                           f"'{a.var}' twice ('{_words((first,))}', '{_words((a,))}'): a FIS "
-                           "row has one column per input", r.span)
-            by_var[a.var] = a
-        if distinct not in seen:  # max(a, a) = a
-            seen.add(distinct)
-            rows.append(Row(kept, 1))
+            by_var.setdefault(a.var, []).append(a)
+        choices = [[read[0]] if len(read) == 1 else _as_terms(r, kept, read, rs, derived)
+                   for read in by_var.values()]
+        for combo in product(*choices):  # none when an input's min is 0 everywhere
+            key = tuple((a.var, a.term, a.hedges) for a in combo)
+            if key not in seen:  # max(a, a) = a
+                seen.add(key)
+                rows.append(Row(tuple(combo), 1))
     return rows
+
+
+def _as_terms(r: ast.Rule, conjunct, read: list[ast.Is], rs: ast.RuleSet,
+              derived: DerivedTerms) -> list[ast.Is]:
+    """One input's atoms in a conjunct as alternatives `x is h`, one per hump of their min
+    (fis_terms), or the error naming the conjunct and why."""
+    first, second = read[0], read[1]
+    why = (f"rule {r.label}: the conjunct '{_words(conjunct)}' of its premise (disjunctive "
+           f"normal form) reads '{first.var}' twice ('{_words((first,))}', "
+           f"'{_words((second,))}'): a FIS row has one column per input")
+    bad = next((a for a in read if a.term is None or a.hedges not in ((), ("not",))), None)
+    if bad is not None:
+        raise fail("export-unsupported", f"{why}, and '{_words((bad,))}' is no FIS term",
+                   r.span)
+    var = next(v for v in rs.inputs if v.name == first.var)
+    try:
+        found = humps(var, read)
+    except NotTrapezoids as e:
+        raise fail("export-unsupported", f"{why}, and as terms of '{first.var}' {e}",
+                   r.span) from None
+    base = base_name(read)
+    return [ast.Is(var.name, derived.name_for(var.name, shape, params, base), (), first.span)
+            for shape, params in found]
 
 
 def _words(atoms: tuple[ast.Is, ...]) -> str:
