@@ -37,9 +37,9 @@ def _timed(acc: dict, name: str, fn):
 
 def row_tick_split(rows: int, first_seed: int, passes: int) -> dict[str, float]:
     """µs per row-tick of each part and in all, for S-a batches of ``rows`` seeds."""
-    import digfuzz.runtime.loop as loop
     from digfuzz.experiments.batch import run_batch
     from digfuzz.experiments.campaign import init_worker, kernels_needed
+    from digfuzz.runtime import loop
     from digfuzz.sim.env import ExcavatorEnv
 
     acc = dict.fromkeys(PARTS, 0.0)
@@ -105,8 +105,8 @@ def main(argv=None) -> int:
     print("|" + "---|" * len(header))
     for rows in args.rows:
         split = row_tick_split(rows, args.first_seed, args.passes)
-        cells = [f"{split[k]:.0f} ({TICK_S * 1e6 / split[k]:.0f}x)" if split[k] > 0 else f"{split[k]:.1f}"
-                 for k in ("total", *PARTS, "rest")]
+        cells = [f"{split[k]:.0f} ({TICK_S * 1e6 / split[k]:.0f}x)" if split[k] > 0
+                 else f"{split[k]:.1f}" for k in ("total", *PARTS, "rest")]
         print(f"| {rows} | " + " | ".join(cells) + " |")
     print("\nbare stepSimulation of S-a's world, µs per 10 ms tick (real-time factor):")
     for hz, us in bare_bullet(args.first_seed):
