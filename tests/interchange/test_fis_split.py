@@ -6,11 +6,12 @@ for bit and its defuzzified values agree within rounding."""
 from __future__ import annotations
 
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
 from digfuzz.compiler import reference as ref
 from digfuzz.dsl import ast, check, parse_checked
+from digfuzz.errors import DslError
 from digfuzz.interchange import export_ruleset, import_text
 from digfuzz.interchange.common import InterchangeError
 from tests.profile import examples
@@ -180,3 +181,41 @@ def test_split_rows_give_the_same_output_set_and_values(rules, implication, defu
         assert mine(k / 40) == theirs(k / 40)
     assert ref.evaluate(rs, row)[1]["y"] == pytest.approx(ref.evaluate(back, row)[1]["y"],
                                                           abs=ROUNDING)
+
+
+FIVE = ("A", "B", "C", "D", "E")
+STEP = 4e-16  # two float64 steps of 1: an added term's own formula against the min it stands for
+
+
+@settings(max_examples=examples(40), deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.lists(st.tuples(st.sampled_from(FIVE), st.booleans()), min_size=1,
+                         max_size=3), min_size=1, max_size=3),
+       st.floats(0, 1), st.floats(0, 1))
+def test_a_conjunct_reading_x_several_times_exports_as_terms_of_x_or_says_why(conjuncts, x, w):
+    """Rules of `x is [not] T and ...` conjuncts on a uniform partition: exported, the
+    re-imported output set is within STEP of the ruleset's everywhere; else refused as an
+    input read twice whose min is no maximum of trapezoids."""
+    lines = "\n".join(
+        f"rule {k}: if " + " and ".join(f"x is {'not ' if neg else ''}{t}" for t, neg in c)
+        + f" and w is M then y is {'Z' if k % 2 else 'P'}" for k, c in enumerate(conjuncts, 1))
+    try:
+        rs = uniform5(lines)
+    except DslError:  # a rule that can never fire (two disjoint terms joined by 'and')
+        assume(False)
+    try:
+        text = export_ruleset(rs, "fis")
+    except InterchangeError as e:
+        assert all("reads 'x' twice" in d.message and "no trapezoid reaching 1" in d.message
+                   for d in e.diagnostics), e.diagnostics
+        event("refused")
+        return
+    event("exported")
+    back = import_text(text, "u.fis", "fis").ruleset
+    row = {"x": x, "w": w}
+    mine, theirs = ref.output_membership(rs, row, "y"), ref.output_membership(back, row, "y")
+    assert all(abs(mine(k / 40) - theirs(k / 40)) <= STEP for k in range(41))
+    (_, want, t_want), (_, got, t_got) = ref.evaluate(rs, row), ref.evaluate(back, row)
+    # within STEP of a foot one side's degree can round to 0 and the other's not: where
+    # every rule is that weak, one side takes the default (docs/interchange.md)
+    if max(t_want["rules"]) > STEP and max(t_got["rules"]) > STEP:
+        assert got["y"] == pytest.approx(want["y"], abs=ROUNDING)
