@@ -14,6 +14,7 @@ from digfuzz.dsl import ast, check, parse_checked
 from digfuzz.errors import DslError
 from digfuzz.interchange import export_ruleset, import_text
 from digfuzz.interchange.common import InterchangeError
+from digfuzz.interchange.fis_split import MAX_ROWS_PER_RULE
 from tests.profile import examples
 
 # The closed-form centroid integrates the same set over more breakpoints (each row's clip
@@ -168,8 +169,10 @@ def test_split_rows_give_the_same_output_set_and_values(rules, implication, defu
     assert not [d for d in check(rs) if d.severity == "error"]
     try:
         text = export_ruleset(rs, "fis")
-    except InterchangeError as e:  # only what no row can say: one input twice, 'not not'
-        assert all("twice" in d.message or "not not" in d.message
+    except InterchangeError as e:  # only what no row can say: one input twice, 'not not',
+        # or more conjuncts than a rule may have rows
+        too_many = f"more than {MAX_ROWS_PER_RULE} FIS rows"
+        assert all("twice" in d.message or "not not" in d.message or too_many in d.message
                    for d in e.diagnostics), e.diagnostics
         event("refused")
         return
