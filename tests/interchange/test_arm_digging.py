@@ -53,8 +53,10 @@ def test_fis_writes_not_obstacle_with_a_term_for_neither_l_nor_lt(arm):
     conjunct `p3 is not L and p3 is not LT and p4 is not LT`: 1 - max(mu_L, mu_LT) of p3,
     which no FIS row reads in one column. It is the max of two trapezoids reaching 1, LR
     and a new term rising to 1 at 0 and falling from 0.5 to 0 at 2/3 (fis_terms.py)."""
-    text = export_ruleset(arm, "fis", strip_runtime=True)
+    notes = []
+    text = export_ruleset(arm, "fis", strip_runtime=True, notes=notes)
     assert "MF8='not_L_not_LT':'trapmf',[0 0 0.5 0.6666666666666666]" in text
+    assert [(n.code, n.severity, n.span.line) for n in notes] == [("fis-added-term", "warning", 26)]
     assert text.count("'not_L_not_LT'") == 1 and "NumMFs=8" in text  # p3's own 7 and it
     # rows: 3, 4, 13, 15, 16 three each ((p3 L and Δp3 L) or p3 LT or p4 LT); 7, 8, 22 two;
     # 1, 6, 9, 10, 11, 12, 19, 20 one each (11, 12, 20 one 'or' row of distinct inputs);

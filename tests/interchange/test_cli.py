@@ -58,6 +58,8 @@ def test_export_refuses_by_name_and_strips_on_request(tmp_path, capsys):
     assert code == 1 and out == "" and "FLL has no counter 'tries'" in err
     code, out, _ = run(["export", arm, "--to", "fll", "--strip-runtime"], capsys)
     assert code == 0 and out.startswith("Engine: arm_digging\n")
-    code, out, _ = run(["export", arm, "--to", "fis", "--strip-runtime"], capsys)
+    code, out, err = run(["export", arm, "--to", "fis", "--strip-runtime"], capsys)
     assert code == 0 and out.startswith("[System]\nName='arm_digging'\n")
     assert "MF8='not_L_not_LT':'trapmf'" in out  # rules 14, 17 and 18's `not obstacle`
+    assert ":26:1: warning: FIS: input 'p3' gets the term 'not_L_not_LT' = trapezoid(0, 0, " \
+           "0.5, 0.6666666666666666)" in err and "(rules 14, 17, 18)" in err

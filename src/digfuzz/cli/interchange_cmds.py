@@ -54,7 +54,12 @@ def run_export(args) -> int:
     from ..interchange import export_ruleset
 
     ruleset = load(args.file)
-    emit(export_ruleset(ruleset, args.to, strip_runtime=args.strip_runtime), args.output)
+    notes: list = []
+    text = export_ruleset(ruleset, args.to, strip_runtime=args.strip_runtime, notes=notes)
+    source = Path(args.file).read_text(encoding="utf-8", errors="replace")
+    for note in notes:
+        print(note.render(source), file=sys.stderr)
+    emit(text, args.output)
     return 0
 
 

@@ -85,9 +85,11 @@ def import_file(path: str | Path, fmt: str | None = None,
     return import_text(read_text(Path(path)), str(path), fmt, options)
 
 
-def export_ruleset(rs: ast.RuleSet, fmt: str, strip_runtime: bool = False) -> str:
+def export_ruleset(rs: ast.RuleSet, fmt: str, strip_runtime: bool = False,
+                   notes: list[Diagnostic] | None = None) -> str:
     """The text of a checked ruleset in `fmt`; what the format cannot hold is an
-    InterchangeError naming each construct (docs/interchange.md)."""
+    InterchangeError naming each construct (docs/interchange.md). ``notes`` gets a warning
+    for what the export writes otherwise than the ruleset does (a FIS term it adds)."""
     from .portable import prepare
 
     plain = prepare(rs, fmt.upper(), strip_runtime)
@@ -96,6 +98,6 @@ def export_ruleset(rs: ast.RuleSet, fmt: str, strip_runtime: bool = False) -> st
         return write_fll(plain)
     if fmt == "fis":
         from .fis import write_fis
-        return write_fis(plain)
+        return write_fis(plain, notes)
     from .fcl import write_fcl
     return write_fcl(plain)

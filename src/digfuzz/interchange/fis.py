@@ -306,7 +306,9 @@ def _columns(r: ast.Rule, row: Row, inputs) -> tuple[list[int], int]:
     return cols, join
 
 
-def write_fis(rs: ast.RuleSet) -> str:
+def write_fis(rs: ast.RuleSet, notes: list[Diagnostic] | None = None) -> str:
+    """The FIS text of a prepared ruleset; ``notes`` gets a warning per term the export adds
+    to an input (fis_terms)."""
     ops = effective_operators(rs)
     kinds = {is_sugeno(v.terms) for v in rs.outputs}
     if len(kinds) > 1:
@@ -350,6 +352,8 @@ def write_fis(rs: ast.RuleSet) -> str:
             raise fail("export-unsupported", f"FIS has no {key} for {value}", rs.span)
         out.append(f"{key}='{names[value]}'")
     inputs = tuple(derived.extended(v) for v in rs.inputs)
+    if notes is not None:
+        notes += derived.notes()
     for kind, vars_ in (("Input", inputs), ("Output", rs.outputs)):
         for i, v in enumerate(vars_, start=1):
             out += ["", f"[{kind}{i}]", f"Name='{v.name}'",

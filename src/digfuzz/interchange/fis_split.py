@@ -138,8 +138,8 @@ def _as_terms(r: ast.Rule, conjunct, read: list[ast.Is], rs: ast.RuleSet,
         raise fail("export-unsupported", f"{why}, and as terms of '{first.var}' {e}",
                    r.span) from None
     base = base_name(read)
-    return [ast.Is(var.name, derived.name_for(var.name, shape, params, base), (), first.span)
-            for shape, params in found]
+    return [ast.Is(var.name, derived.name_for(var.name, shape, params, base, r.label), (),
+                   first.span) for shape, params in found]
 
 
 def _words(atoms: tuple[ast.Is, ...]) -> str:

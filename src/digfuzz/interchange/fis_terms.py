@@ -21,6 +21,8 @@ from itertools import combinations, pairwise
 
 from ..compiler.reference_math import knot_values, knots
 from ..dsl import ast
+from ..errors import Diagnostic
+from .common import spell
 
 TOL = 1e-12  # degrees (and degree x length for collinearity): what reads as 0, 1 or straight
 
@@ -127,14 +129,18 @@ class DerivedTerms:
 
     inputs: dict[str, ast.InputVar]
     added: dict[str, list[ast.Term]] = field(default_factory=dict)
+    readers: dict[tuple[str, str], list[str]] = field(default_factory=dict)  # rule labels
 
-    def name_for(self, var: str, shape: str, params: tuple[float, ...], base: str) -> str:
+    def name_for(self, var: str, shape: str, params: tuple[float, ...], base: str,
+                 rule: str) -> str:
         """The name of var's term with these corners: an existing one, else a new term
-        named ``base`` (numbered if that name is taken)."""
+        named ``base`` (numbered if that name is taken), read by rule ``rule``."""
         own = self.inputs[var].terms + tuple(self.added.get(var, ()))
         want = _corners(shape, params)
         for t in own:
             if _corners(t.shape, t.params) == want:
+                if (var, t.name) in self.readers and rule not in self.readers[var, t.name]:
+                    self.readers[var, t.name].append(rule)
                 return t.name
         taken = {t.name for t in own}
         name, k = base, 1
@@ -142,7 +148,24 @@ class DerivedTerms:
             k += 1
             name = f"{base}_{k}"
         self.added.setdefault(var, []).append(ast.Term(name, shape, tuple(params)))
+        self.readers[var, name] = [rule]
         return name
+
+    def notes(self) -> list[Diagnostic]:
+        """A warning per added term, at its input: what it stands for and who reads it."""
+        out = []
+        for var, terms in self.added.items():
+            v = self.inputs[var]
+            for t in terms:
+                readers = self.readers[var, t.name]
+                rules = ("rules " if len(readers) > 1 else "rule ") + ", ".join(readers)
+                corners = ", ".join(spell(p) for p in t.params)
+                out.append(Diagnostic(
+                    "warning", f"FIS: input '{var}' gets the term '{t.name}' = {t.shape}"
+                    f"({corners}), one piece of a conjunct that reads '{var}' through several "
+                    f"terms ({rules}): exact in real arithmetic, its degrees within two "
+                    "steps of 1", v.span, None, "fis-added-term"))
+        return out
 
     def extended(self, v: ast.InputVar) -> ast.InputVar:
         """Input v with the terms added to it after its own."""
