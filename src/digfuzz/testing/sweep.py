@@ -68,8 +68,14 @@ def _axes(check: Check, budget: int) -> tuple[dict[str, np.ndarray], list[str]]:
 
     k = 2
     if names:  # the most even points per axis that keep the grid within the budget
-        top = max(2, int((budget / fixed) ** (1 / len(names))) + 1)
-        fits = [j for j in range(2, top + 1)
+        root = (budget / fixed) ** (1 / len(names))
+        top = max(2, int(root) + 1)
+        # an axis of j even points has j to j + m points (m: its marks), so every j up to
+        # `sure` fits and any j below sure - m gives a smaller grid than sure does: the
+        # largest grid is among the j from there (one swept input made this 2 million tries)
+        m = max(len(marks[n]) for n in names)
+        sure = int(root) - m
+        fits = [j for j in range(max(2, sure - m), top + 1)
                 if fixed * np.prod([len(axis(n, j)) for n in names], dtype=float) <= budget]
         k = max(fits, key=lambda j: np.prod([len(axis(n, j)) for n in names], dtype=float),
                 default=2)
