@@ -76,6 +76,6 @@ def test_the_grid_is_the_one_every_count_would_give(checks, label, budget):
 def test_one_input_at_the_default_budget_fills_it(checks):
     axes, names = sw._axes(checks["one"], sw.DEFAULT_POINTS)
     (n,) = names
-    marks = len(axis_points(*(lambda v: (v, v.terms))(
-        next(v for v in expand(checks["one"].probe.ruleset).inputs if v.name == n))))
+    var = next(v for v in expand(checks["one"].probe.ruleset).inputs if v.name == n)
+    marks = len(axis_points(var, var.terms))
     assert sw.DEFAULT_POINTS - marks <= len(axes[n]) <= sw.DEFAULT_POINTS
