@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 import pytest
 
@@ -162,6 +163,50 @@ def test_a_campaign_killed_mid_run_resumes_to_the_same_rows(serial, parallel):
     keys = serial.table.column("run_key").to_pylist()
     assert sorted(keys) == sorted(r.run_key for r in EXPERIMENT.runs()) and len(set(keys)) == len(keys)
     assert outcome(serial.table) == outcome(parallel[1])
+
+
+def test_ctrl_c_stops_a_two_worker_campaign_keeps_what_finished_and_says_so(compile_cache,
+                                                                         tmp_path):
+    """Ctrl-C (SIGINT to the whole process group) once a run is on disk: exit 130 with a
+    line naming what was kept, no worker's traceback, no worker left running."""
+    out = tmp_path / "r.parquet"
+    cmd = [sys.executable, "-c", "import sys; from digfuzz.cli import main; sys.exit(main())",
+           "campaign", "--scenarios", *SCENARIOS, "--seeds", str(len(SEEDS)), "--workers", "2",
+           "--batch-rows", "1", "--flush-seconds", "0", "--out", str(out)]
+    first = subprocess.Popen(cmd, cwd=tmp_path, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                             text=True, start_new_session=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    lines = []
+    try:
+        for line in first.stderr:
+            lines.append(line)
+            if " seed " in line:  # a finished run: written before its line is printed
+                break
+        os.killpg(first.pid, signal.SIGINT)
+        lines += first.stderr.readlines()
+    finally:
+        first.wait(timeout=60)
+    err = "".join(lines)
+    parts = sorted(out.with_name(out.name + ".parts").glob("part-*.parquet"))
+    kept = {r.run_key for p in parts for r in res.read_results(p)}
+    assert first.returncode == 130, err
+    assert f"interrupted: {len(kept)} of {len(EXPERIMENT.runs())} runs of {NAME} are kept" in err
+    assert 1 <= len(kept) < len(EXPERIMENT.runs()) and "Traceback" not in err
+    assert running_in_group(first.pid) == []  # the workers went with it
+
+
+def running_in_group(pgid: int) -> list[int]:
+    """Processes of process group pgid that are not zombies (Linux /proc; a stopped
+    worker stays a zombie until whoever inherited it reaps it)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # gone meanwhile
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            found.append(int(stat.parent.name))
+    return found
 
 
 def test_results_markdown_header_has_wall_time_and_workers(serial):

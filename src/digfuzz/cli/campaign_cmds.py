@@ -91,8 +91,16 @@ def _campaign(args) -> int:
     print(f"{experiment.name}: {len(runs)} runs, {skipped} already in {out}", file=sys.stderr)
     if skipped < len(runs):
         enable_compile_cache()
-    with progress.reporter(len(runs), skipped, args.quiet) as report:
-        outcome = run_experiment(experiment, store, backend, report)
+    try:
+        with progress.reporter(len(runs), skipped, args.quiet) as report:
+            outcome = run_experiment(experiment, store, backend, report)
+    except KeyboardInterrupt:  # the runner flushed what finished; say where it is
+        kept = len(store.done_keys() & {r.run_key for r in runs})
+        where = (f"are kept in {out} and its parts ({store.parts_dir.name}); the same command "
+                 "goes on from there") if kept else "were kept: none had finished"
+        print(f"interrupted: {kept} of {len(runs)} runs of {experiment.name} {where}",
+              file=sys.stderr)
+        return 130
     keys = {r.run_key for r in runs}
     rows = [r for r in read_results(out) if r.run_key in keys]
     print(f"wrote {out} ({len(rows)} runs of {experiment.name}: {outcome.ran} run now, "

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import signal
 import os
 import time
 from collections.abc import Callable
@@ -194,6 +195,11 @@ def run_jobs(fn: Callable, jobs, init: tuple, workers: int, progress: Callable |
                     results[i] = fut.result()
                     if progress:
                         progress(results[i])
+        except KeyboardInterrupt:  # the workers ignore it: stop their unfinished jobs now
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                proc.terminate()
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
         except BaseException:
             pool.shutdown(wait=True, cancel_futures=True)
             raise
@@ -254,6 +260,9 @@ def _pool_init(*args) -> None:
     episode at a time, so its kernel calls run inline rather than on jax's dispatch thread
     (benchmarks/README.md, "Closed loop": about half the call's cost); set before jax loads."""
     os.environ.setdefault("JAX_CPU_ENABLE_ASYNC_DISPATCH", "false")
+    # Ctrl-C reaches the whole process group: the parent stops the workers (run_jobs), keeps
+    # what finished and says so, so a worker prints no traceback of its own
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         init_worker(*args)
     except BaseException as exc:  # noqa: BLE001 - re-raised by run_episode
