@@ -169,3 +169,15 @@ def test_a_varied_runs_line_says_the_decision():
     varied = Experiment("unit", ("S-b",), (4,), variations=("stone-deeper-5cm",)).runs()[0]
     r = result(varied, decision="follow", allowed_decisions="follow", stone_on_cut=False)
     assert r.line().startswith("S-b [stone-deeper-5cm] seed 4: PASS - took follow (allowed: follow); fine")
+
+
+def test_a_file_whose_campaign_stopped_before_writing_it_says_how_to_finish(tmp_path):
+    out = tmp_path / "r.parquet"
+    parts = out.with_name(out.name + ".parts")
+    parts.mkdir()
+    (parts / "part-1.parquet").write_bytes(b"")
+    with pytest.raises(results.ResultsError, match="not written yet: its campaign stopped with "
+                       "finished runs in r.parquet.parts; the same campaign command finishes"):
+        results.read_table(out)
+    with pytest.raises(results.ResultsError, match="no such results file"):
+        results.read_table(tmp_path / "other.parquet")

@@ -189,6 +189,11 @@ def read_table(path: str | Path) -> pa.Table:
     try:
         table = pq.read_table(path)
     except FileNotFoundError:
+        parts = path.with_name(path.name + PARTS_SUFFIX)
+        if any(parts.glob("part-*.parquet")):  # a campaign interrupted before it wrote the file
+            raise ResultsError(f"{path}: not written yet: its campaign stopped with finished "
+                               f"runs in {parts.name}; the same campaign command finishes "
+                               "and writes it") from None
         raise ResultsError(f"{path}: no such results file") from None
     except (pa.ArrowException, OSError) as err:
         raise ResultsError(f"{path}: not a Parquet results file ({err})") from None
