@@ -222,3 +222,21 @@ def test_a_conjunct_reading_x_several_times_exports_as_terms_of_x_or_says_why(co
     # every rule is that weak, one side takes the default (docs/interchange.md)
     if max(t_want["rules"]) > STEP and max(t_got["rules"]) > STEP:
         assert got["y"] == pytest.approx(want["y"], abs=ROUNDING)
+
+
+def test_a_rule_whose_terms_for_inputs_read_twice_take_too_many_rows_is_refused():
+    # six inputs each read as `not B and not D` (three humps: A, C, E) in one conjunct:
+    # 3^6 rows, past the limit
+    terms = "  ".join(f"x{k} is not B and x{k} is not D and" for k in range(6))
+    text = "\n".join(f"input x{k} in [0, 1] uses five" for k in range(6))
+    rs = parse_checked(f"""ruleset many
+terms five = uniform A B C D E
+{text}
+output y in [0, 1] default 0.5 {{ Z = triangle(0, 0.3, 0.6) }}
+block k {{
+  rule 1: if {terms[:-4]} then y is Z
+}}""")
+    with pytest.raises(InterchangeError) as e:
+        export_ruleset(rs, "fis")
+    (d,) = e.value.diagnostics
+    assert f"has 729 rows, more than {MAX_ROWS_PER_RULE} FIS rows" in d.message

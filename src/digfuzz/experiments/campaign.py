@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import math
 import multiprocessing
-import signal
 import os
+import signal
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait

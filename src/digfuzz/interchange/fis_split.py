@@ -116,6 +116,10 @@ def split_rows(r: ast.Rule, rs: ast.RuleSet, ops: dict, derived: DerivedTerms) -
             if key not in seen:  # max(a, a) = a
                 seen.add(key)
                 rows.append(Row(tuple(combo), 1))
+    if len(rows) > MAX_ROWS_PER_RULE:
+        raise fail("export-unsupported", f"rule {r.label} {why}: with terms for the inputs it "
+                   f"reads twice it has {len(rows)} rows, more than {MAX_ROWS_PER_RULE} FIS rows",
+                   r.span)
     return rows
 
 
