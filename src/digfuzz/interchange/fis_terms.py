@@ -58,10 +58,10 @@ def _points(fns, lo: float, hi: float) -> list[float]:
     """The universe's ends, every knot inside it, and where two functions cross between."""
     xs = [x for kn, _ in fns for x, _ in kn]
     inside = sorted({lo, hi} | {x for x in xs if lo < x < hi})
-    for x in {x for x in xs if lo < x < hi}:
-        if sum(1 for kn, _ in fns for k in range(len(kn) - 1)
-               if kn[k][0] == kn[k + 1][0] == x and kn[k][1] != kn[k + 1][1]):
-            raise NotTrapezoids(f"a term jumps at x = {x:g}, inside the universe")
+    for kn, _ in fns:
+        for (x0, y0), (x1, y1) in pairwise(kn):
+            if x0 == x1 and y0 != y1 and lo < x0 < hi:
+                raise NotTrapezoids(f"a term jumps at x = {x0:g}, inside the universe")
     crossings = set()
     for p, q in pairwise(inside):
         for (fp, fq), (gp, gq) in combinations(_ends(fns, p, q), 2):
@@ -75,12 +75,13 @@ def _degree_knots(fns, lo: float, hi: float) -> list[tuple[float, float]]:
     """g as (x, degree) knots from lo to hi, straight between them, no straight-line knot
     kept inside, degrees within TOL of 0 or 1 read as 0 or 1."""
     xs = _points(fns, lo, hi)
-    ends = [min(v for v, _ in _ends(fns, p, q)) for p, q in pairwise(xs)]
-    rights = [min(v for _, v in _ends(fns, p, q)) for p, q in pairwise(xs)]
-    for x, left, right in zip(xs[1:], rights, ends[1:]):
-        if abs(left - right) > TOL:
+    pieces = [_ends(fns, p, q) for p, q in pairwise(xs)]
+    starts = [min(v for v, _ in ends) for ends in pieces]  # g at each piece's left end
+    stops = [min(v for _, v in ends) for ends in pieces]  # ... and at its right end
+    for x, before, after in zip(xs[1:], stops, starts[1:]):
+        if abs(before - after) > TOL:
             raise NotTrapezoids(f"their degree jumps at x = {x:g}")
-    pts = list(zip(xs, ends + rights[-1:]))
+    pts = list(zip(xs, starts + stops[-1:]))
     kept = [pts[0]]
     for (x1, y1), (x2, y2) in pairwise(pts[1:]):
         x0, y0 = kept[-1]
