@@ -130,12 +130,16 @@ def test_a_conjunct_that_is_zero_everywhere_is_left_out():
         "0 1, 1 (1) : 1"]
 
 
-def test_a_term_that_is_not_piecewise_linear_is_refused_by_name():
-    rs = uniform5("rule 1: if x is G and x is not C then y is Z", "{ G = gaussian(0.5, 0.1) }")
+@pytest.mark.parametrize("term, why", [
+    ("G = gaussian(0.5, 0.1)", "'G' is a gaussian, not piecewise linear"),
+    ("G = triangle(0.6, 0.6, 1)", "a term jumps at x = 0.6, inside the universe"),
+])
+def test_a_term_no_trapezoid_can_follow_is_refused_by_name(term, why):
+    rs = uniform5("rule 1: if x is G and x is not A then y is Z", f"{{ {term} }}")
     with pytest.raises(InterchangeError) as e:
         export_ruleset(rs, "fis")
     (d,) = e.value.diagnostics
-    assert "reads 'x' twice" in d.message and "'G' is a gaussian, not piecewise linear" in d.message
+    assert "reads 'x' twice" in d.message and why in d.message
 
 
 TERMS = {"a": ("L", "H"), "b": ("L", "H"), "c": ("M",)}
