@@ -56,9 +56,10 @@ def run_export(args) -> int:
     ruleset = load(args.file)
     notes: list = []
     text = export_ruleset(ruleset, args.to, strip_runtime=args.strip_runtime, notes=notes)
-    source = Path(args.file).read_text(encoding="utf-8", errors="replace")
-    for note in notes:
-        print(note.render(source), file=sys.stderr)
+    if notes:  # the excerpts come from the file as it is on disk
+        source = Path(args.file).read_text(encoding="utf-8", errors="replace")
+        for note in notes:
+            print(note.render(source), file=sys.stderr)
     emit(text, args.output)
     return 0
 
