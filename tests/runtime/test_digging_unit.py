@@ -348,3 +348,39 @@ def test_a_back_off_on_the_entry_moves_the_target_back_along_the_drag_not_up():
     assert state.target[0, 0] - base[0, 0] == pytest.approx(state.dx[0] * drag[0])
     assert state.target[0, 0] > base[0, 0]  # away from the machine
     assert state.target[0, 1] == pytest.approx(base[0, 1] + state.dz[0])
+
+
+def _lead_while_pushed_down(tip_above: float, **cfg_kw):
+    """(the target's lead over a held tip along the drag, its height below the tip) after 1 s
+    of FakeKernel's Δz = -1, the tip held on the drag ``tip_above`` m above the plan."""
+    cfg = dg.DiggingConfig(kernel=FakeKernel(dz_out=-1.0), profile=LAB, plan=PLAN, **cfg_kw)
+    held = np.array([[PLAN.start[0] - 0.3, -PLAN.depth + tip_above]])
+    obs = obs_at(held, np.array([12e6]), 0.0)  # p3 above FakeKernel's 0.6: it pushes down
+    state = dg.init_dig(cfg, obs)
+    state = dg.DigState(**{**state.__dict__, "s": np.array([0.35 + 0.3])})  # on the drag, at the tip
+    for _ in range(100):
+        state, _, _ = dg.dig_step(cfg, state, obs)
+    drag = cfg.path.last_tangent
+    return float((state.target[0] - held[0]) @ drag), float(held[0, 1] - state.target[0, 1])
+
+
+def test_a_dive_cap_keeps_the_target_from_leading_a_diving_tip_by_more_than_dive_lead():
+    """With dive_lead set, a target more than dive_gate below the tip leads it along the drag
+    by at most dive_lead; its height is the rules' as without the cap (DigRetune of the 20 t
+    machine sets it; the lab rig has none)."""
+    free_lead, free_below = _lead_while_pushed_down(0.0)
+    assert dg.DiggingConfig.dive_lead is None  # the lab default: no cap
+    assert free_below > 0.1  # the rules took the target 10 cm and more under the tip
+    assert free_lead > 0.015  # and the plan leads the held tip by about lead_max
+    lead, below = _lead_while_pushed_down(0.0, dive_gate=0.02, dive_lead=0.005)
+    assert lead == pytest.approx(0.005, abs=1e-12)
+    assert below == pytest.approx(free_below, abs=1e-12)
+
+
+def test_the_dive_cap_leaves_a_target_within_dive_gate_of_the_tip():
+    """Not diving (the target within dive_gate below the tip), the target leads as without
+    the cap."""
+    free = _lead_while_pushed_down(0.0, dz_range=(-0.01, 0.45))
+    capped = _lead_while_pushed_down(0.0, dz_range=(-0.01, 0.45), dive_gate=0.02, dive_lead=0.005)
+    assert capped == pytest.approx(free, abs=1e-12)
+    assert free[0] > 0.005

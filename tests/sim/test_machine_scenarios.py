@@ -242,18 +242,21 @@ def _dig_config(name: str, **overrides):
 
 def test_the_20t_dig_bounds_are_its_own_and_the_lab_keeps_the_defaults():
     """On the 20 t machine the back-off is no longer than the plan's run-ahead, so the target
-    still leads a tip the plan waits for by lead_max; an explicit override wins over the
-    machine's bounds; the lab rig builds DiggingConfig's own defaults (no retune)."""
+    still leads a tip the plan waits for by lead_max, and a diving tip is led by less than the
+    plan may run ahead of it; an explicit override wins over the machine's bounds; the lab rig
+    builds DiggingConfig's own defaults (no retune, no dive cap)."""
     from digfuzz.runtime.digging import DiggingConfig
 
     big = _dig_config("S-c@20t")
     assert -big.dx_range[0] <= big.run_ahead_max + 1e-12
     assert big.return_lead > big.lead_max + big.run_ahead_max
+    assert 0.0 < big.dive_lead < big.lead_max + big.run_ahead_max
     assert _dig_config("S-c@20t", dx_range=(-0.10, 0.05)).dx_range == pytest.approx(
         (-0.10 * SCALE, 0.05 * SCALE))
     lab = _dig_config("S-c")
     defaults = DiggingConfig.__dataclass_fields__
-    for name in ("dx_range", "dz_range", "return_lead", "lead_max", "run_ahead_max"):
+    for name in ("dx_range", "dz_range", "return_lead", "lead_max", "run_ahead_max", "dive_gate",
+                 "dive_lead"):
         assert getattr(lab, name) == defaults[name].default, name
 
 

@@ -172,6 +172,11 @@ class DiggingConfig:
     # m, the plan also waits when the tip lags the plan point by lead_max + this: without it a
     # back-off (target behind the plan) let the plan run on and 'finish' with the bucket stuck
     run_ahead_max: float = 0.05
+    # m, while the tip stands more than dive_gate above its target (the rules take the bucket
+    # down), the target leads it along the drag by at most dive_lead: pulled forward harder, a
+    # long bucket's lip drags on a stone's face and goes no deeper. None: no cap (the lab rig)
+    dive_gate: float = 0.02
+    dive_lead: float | None = None
     fill_full: float = 0.95
     dp_window: int = 5  # ticks between the two samples of Δp (the paper leaves the period open)
     # Δp as the difference of the means of the last two dp_window windows, not of two samples:
@@ -299,7 +304,19 @@ def path_progress(cfg: DiggingConfig, state: DigState, obs: Obs, digging, speed,
     # rule 4's push down, and left a lip that had landed on a stone's top resting there
     dig_target = base + path.last_tangent * dx[:, None]
     dig_target[:, 1] += dz  # (r + 0.0 before: the same number, r is never -0)
+    if cfg.dive_lead is not None:
+        dig_target = _dive_cap(cfg, obs.tip_rz, dig_target)
     return s, dig_target
+
+
+def _dive_cap(cfg: DiggingConfig, tip: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """The target, moved back along the drag so that it leads a diving tip by at most
+    dive_lead (DiggingConfig)."""
+    tangent = cfg.path.last_tangent
+    lead = np.add.reduce((target - tip) * tangent, axis=1)
+    diving = tip[:, 1] - target[:, 1] > cfg.dive_gate
+    excess = np.where(diving & (lead > cfg.dive_lead), lead - cfg.dive_lead, 0.0)
+    return target - tangent * excess[:, None]
 
 
 def next_mode(cfg: DiggingConfig, state: DigState, obs: Obs, digging, give_up, s):

@@ -26,6 +26,7 @@ QUANTITY: dict[str, dict[str, str]] = {
     "DiggingConfig": {
         "dz_range": "length", "dx_range": "length", "lead_max": "length",  # m
         "run_ahead_max": "length", "return_tol": "length", "return_lead": "length",  # m
+        "dive_gate": "length", "dive_lead": "length",  # m
         # m/s: the teeth's speed along the drag and on the way back out, both driven by the
         # arm through the soil: they keep their share of what its cylinder's flow allows there
         # (the lab's top 0.25 m/s is 76 % of its 0.33 m/s); reach-scaled, the 20 t top was
@@ -60,6 +61,8 @@ class DigRetune:
     dx_range: tuple[float, float] | None = None
     dz_range: tuple[float, float] | None = None
     return_lead: float | None = None
+    dive_gate: float | None = None
+    dive_lead: float | None = None
 
     def overrides(self) -> dict:
         """The set fields by name, as ``setup.build``'s ``dig_overrides``."""
@@ -83,6 +86,12 @@ DIG_RETUNE: dict[str, DigRetune] = {
         # bucket came down at the stone's face): waiting at 0.05 (0.18 m) for a tip held there
         # left it until the no-progress watchdog stopped it
         return_lead=0.10,
+        # while the bucket dives (the tip 0.11 m above its target), the target leads it by at
+        # most 0.09 m, not the 0.25 m the plan may run ahead: pulled forward at relief, the lip's
+        # end (0.27 m ahead of the teeth) dragged on the stone's face and stopped above its
+        # bottom edge
+        dive_gate=0.03,
+        dive_lead=0.025,
     ),
 }
 
@@ -94,6 +103,8 @@ def dig_retune(machine_name: str) -> dict:
 
 
 def _times(value, factor: float):
+    if value is None:  # an unset bound (e.g. no dive cap) stays unset
+        return None
     if isinstance(value, dict):
         return {k: v * factor for k, v in value.items()}
     if isinstance(value, tuple):
