@@ -205,7 +205,7 @@ KNOWN_FAILURES = {
                "a push on the stone: the obstacle that the 20 t ruleset's rule 24 holds while the "
                "bucket rests on the stone's top takes it to the depth bound, where the soil alone "
                "loads the arm past rule 21's LT (docs/runtime.md, dig out on hard stones; 19 of seeds "
-               "0-19 and 173 of 9000-9199 pass)",
+               "0-19, 173 of 9000-9199 and, with the dive cap, 174 of 9200-9399 pass)",
 }
 SEED = 0
 QUICK = ("S-b@20t", "T-2@20t")  # one of each kind in the default run; the rest under -m slow
@@ -291,6 +291,30 @@ def test_a_20t_bucket_pinned_on_the_stones_top_backs_off_and_digs_it_out(seed):
     ruleset = digfuzz.load(rulesets.path("arm_digging_20t"))
     pinned = [r.name for b in ruleset.blocks for r in b.rules].index("pinned")
     assert run.episode.arrays()["dig_rules"][:, 0, pinned].max() > 0.5
+
+
+# S-c@20t seeds whose bucket dove pressed against the stone's face and stopped above its bottom
+# edge until the 20 t target led a diving tip by at most dive_lead (runtime.scaling.DIG_RETUNE)
+DIVED = [2, 12]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", DIVED)
+def test_a_diving_20t_bucket_led_by_at_most_dive_lead_gets_under_the_stone(seed):
+    from digfuzz.experiments.episode import run_one
+
+    run = run_one("S-c@20t", seed)
+    assert run.verdict.ok and run.verdict.metrics["rock_freed"], run.verdict.line()
+    cfg = _dig_config("S-c@20t")
+    a = run.episode.arrays()
+    tip, target = a["tip_rz"][:, 0], a["dig_target"][:, 0]
+    digging = a["dig_mode"][:, 0] == 0
+    diving = digging & (tip[:, 1] - target[:, 1] > cfg.dive_gate)
+    lead = (target - tip) @ cfg.path.last_tangent
+    assert np.count_nonzero(diving) > 50  # the cap acted for half a second and more
+    # the target is set from the tick's tip, so it leads that tip by at most dive_lead (to a
+    # few roundings of metre-sized numbers)
+    assert lead[diving].max() <= cfg.dive_lead + 1e-12
 
 
 def test_a_campaign_plan_carries_the_machine_in_the_name():
