@@ -56,7 +56,9 @@ def test_named_fields_are_multiplied_by_their_factor_and_the_rest_kept(cfg):
             assert after is before, f.name
             continue
         k = BIG.factor(table[f.name])
-        if isinstance(before, dict):
+        if before is None:  # an unset bound (DiggingConfig.dive_lead) stays unset
+            assert after is None, f.name
+        elif isinstance(before, dict):
             assert after == pytest.approx({key: k * v for key, v in before.items()})
         else:
             assert np.asarray(after) == pytest.approx(k * np.asarray(before)), f.name

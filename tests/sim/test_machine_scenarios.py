@@ -251,6 +251,7 @@ def test_the_20t_dig_bounds_are_its_own_and_the_lab_keeps_the_defaults():
     assert -big.dx_range[0] <= big.run_ahead_max + 1e-12
     assert big.return_lead > big.lead_max + big.run_ahead_max
     assert 0.0 < big.dive_lead < big.lead_max + big.run_ahead_max
+    assert (big.dive_gate, big.dive_lead) == pytest.approx((0.03 * SCALE, 0.025 * SCALE))
     assert _dig_config("S-c@20t", dx_range=(-0.10, 0.05)).dx_range == pytest.approx(
         (-0.10 * SCALE, 0.05 * SCALE))
     lab = _dig_config("S-c")
