@@ -196,3 +196,22 @@ def test_a_bad_campaign_spec_is_an_error_without_the_banner(tmp_path):
     no_crash(proc)
     assert "e.toml: [experiment] unknown key 'foo'" in proc.stderr
     assert BANNER not in proc.stdout + proc.stderr
+
+
+@pytest.mark.parametrize(("make", "args", "message"), [
+    (lambda d: (d / "afile").write_text(""), ("plot", ARM, "--out", "afile"),
+     "'afile' is a file, where a folder is needed"),
+    (lambda d: (d / "afile").write_text(""), ("plot", ARM, "--out", "afile/sub"),
+     "'afile/sub' goes through a file as if it were a folder"),
+    (lambda d: None, ("compile", ARM, "-o", "no/such/dir/x.py"),
+     "'no/such/dir/x.py': its folder 'no/such/dir' does not exist"),
+    (lambda d: (d / "sub").mkdir(), ("compile", ARM, "-o", "sub"),
+     "'sub' is a folder, where a file is needed"),
+])
+def test_a_path_that_cannot_be_written_is_named_with_what_is_wrong_not_an_errno(
+        make, args, message, tmp_path):
+    make(tmp_path)
+    r = run(*args, cwd=tmp_path)
+    assert r.returncode == 1, r.stderr
+    assert r.stderr.strip().splitlines()[-1] == f"digfuzz: error: {message}"
+    assert "Errno" not in r.stderr and "Traceback" not in r.stderr

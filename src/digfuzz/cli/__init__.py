@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from pathlib import Path
 
 from .. import __version__
 from ..errors import DslError
@@ -40,6 +41,31 @@ def safe_streams() -> None:
             stream.reconfigure(errors="backslashreplace")
 
 
+# what an OSError means for the path it names, in the words of someone who gave that path
+_OS_ERROR_MEANING = (
+    (FileExistsError, "is a file, where a folder is needed"),
+    (NotADirectoryError, "goes through a file as if it were a folder"),
+    (IsADirectoryError, "is a folder, where a file is needed"),
+    (FileNotFoundError, "does not exist"),
+    (PermissionError, "may not be written or read here (permission denied)"),
+)
+
+
+def os_error_line(err: Exception) -> str:
+    """One line for a failed file operation: the path and what is wrong with it, not an
+    errno (`[Errno 17] File exists: 'out'`); other errors as they print."""
+    name = getattr(err, "filename", None)
+    if name is None:
+        return str(err)
+    folder = Path(name).parent
+    if isinstance(err, FileNotFoundError) and not folder.is_dir():
+        return f"'{name}': its folder '{folder}' does not exist"
+    for kind, meaning in _OS_ERROR_MEANING:
+        if isinstance(err, kind):
+            return f"'{name}' {meaning}"
+    return f"'{name}': {err.strerror or err}"
+
+
 def main(argv: list[str] | None = None) -> int:
     safe_streams()
     parser = build_parser()
@@ -50,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         print(err.render(), file=sys.stderr)
         return 1
     except (OSError, UnicodeDecodeError) as err:
-        print(f"digfuzz: error: {err}", file=sys.stderr)
+        print(f"digfuzz: error: {os_error_line(err)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         return 130
