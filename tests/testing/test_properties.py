@@ -135,6 +135,25 @@ def test_cli_passes_and_writes_json(capsys):
     assert prop["search"]["counterexample"] is None
 
 
+def test_cli_json_of_a_file_that_does_not_check_lists_its_errors(tmp_path, capsys):
+    """--json keeps stdout JSON when a file cannot be tested: the results of the files
+    before it and the diagnostics, with their positions; stderr shows them as text too."""
+    bad = tmp_path / "bad.fz"
+    claim = "expect empty: y in [0.6, 0.4]"
+    bad.write_text(ALL_FORMS + claim + "\n", encoding="utf-8")
+    code = main(["test", str(PROPS), str(bad), "-k", "give_up", "--examples", "5", "--points",
+                 "1000", "--json"])
+    out, err = capsys.readouterr()
+    data = json.loads(out)
+    assert code == 1 and not data["passed"]
+    assert [f["path"] for f in data["files"]] == [str(PROPS)]  # the file before it was tested
+    (d,) = data["errors"]
+    line, column = ALL_FORMS.count("\n") + 1, claim.index("[") + 1
+    assert (d["code"], d["file"], d["line"], d["column"]) == ("empty-range", str(bad), line, column)
+    assert d["hint"] == "write the lower end first"
+    assert f"{bad}:{line}:{column}: error: range [0.6, 0.4]" in err
+
+
 def _pytest(*args, cwd=ROOT):
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
     return subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider", *args],

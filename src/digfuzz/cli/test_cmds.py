@@ -6,6 +6,7 @@ from __future__ import annotations
 import sys
 
 from ..argtypes import positive_int, seed
+from ..errors import DslError
 
 
 def with_property_file(path: str) -> str:
@@ -31,9 +32,16 @@ def run_test(args) -> int:
     for given, used in zip(args.files, paths):
         if used != given:
             print(f"{given}: testing with its property file {used}", file=sys.stderr)
-    results = [run_file(path, examples=args.examples, points=args.points, seed=args.seed,
-                        pattern=args.k, methods=methods, with_differential=args.differential)
-               for path in paths]
+    results = []
+    for path in paths:
+        try:
+            results.append(run_file(path, examples=args.examples, points=args.points,
+                                    seed=args.seed, pattern=args.k, methods=methods,
+                                    with_differential=args.differential))
+        except DslError as err:
+            if args.json:  # stdout stays JSON; the diagnostics go to stderr as well
+                print(to_json(results, err.diagnostics))
+            raise
     if args.json:
         print(to_json(results))
     else:

@@ -102,7 +102,18 @@ def print_report(results: list[FileResult], console=None) -> None:
         console.print(f"{passed} of {len(fr.properties)} properties passed in {fr.seconds:.1f} s")
 
 
-def to_json(results: list[FileResult]) -> str:
+def diagnostic_json(d) -> dict:
+    """A Diagnostic (digfuzz.errors) as JSON: where it is (1-based line and column, the end
+    exclusive), what it says and its stable code."""
+    span = d.span
+    return {"severity": d.severity, "code": d.code, "message": d.message, "hint": d.hint,
+            "file": span.file, "line": span.line, "column": span.col,
+            "end_line": span.end_line, "end_column": span.end_col}
+
+
+def to_json(results: list[FileResult], errors=()) -> str:
+    """The results as JSON; ``errors``, Diagnostics of a file that could not be tested (it
+    did not check), make it not passed and are listed under "errors"."""
     def clean(x):
         if isinstance(x, float) and not math.isfinite(x):
             return str(x)
@@ -119,5 +130,7 @@ def to_json(results: list[FileResult]) -> str:
         for p, pd in zip(fr.properties, d["properties"]):
             pd["passed"] = p.passed
         out.append(d)
-    return json.dumps({"passed": all(fr.passed for fr in results), "files": out}, indent=2,
-                      ensure_ascii=False)
+    doc = {"passed": all(fr.passed for fr in results) and not errors, "files": out}
+    if errors:
+        doc["errors"] = [diagnostic_json(d) for d in errors]
+    return json.dumps(doc, indent=2, ensure_ascii=False)
