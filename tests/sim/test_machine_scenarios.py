@@ -275,6 +275,15 @@ def test_20t_runs_that_failed_before_the_retune(name, seed):
     assert run.verdict.ok, run.verdict.line()
 
 
+def _dug_out(seed: int):
+    """The S-c@20t run at ``seed``, which must have dug its stone out."""
+    from digfuzz.experiments.episode import run_one
+
+    run = run_one("S-c@20t", seed)
+    assert run.verdict.ok and run.verdict.metrics["rock_freed"], run.verdict.line()
+    return run
+
+
 # S-c@20t seeds whose bucket rested on the stone's top corner until the 20 t ruleset read the
 # boom's rod side (its rule 24, "pinned"; docs/runtime.md, "Dig out on hard stones")
 PINNED = [0, 1]
@@ -285,10 +294,8 @@ PINNED = [0, 1]
 def test_a_20t_bucket_pinned_on_the_stones_top_backs_off_and_digs_it_out(seed):
     import digfuzz
     from digfuzz import rulesets
-    from digfuzz.experiments.episode import run_one
 
-    run = run_one("S-c@20t", seed)
-    assert run.verdict.ok and run.verdict.metrics["rock_freed"], run.verdict.line()
+    run = _dug_out(seed)
     ruleset = digfuzz.load(rulesets.path("arm_digging_20t"))
     pinned = [r.name for b in ruleset.blocks for r in b.rules].index("pinned")
     assert run.episode.arrays()["dig_rules"][:, 0, pinned].max() > 0.5
@@ -302,10 +309,7 @@ DIVED = [2, 12]
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", DIVED)
 def test_a_diving_20t_bucket_led_by_at_most_dive_lead_gets_under_the_stone(seed):
-    from digfuzz.experiments.episode import run_one
-
-    run = run_one("S-c@20t", seed)
-    assert run.verdict.ok and run.verdict.metrics["rock_freed"], run.verdict.line()
+    run = _dug_out(seed)
     cfg = _dig_config("S-c@20t")
     a = run.episode.arrays()
     tip, target = a["tip_rz"][:, 0], a["dig_target"][:, 0]
