@@ -10,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -192,7 +193,21 @@ def test_ctrl_c_stops_a_two_worker_campaign_keeps_what_finished_and_says_so(comp
     assert first.returncode == 130, err
     assert f"interrupted: {len(kept)} of {len(EXPERIMENT.runs())} runs of {NAME} are kept" in err
     assert 1 <= len(kept) < len(EXPERIMENT.runs()) and "Traceback" not in err
-    assert running_in_group(first.pid) == []  # the workers went with it
+    # the workers went with it; multiprocessing's resource tracker leaves when the parent's
+    # pipe closes, a moment after the parent: a worker left running would stay for good
+    left = running_in_group(first.pid)
+    deadline = time.monotonic() + 5.0
+    while left and time.monotonic() < deadline:
+        time.sleep(0.05)
+        left = running_in_group(first.pid)
+    assert left == [], [command_line(pid) for pid in left]
+
+
+def command_line(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return f"{pid} (gone)"
 
 
 def running_in_group(pgid: int) -> list[int]:

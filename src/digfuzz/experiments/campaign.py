@@ -196,9 +196,12 @@ def run_jobs(fn: Callable, jobs, init: tuple, workers: int, progress: Callable |
                     if progress:
                         progress(results[i])
         except KeyboardInterrupt:  # the workers ignore it: stop their unfinished jobs now
-            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+            procs = list((getattr(pool, "_processes", None) or {}).values())
+            for proc in procs:
                 proc.terminate()
             pool.shutdown(wait=True, cancel_futures=True)
+            for proc in procs:  # gone before the command returns, not a moment after
+                proc.join(timeout=2.0)
             raise
         except BaseException:
             pool.shutdown(wait=True, cancel_futures=True)
