@@ -35,6 +35,14 @@ class Diagnostic:
                 head += "\n" + excerpt
         return head
 
+    def as_json(self) -> dict:
+        """The diagnostic as JSON values: where it is (1-based line and column, the end
+        exclusive), what it says and its stable code."""
+        s = self.span
+        return {"severity": self.severity, "code": self.code, "message": self.message,
+                "hint": self.hint, "file": s.file, "line": s.line, "column": s.col,
+                "end_line": s.end_line, "end_column": s.end_col}
+
 
 class DslError(Exception):
     """Base of every error the front end, the compiler or a loader raises for bad input."""

@@ -102,15 +102,6 @@ def print_report(results: list[FileResult], console=None) -> None:
         console.print(f"{passed} of {len(fr.properties)} properties passed in {fr.seconds:.1f} s")
 
 
-def diagnostic_json(d) -> dict:
-    """A Diagnostic (digfuzz.errors) as JSON: where it is (1-based line and column, the end
-    exclusive), what it says and its stable code."""
-    span = d.span
-    return {"severity": d.severity, "code": d.code, "message": d.message, "hint": d.hint,
-            "file": span.file, "line": span.line, "column": span.col,
-            "end_line": span.end_line, "end_column": span.end_col}
-
-
 def to_json(results: list[FileResult], errors=()) -> str:
     """The results as JSON; ``errors``, Diagnostics of a file that could not be tested (it
     did not check), make it not passed and are listed under "errors"."""
@@ -132,5 +123,5 @@ def to_json(results: list[FileResult], errors=()) -> str:
         out.append(d)
     doc = {"passed": all(fr.passed for fr in results) and not errors, "files": out}
     if errors:
-        doc["errors"] = [diagnostic_json(d) for d in errors]
+        doc["errors"] = [d.as_json() for d in errors]
     return json.dumps(doc, indent=2, ensure_ascii=False)
