@@ -55,7 +55,19 @@ def test_plot_writes_every_variable_and_a_surface(tiny, tmp_path, capsys):
         with Image.open(p) as image:
             image.verify()
             assert image.format == "PNG"
-    assert "wrote 4 membership plots and 1 control surfaces" in capsys.readouterr().out
+    assert "wrote 4 membership plots and 1 control surface to" in capsys.readouterr().out
+
+
+def test_plot_of_a_one_input_ruleset_says_why_it_has_no_surface(tmp_path, capsys):
+    one = tmp_path / "one.fz"
+    one.write_text(TINY.replace("and b is L ", "").replace("if b is H", "if a is M")
+                   .replace('input b "second" in [0, 1] uses lmh\n', "")
+                   .replace('input c "third, read by no rule" in [0, 1] uses lmh\n', ""),
+                   encoding="utf-8")
+    assert digfuzz_main(["plot", str(one), "--out", str(tmp_path / "plots")]) == 0
+    assert capsys.readouterr().out.strip().endswith(
+        "and 0 control surfaces to " + str(tmp_path / "plots")
+        + " (a control surface needs two inputs; tiny has 1)")
 
 
 def test_surface_is_the_kernel_and_the_reference(tiny):

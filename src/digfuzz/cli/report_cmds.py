@@ -77,8 +77,11 @@ def cmd_plot(args) -> int:
         print(f"digfuzz: error: {args.file}: {problem}", file=sys.stderr)
         return 1
     written = write_ruleset_plots(ruleset, kernel, args.out, surfaces)
-    print(f"wrote {len(written.membership)} membership plots and {len(written.surfaces)} control "
-          f"surfaces to {args.out}")
+    m, n = len(written.membership), len(written.surfaces)
+    why = f" (a control surface needs two inputs; {ruleset.name} has {len(ruleset.inputs)})" \
+        if not n and len(ruleset.inputs) < 2 else ""
+    print(f"wrote {m} membership plot{'s' * (m != 1)} and {n} control "
+          f"surface{'s' * (n != 1)} to {args.out}{why}")
     return 0
 
 
