@@ -46,13 +46,15 @@ def test_the_profile_agrees_with_the_simulated_machine(name):
     assert sorted(effects) == sorted(EFFECTS)  # each effect the runtime has, driven once
 
 
-def test_the_20t_gains_are_the_lab_gains_times_the_reach_ratio():
+def test_the_20t_gains_are_the_lab_gains_times_the_reach_ratio_and_an_angles_the_same():
     from digfuzz.sim.config import Scale
 
     k = Scale.between("20t").factor("length")
     lab, big = load_profile("lab"), load_profile("20t")
     for c in lab.channels:
-        assert big.channel(c.name).gain == pytest.approx(k * c.gain, rel=1e-12)
+        factor = 1.0 if c.dimension == "angle" else k  # the bucket's curl turns as far on both
+        assert big.channel(c.name).gain == pytest.approx(factor * c.gain, rel=1e-12)
+    assert [c.name for c in lab.channels if c.dimension == "angle"] == ["bucket.dcurl"]
 
 
 def test_the_docs_table_is_the_generated_one():

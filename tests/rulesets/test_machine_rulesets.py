@@ -1,7 +1,8 @@
 """The shipped rulesets and the machines they are written for: each default ruleset checks
 against its machine's profile, and the 20 t one is the lab one with its pressure scales
-changed (times the relief ratio) and one input and rule of its own (a bucket pinned on a
-stone's top, docs/runtime.md), so both machines run the same strategy."""
+changed (times the relief ratio) and an input, an output and rules of its own (a bucket pinned
+on a stone's top, a bucket closed on a loaded lip; docs/runtime.md), so both machines run the
+same strategy."""
 
 from __future__ import annotations
 
@@ -26,14 +27,15 @@ def test_each_default_ruleset_is_written_for_its_machine(machine):
 
 
 # what arm_digging_20t.fz has that the lab ruleset has not: the boom's rod pressure and the
-# rule that reads it
+# rule that reads it, and the bucket's curl and the block of rules that drive it
 OWN_20T_INPUTS = ("p2r",)
-OWN_20T_RULES = ("pinned",)
+OWN_20T_OUTPUTS = ("Δc",)
+OWN_20T_RULES = ("pinned", "close", "reopen")
 
 
 def _unscaled(ruleset, ratio):
-    """The ruleset with its pressure scales divided by ``ratio``, without its own input and
-    rule, and with the header of the lab one (name, description, machine): what must equal
+    """The ruleset with its pressure scales divided by ``ratio``, without its own input,
+    output, rules and the blocks they leave empty, and with the header of the lab one (name, description, machine): what must equal
     arm_digging.fz."""
     lab = digfuzz.load(rulesets.path("arm_digging"))
     pressure = load_profile("20t")
@@ -49,7 +51,8 @@ def _unscaled(ruleset, ratio):
                    for b in ruleset.blocks)
     return replace(ruleset, name=lab.name, description=lab.description, machine=lab.machine,
                    inputs=tuple(back(v) for v in ruleset.inputs if v.name not in OWN_20T_INPUTS),
-                   blocks=blocks)
+                   outputs=tuple(v for v in ruleset.outputs if v.name not in OWN_20T_OUTPUTS),
+                   blocks=tuple(b for b in blocks if b.rules))
 
 
 def test_the_20t_ruleset_is_the_lab_one_with_its_pressure_scales_times_the_relief_ratio():
@@ -65,8 +68,19 @@ def test_the_20t_rulesets_own_rule_reads_the_booms_rod_side_and_raises_the_obsta
     (p2r,) = [v for v in big.inputs if v.name in OWN_20T_INPUTS]
     assert p2r.sensor == "boom.p_rod"
     assert (p2r.scale.lo, p2r.scale.hi) == (0.0, MACHINES["20t"].relief / 1e6)
-    (rule,) = [r for b in big.blocks for r in b.rules if r.name in OWN_20T_RULES]
+    (rule,) = [r for b in big.blocks for r in b.rules if r.name == "pinned"]
     assert [c.target for c in rule.conclusions] == ["obstacle"]
+
+
+def test_the_20t_rulesets_curl_drives_the_buckets_curl_channel_from_the_bucket_cylinder():
+    big = digfuzz.load(rulesets.path("arm_digging_20t"))
+    (curl,) = [v for v in big.outputs if v.name in OWN_20T_OUTPUTS]
+    assert curl.drives == "bucket.dcurl"
+    rules = [r for b in big.blocks for r in b.rules if r.name in ("close", "reopen")]
+    assert [c.target for r in rules for c in r.conclusions] == ["Δc", "Δc"]
+    # a bucket cylinder at 26 MPa (a stone on the lip) closes it; at 7 MPa (soil) opens it
+    assert _output("arm_digging_20t", "Δc", p4=0.75) > 0.5
+    assert _output("arm_digging_20t", "Δc", p4=0.2) < -0.5
 
 
 def test_the_lab_ruleset_does_not_check_against_the_20t_profile():
@@ -87,6 +101,14 @@ def _obstacle(name: str, **universe) -> float:
     x = np.array([[universe.get(n, 0.5) for n in kernel.input_names]])
     _, _, trace = kernel.step_traced(kernel.init_state(1), x)
     return float(np.asarray(trace.facts)[0, kernel.ir.fact_names.index("obstacle")])
+
+
+def _output(name: str, output: str, **universe) -> float:
+    """An output's crisp value after one tick at these inputs, as ``_obstacle``."""
+    kernel = _kernel(name)
+    x = np.array([[universe.get(n, 0.5) for n in kernel.input_names]])
+    _, y, _ = kernel.step_traced(kernel.init_state(1), x)
+    return float(np.asarray(y)[0, kernel.output_names.index(output)])
 
 
 def test_a_20t_boom_pushing_down_at_relief_on_an_unloaded_bucket_is_an_obstacle():

@@ -384,3 +384,63 @@ def test_the_dive_cap_leaves_a_target_within_dive_gate_of_the_tip():
     capped = _lead_while_pushed_down(0.0, dz_range=(-0.01, 0.45), dive_gate=0.02, dive_lead=0.005)
     assert capped == pytest.approx(free, abs=1e-12)
     assert free[0] > 0.005
+
+
+LAB_MACHINE = dg.arm.ArmConfig().machine
+
+
+@dataclass
+class CurlKernel(FakeKernel):
+    """FakeKernel with a third output, Δc on bucket.dcurl: curl_out while p3 is hot."""
+
+    curl_out: float = 0.0
+    signature: Signature = signature((("Δz", "tip.dz"), ("Δvx", "tip.dvx"), ("Δc", "bucket.dcurl")))
+
+    def step_traced(self, state, x):
+        state, y, trace = super().step_traced(state, x)
+        trace = trace._replace(status=np.zeros((len(x), 3), np.int32))
+        return state, np.column_stack([y, np.where(x[:, 0] > 0.6, self.curl_out, 0.0)]), trace
+
+
+def _curl_run(curl_out: float, ticks: int, p3=12e6):
+    kernel = CurlKernel(curl_out=curl_out)
+    return run(kernel, n=1, ticks=ticks, p3=p3)
+
+
+def test_a_curl_output_closes_the_bucket_about_its_pivot_at_its_channels_gain_and_bound():
+    """Δc on bucket.dcurl moves the curl offset by the channel's gain a tick (0.01 rad at 1),
+    bounded by curl_range; the joint targets turn the bucket about the pivot the uncurled
+    pose puts, to the plan's pitch less the curl."""
+    gain = LAB.channel("bucket.dcurl").gain
+    cfg = dg.DiggingConfig(kernel=None, profile=LAB, plan=PLAN)
+    state, traces = _curl_run(1.0, 20)
+    curl = np.array([t["curl"][0] for t in traces])
+    relax = 1 - cfg.dt / cfg.relax_tau
+    assert curl[0] == pytest.approx(gain * relax)
+    assert np.all(np.diff(curl) > 0)
+    r, z, pitch = kin.fk([0.0, *state.joints[0]], LAB_MACHINE)
+    lk = LAB_MACHINE.lengths[2]
+    assert pitch == pytest.approx(PLAN.pitch - state.curl[0], abs=1e-9)
+    pivot = np.array([r, z]) - lk * np.array([np.cos(pitch), np.sin(pitch)])
+    uncurled = state.target[0] - lk * np.array([np.cos(PLAN.pitch), np.sin(PLAN.pitch)])
+    assert pivot == pytest.approx(uncurled, abs=1e-9)
+    state, _ = _curl_run(1.0, 300)
+    assert state.curl[0] == pytest.approx(cfg.curl_range[1])  # bounded: 0.8 rad closed at most
+
+
+def test_a_negative_curl_never_opens_the_bucket_past_the_plans_pitch():
+    state, traces = _curl_run(-1.0, 50)
+    assert max(abs(t["curl"][0]) for t in traces) == 0.0
+    r, z, pitch = kin.fk([0.0, *state.joints[0]], LAB_MACHINE)
+    assert pitch == pytest.approx(PLAN.pitch, abs=1e-9)
+
+
+def test_without_a_curl_channel_the_curl_stays_zero_and_the_commands_are_the_uncurled_ones():
+    """A ruleset that drives no bucket.dcurl (the lab one) digs at the plan's pitch, with the
+    same joint targets as before the channel existed."""
+    state, traces = run(FakeKernel(dz_out=0.5), n=2, ticks=100, p3=12e6)
+    assert all(np.count_nonzero(t["curl"]) == 0 for t in traces)
+    cfg = dg.DiggingConfig(kernel=FakeKernel(), profile=LAB, plan=PLAN)
+    rzp = np.column_stack([state.target, np.full(2, PLAN.pitch)])
+    joints, _ = dg.arm.joint_targets(rzp, state.joints, cfg.arm)
+    assert np.array_equal(joints, state.joints)

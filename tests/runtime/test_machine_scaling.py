@@ -152,7 +152,9 @@ def test_setup_builds_the_20t_controller_in_its_own_units():
     assert dig.plan.start[1] == pytest.approx(BIG.length * lab_dig.plan.start[1])
     assert dig.profile.name == "20t" and lab_dig.profile.name == "lab"
     gains = {c.effect: c.gain for c in dig.profile.channels}
-    assert gains == pytest.approx({c.effect: BIG.length * c.gain for c in lab_dig.profile.channels})
+    # the tip's channels scale with the reach; the bucket's curl is an angle and does not
+    assert gains == pytest.approx({c.effect: (1.0 if c.dimension == "angle" else BIG.length) * c.gain
+                                   for c in lab_dig.profile.channels})
     assert ctl.cfg.lift.height == pytest.approx(BIG.length * lab_ctl.cfg.lift.height)
     assert loop.torque_step == pytest.approx(BIG.torque * lab_loop.torque_step)
 

@@ -9,7 +9,10 @@ and its outputs move the target:
   accumulated as an offset from the plan; without rule action the offset relaxes back to
   the plan with time constant ``relax_tau`` (so after lifting over a rock the bucket
   returns to its depth);
-- ``Δvx`` (or ``Δv``) / ``Δvz``: increments of the tip speed along the path / upward.
+- ``Δvx`` (or ``Δv``) / ``Δvz``: increments of the tip speed along the path / upward;
+- a ``bucket.dcurl`` output: increments of the bucket's curl (closing it about its pivot),
+  an offset from the plan's pitch that relaxes like the others; a ruleset that drives no
+  such channel digs at the plan's pitch.
 
 Which output drives which effect, and which event gives up, come from the ruleset's
 bindings and roles (kernel_io, the contract): the give-up event sends the bucket back to
@@ -177,6 +180,10 @@ class DiggingConfig:
     # long bucket's lip drags on a stone's face and goes no deeper. None: no cap (the lab rig)
     dive_gate: float = 0.02
     dive_lead: float | None = None
+    # rad, bounds of the curl offset (closing the bucket about its pivot from the drag pitch):
+    # never opened past the drag pitch; 0.8 rad closed keeps a stone that broke out on the lip
+    # from rolling off as the bucket rises (docs/runtime.md, "The 20 t machine's curl")
+    curl_range: tuple[float, float] = (0.0, 0.8)
     fill_full: float = 0.95
     dp_window: int = 5  # ticks between the two samples of Δp (the paper leaves the period open)
     # Δp as the difference of the means of the last two dp_window windows, not of two samples:
@@ -213,6 +220,7 @@ class DigState:
     s: np.ndarray  # (N,) progress along the plan (m)
     dz: np.ndarray  # (N,) vertical correction (m)
     dx: np.ndarray  # (N,) along-path correction (m)
+    curl: np.ndarray  # (N,) curl offset (rad, closing the bucket from the plan's pitch)
     speed: np.ndarray  # (N,) m/s
     target: np.ndarray  # (N, 2) commanded tip (r, z)
     joints: np.ndarray  # (N, 3) joint targets th2..th4
@@ -227,7 +235,7 @@ def init_dig(cfg: DiggingConfig, obs: Obs) -> DigState:
     n = obs.batch
     start = cfg.path.start
     return DigState(
-        mode=np.zeros(n, int), s=np.zeros(n), dz=np.zeros(n), dx=np.zeros(n),
+        mode=np.zeros(n, int), s=np.zeros(n), dz=np.zeros(n), dx=np.zeros(n), curl=np.zeros(n),
         speed=np.full(n, cfg.plan.speed), target=np.array(np.broadcast_to(start, (n, 2))),
         joints=np.array(obs.theta[:, 1:], float),
         p_prev=np.repeat(np.asarray(obs.p_head, float)[:, None, :],
@@ -242,15 +250,15 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     kstate, eff, tries, give_up, (rules, facts, events, outputs) = cfg.kio.run(
         state.kernel, obs, dp)
     digging = state.mode == DIGGING
-    dz, dx, speed = rule_effects(cfg, state, eff, digging)
+    dz, dx, curl, speed = rule_effects(cfg, state, eff, digging)
     s, dig_target = path_progress(cfg, state, obs, digging, speed, dx, dz)
     mode, start_return, return_tries = next_mode(cfg, state, obs, digging, give_up, s)
     target, mode = next_target(cfg, state, obs, mode, digging & ~start_return, start_return,
                                dig_target)
-    joints, reachable, cmds = arm_command(cfg, state, obs, target, mode)
-    new = DigState(mode=mode, s=s, dz=dz, dx=dx, speed=speed, target=target, joints=joints,
+    joints, reachable, cmds = arm_command(cfg, state, obs, target, mode, curl)
+    new = DigState(mode=mode, s=s, dz=dz, dx=dx, curl=curl, speed=speed, target=target, joints=joints,
                    p_prev=p_hist, kernel=kstate, tries=tries, return_tries=return_tries)
-    trace = {"mode": mode, "s": s, "dz": dz, "target": target, "reachable": reachable,
+    trace = {"mode": mode, "s": s, "dz": dz, "curl": curl, "target": target, "reachable": reachable,
              "return_tries": return_tries, TRIES: tries, "rules": rules, "facts": facts,
              "events": events, "outputs": outputs}
     return new, cmds, trace
@@ -271,7 +279,7 @@ def pressure_change(cfg: DiggingConfig, state: DigState, p: np.ndarray):
 
 
 def rule_effects(cfg: DiggingConfig, state: DigState, eff: np.ndarray, digging: np.ndarray):
-    """(dz, dx, speed): the corrections the rules move, only while digging (eff columns:
+    """(dz, dx, curl, speed): the corrections the rules move, only while digging (eff columns:
     kernel_io.EFFECTS), relaxing toward the plan and bounded; min/max bound like np.clip
     (the bounds are not 0), without its wrapper."""
     dt = cfg.dt
@@ -283,9 +291,12 @@ def rule_effects(cfg: DiggingConfig, state: DigState, eff: np.ndarray, digging: 
     dx = state.dx + _while(digging, all_dig, eff[:, 0])
     lo, hi = cfg.dx_range
     dx = np.minimum(np.maximum(dx - dx * dt / cfg.relax_tau, lo), hi)
+    curl = state.curl + _while(digging, all_dig, eff[:, 4])
+    lo, hi = cfg.curl_range
+    curl = np.minimum(np.maximum(curl - curl * dt / cfg.relax_tau, lo), hi)
     lo, hi = cfg.speed_range
     speed = np.minimum(np.maximum(state.speed + _while(digging, all_dig, eff[:, 2]), lo), hi)
-    return dz, dx, speed
+    return dz, dx, curl, speed
 
 
 def path_progress(cfg: DiggingConfig, state: DigState, obs: Obs, digging, speed, dx, dz):
@@ -344,13 +355,16 @@ def next_target(cfg: DiggingConfig, state: DigState, obs: Obs, mode, dig_on, sta
     return target, np.where(arrived, RETURNED, mode)
 
 
-def arm_command(cfg: DiggingConfig, state: DigState, obs: Obs, target, mode):
+def arm_command(cfg: DiggingConfig, state: DigState, obs: Obs, target, mode, curl=None):
     """(joint targets, reachable, Commands): the tip target through the arm's IK at the
-    plan's pitch and its tracking law; finished and returned rows hold still."""
+    plan's pitch, closed by the curl offset about the bucket's pivot, and its tracking law;
+    finished and returned rows hold still."""
     n = len(target)
     rzp = np.empty((n, 3))
     rzp[:, :2] = target
     rzp[:, 2] = cfg.plan.pitch
+    if curl is not None and np.count_nonzero(curl):
+        rzp[:] = curled(cfg, rzp, curl)
     joints, reachable = arm.joint_targets(rzp, state.joints, cfg.arm)
     rate = (joints - state.joints) / cfg.dt
     omega = arm.track(obs.theta[:, 1:], joints, rate, cfg.arm)
@@ -358,6 +372,16 @@ def arm_command(cfg: DiggingConfig, state: DigState, obs: Obs, target, mode):
     if np.count_nonzero(held):
         omega = np.where(held[:, None], 0.0, omega)
     return joints, reachable, Commands(omega, np.full(n, np.nan), np.zeros(n))
+
+
+def curled(cfg: DiggingConfig, rzp: np.ndarray, curl: np.ndarray) -> np.ndarray:
+    """(N, 3) tip poses (r, z, pitch) turned by ``curl`` rad toward the closed bucket about
+    the bucket's pivot, which stays where the uncurled pose puts it: the teeth sweep up
+    through what lies on the lip, as when an operator closes the bucket."""
+    chord = cfg.arm.machine.lengths[2] * np.column_stack([np.cos(rzp[:, 2]), np.sin(rzp[:, 2])])
+    pitch = rzp[:, 2] - curl
+    turned = cfg.arm.machine.lengths[2] * np.column_stack([np.cos(pitch), np.sin(pitch)])
+    return np.column_stack([rzp[:, :2] - chord + turned, pitch])
 
 
 def _while(mask, everyone: bool, v):

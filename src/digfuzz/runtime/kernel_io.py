@@ -19,7 +19,7 @@ from .controller import Obs
 
 # columns of the effects matrix a kernel call yields (a profile channel's ``effect``); 0
 # where no output drives one
-EFFECTS = ("dx", "dz", "dvx", "dvz")
+EFFECTS = ("dx", "dz", "dvx", "dvz", "dcurl")
 
 # where a profile signal's ``source`` sits in the per-tick sensor block (first column,
 # width): the observation fields, and the runtime's Δp of the head pressures
@@ -100,7 +100,7 @@ class _Affine:
 class KernelIo:
     """How the digging tick talks to its kernel, built once from the kernel's Signature and
     the machine's profile: the input scalings as one gather and one affine map, the effects
-    as one (N, 4) matrix (columns ``EFFECTS``), the roles by column.
+    as one (N, 5) matrix (columns ``EFFECTS``), the roles by column.
 
     A compiled Kernel (one with ``tick``) is called through ``Kernel.tick``: one packed
     call and one readout per tick, the state a device array. Any other KernelLike (a
@@ -177,7 +177,7 @@ class KernelIo:
         return self.to_universe(x / self.unit)
 
     def run(self, kstate, obs: Obs, dp: np.ndarray):
-        """One kernel call: (state, effects (N, 4), tries, give_up, trace) with trace =
+        """One kernel call: (state, effects (N, 5), tries, give_up, trace) with trace =
         (rules, facts, events, outputs dict) as the kernel gives them."""
         x = self.inputs(obs, dp)
         if not self.fast:
