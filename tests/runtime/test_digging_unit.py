@@ -444,3 +444,35 @@ def test_without_a_curl_channel_the_curl_stays_zero_and_the_commands_are_the_unc
     rzp = np.column_stack([state.target, np.full(2, PLAN.pitch)])
     joints, _ = dg.arm.joint_targets(rzp, state.joints, cfg.arm)
     assert np.array_equal(joints, state.joints)
+
+
+def test_the_way_back_opens_a_closed_bucket_and_keeps_up_with_its_tip():
+    """A bucket closed by the rules, then given up on: the way back opens it at return_open
+    and compares the tip with its target at the plan's pitch (``uncurled_tip``), so it backs
+    out and arrives at the start. The tips here sit where the arm is sent (``commanded_tip``),
+    closed by the curl."""
+    kernel = CurlKernel(curl_out=1.0, give_up_at=400)  # on the drag: a way back of seconds
+    cfg = dg.DiggingConfig(kernel=kernel, profile=LAB, plan=PLAN)
+
+    def obs_at_pose(rz, curl, t):
+        theta = np.array([[0.0, *kin.ik(r, z, PLAN.pitch - c)] for (r, z), c in zip(rz, curl)])
+        return dataclasses_replace(obs_at(rz, np.array([12e6]), t), theta=theta)
+
+    state = dg.init_dig(cfg, obs_at(np.array([PLAN.waypoints()[0]]), np.array([12e6]), 0.0))
+    obs = obs_at_pose(dg.commanded_tip(cfg, state), state.curl, 0.0)
+    curls, modes = [], []
+    for k in range(1500):
+        state, _, trace = dg.dig_step(cfg, state, obs)
+        curls.append(state.curl[0])
+        modes.append(state.mode[0])
+        obs = obs_at_pose(dg.commanded_tip(cfg, state), state.curl, (k + 1) * cfg.dt)
+    curls, modes = np.array(curls), np.array(modes)
+    back = int(np.argmax(modes == dg.RETURNING))
+    assert curls[back - 1] == pytest.approx(cfg.curl_range[1])  # closed while digging
+    opening = curls[back:back + 100]
+    assert np.all(np.diff(opening[opening > 0]) <= -cfg.return_open * cfg.dt + 1e-12)
+    assert np.all(modes[back:back + 100] == dg.RETURNING)
+    assert curls[back + 100] == 0.0  # open within a second
+    assert modes[-1] == dg.RETURNED  # and back at the start
+    uncurled = dg.uncurled_tip(cfg, obs, state.curl)
+    assert uncurled == pytest.approx(state.target, abs=1e-12)

@@ -28,6 +28,11 @@ from .baseline import safety as old_sf
 from .test_digging_unit import LAB, PLAN, FakeKernel
 
 
+# trace entries the runtime added since the baseline (the digger's and the loop's names): the
+# curl, which no kernel here drives (the lab rules have no curl), so it stays zero all along
+ADDED = {"curl", "dig_curl"}
+
+
 def assert_same(new, old, where="", kernel=None):
     """Equal values, dtypes, shapes, NaNs and signs of zero, through dicts, lists and
     dataclasses; a kernel state is compared unpacked (kernel: the fast path's Tick)."""
@@ -39,7 +44,10 @@ def assert_same(new, old, where="", kernel=None):
             assert_same(a, b, f"{where}.{f.name}", kernel)
         return
     if isinstance(old, dict):
-        assert sorted(new) == sorted(old), (where, sorted(new), sorted(old))
+        added = {k: new[k] for k in set(new) - set(old) if k in ADDED}
+        assert sorted(set(new) - set(added)) == sorted(old), (where, sorted(new), sorted(old))
+        for key, value in added.items():  # what the old path had no channel for stays at rest
+            assert np.count_nonzero(np.asarray(value)) == 0, f"{where}.{key}"
         for key in old:
             assert_same(new[key], old[key], f"{where}.{key}", kernel)
         return

@@ -322,6 +322,22 @@ def test_a_diving_20t_bucket_led_by_at_most_dive_lead_gets_under_the_stone(seed)
     assert lead[diving].max() <= cfg.dive_lead + 1e-12
 
 
+# S-c@20t seeds whose stone broke out on the lip and rolled off as the bucket rose, then sank
+# into the trench under the dragging bucket, until the 20 t ruleset closed the bucket on a
+# loaded lip (its rules 25 and 26, "close" and "reopen"; docs/runtime.md, "The 20 t machine's curl")
+ROLLED_OFF = [3009, 7010]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", ROLLED_OFF)
+def test_a_20t_bucket_closes_on_a_stone_that_broke_out_on_its_lip_and_takes_it_out(seed):
+    run = _dug_out(seed)
+    a = run.episode.arrays()
+    digging = a["dig_mode"][:, 0] == 0
+    curl = a["dig_curl"][:, 0][digging]
+    assert curl.max() > 0.3  # closed 0.3 rad and more while the stone rode on the lip
+
+
 def test_a_campaign_plan_carries_the_machine_in_the_name():
     from digfuzz.experiments import Plan, run_campaign
 

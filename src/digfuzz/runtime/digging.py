@@ -11,8 +11,9 @@ and its outputs move the target:
   returns to its depth);
 - ``Δvx`` (or ``Δv``) / ``Δvz``: increments of the tip speed along the path / upward;
 - a ``bucket.dcurl`` output: increments of the bucket's curl (closing it about its pivot),
-  an offset from the plan's pitch that relaxes like the others; a ruleset that drives no
-  such channel digs at the plan's pitch.
+  an offset from the plan's pitch that relaxes like the others and that the way back opens
+  first; the tip is compared with the target at the plan's pitch (``uncurled_tip``). A
+  ruleset that drives no such channel digs at the plan's pitch.
 
 Which output drives which effect, and which event gives up, come from the ruleset's
 bindings and roles (kernel_io, the contract): the give-up event sends the bucket back to
@@ -184,6 +185,9 @@ class DiggingConfig:
     # never opened past the drag pitch; 0.8 rad closed keeps a stone that broke out on the lip
     # from rolling off as the bucket rises (docs/runtime.md, "The 20 t machine's curl")
     curl_range: tuple[float, float] = (0.0, 0.8)
+    # rad/s, the way back first opens a closed bucket at this rate (about its pivot, the way it
+    # closed): backed out closed, its teeth hooked under an immovable stone
+    return_open: float = 1.0
     fill_full: float = 0.95
     dp_window: int = 5  # ticks between the two samples of Δp (the paper leaves the period open)
     # Δp as the difference of the means of the last two dp_window windows, not of two samples:
@@ -250,10 +254,11 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     kstate, eff, tries, give_up, (rules, facts, events, outputs) = cfg.kio.run(
         state.kernel, obs, dp)
     digging = state.mode == DIGGING
+    tip = uncurled_tip(cfg, obs, state.curl)
     dz, dx, curl, speed = rule_effects(cfg, state, eff, digging)
-    s, dig_target = path_progress(cfg, state, obs, digging, speed, dx, dz)
+    s, dig_target = path_progress(cfg, state, tip, digging, speed, dx, dz)
     mode, start_return, return_tries = next_mode(cfg, state, obs, digging, give_up, s)
-    target, mode = next_target(cfg, state, obs, mode, digging & ~start_return, start_return,
+    target, mode = next_target(cfg, state, tip, mode, digging & ~start_return, start_return,
                                dig_target)
     joints, reachable, cmds = arm_command(cfg, state, obs, target, mode, curl)
     new = DigState(mode=mode, s=s, dz=dz, dx=dx, curl=curl, speed=speed, target=target, joints=joints,
@@ -292,6 +297,7 @@ def rule_effects(cfg: DiggingConfig, state: DigState, eff: np.ndarray, digging: 
     lo, hi = cfg.dx_range
     dx = np.minimum(np.maximum(dx - dx * dt / cfg.relax_tau, lo), hi)
     curl = state.curl + _while(digging, all_dig, eff[:, 4])
+    curl = np.where(state.mode == RETURNING, np.maximum(curl - cfg.return_open * dt, 0.0), curl)
     lo, hi = cfg.curl_range
     curl = np.minimum(np.maximum(curl - curl * dt / cfg.relax_tau, lo), hi)
     lo, hi = cfg.speed_range
@@ -299,14 +305,15 @@ def rule_effects(cfg: DiggingConfig, state: DigState, eff: np.ndarray, digging: 
     return dz, dx, curl, speed
 
 
-def path_progress(cfg: DiggingConfig, state: DigState, obs: Obs, digging, speed, dx, dz):
-    """(s, dig target): the plan point moves on unless the tip lags *along* the path (held
-    back by a stall), behind the target or too far behind the plan point; a vertical lag
-    (resting on something) must not stop it, or the dig could never go on."""
+def path_progress(cfg: DiggingConfig, state: DigState, tip, digging, speed, dx, dz):
+    """(s, dig target): the plan point moves on unless the tip (``uncurled_tip``) lags
+    *along* the path (held back by a stall), behind the target or too far behind the plan
+    point; a vertical lag (resting on something) must not stop it, or the dig could never
+    go on."""
     path = cfg.path
     base_now, tangent_now = path.at(state.s)
-    lag = np.add.reduce((state.target - obs.tip_rz) * tangent_now, axis=1)
-    ahead = np.add.reduce((base_now - obs.tip_rz) * tangent_now, axis=1)
+    lag = np.add.reduce((state.target - tip) * tangent_now, axis=1)
+    ahead = np.add.reduce((base_now - tip) * tangent_now, axis=1)
     moving = (lag < cfg.lead_max) & (ahead < cfg.lead_max + cfg.run_ahead_max)
     s = state.s + np.where(digging & moving, speed * cfg.dt, 0.0)
     base, _ = path.at(s)
@@ -316,7 +323,7 @@ def path_progress(cfg: DiggingConfig, state: DigState, obs: Obs, digging, speed,
     dig_target = base + path.last_tangent * dx[:, None]
     dig_target[:, 1] += dz  # (r + 0.0 before: the same number, r is never -0)
     if cfg.dive_lead is not None:
-        dig_target = _dive_cap(cfg, obs.tip_rz, dig_target)
+        dig_target = _dive_cap(cfg, tip, dig_target)
     return s, dig_target
 
 
@@ -341,7 +348,7 @@ def next_mode(cfg: DiggingConfig, state: DigState, obs: Obs, digging, give_up, s
     return mode, start_return, return_tries
 
 
-def next_target(cfg: DiggingConfig, state: DigState, obs: Obs, mode, dig_on, start_return,
+def next_target(cfg: DiggingConfig, state: DigState, tip, mode, dig_on, start_return,
                 dig_target):
     """(commanded tip, mode): the dig target while digging (a row that starts back this
     tick already heads back), the way back while returning, else where it was; a row back
@@ -349,7 +356,7 @@ def next_target(cfg: DiggingConfig, state: DigState, obs: Obs, mode, dig_on, sta
     returning = mode == RETURNING
     if not np.count_nonzero(returning):
         return np.where(dig_on[:, None], dig_target, state.target), mode
-    ret_target, arrived = _way_back(cfg, state, obs, start_return, returning)
+    ret_target, arrived = _way_back(cfg, state, tip, start_return, returning)
     target = np.where(dig_on[:, None], dig_target,
                       np.where(returning[:, None], ret_target, state.target))
     return target, np.where(arrived, RETURNED, mode)
@@ -374,6 +381,29 @@ def arm_command(cfg: DiggingConfig, state: DigState, obs: Obs, target, mode, cur
     return joints, reachable, Commands(omega, np.full(n, np.nan), np.zeros(n))
 
 
+def uncurled_tip(cfg: DiggingConfig, obs: Obs, curl: np.ndarray) -> np.ndarray:
+    """(N, 2) where the teeth would be at the plan's pitch about the bucket's present pivot,
+    for the rows the curl has turned (by as much of it as the bucket did turn, read from its
+    joint angles: a bucket pressed against a stone may not): the frame of the dig target,
+    which ``arm_command`` turns by the curl. The tip itself where no row is curled."""
+    if not np.count_nonzero(curl):
+        return obs.tip_rz
+    theta = np.asarray(obs.theta, float)
+    pitch = theta[:, 1] - theta[:, 2] - theta[:, 3]  # kinematics.link_angles: the bucket's
+    turned = np.minimum(np.maximum(cfg.plan.pitch - pitch, 0.0), curl)
+    back = curled(cfg, np.column_stack([obs.tip_rz, cfg.plan.pitch - turned]), -turned)[:, :2]
+    return np.where((turned > 0.0)[:, None], back, obs.tip_rz)
+
+
+def commanded_tip(cfg: DiggingConfig, state: DigState) -> np.ndarray:
+    """(N, 2) where the arm is sent: the target turned by the curl (the target itself where
+    no row is curled)."""
+    if not np.count_nonzero(state.curl):
+        return state.target
+    pitch = np.full(len(state.curl), cfg.plan.pitch)
+    return curled(cfg, np.column_stack([state.target, pitch]), state.curl)[:, :2]
+
+
 def curled(cfg: DiggingConfig, rzp: np.ndarray, curl: np.ndarray) -> np.ndarray:
     """(N, 3) tip poses (r, z, pitch) turned by ``curl`` rad toward the closed bucket about
     the bucket's pivot, which stays where the uncurled pose puts it: the teeth sweep up
@@ -389,7 +419,7 @@ def _while(mask, everyone: bool, v):
     return v if everyone else np.where(mask, v, 0.0)
 
 
-def _way_back(cfg: DiggingConfig, state: DigState, obs: Obs, start_return, returning):
+def _way_back(cfg: DiggingConfig, state: DigState, tip, start_return, returning):
     """(target, arrived) of the returning rows: back out along the drag at the current
     depth (straight up could be under the stone), then up to the dig start, at
     return_speed. Computed for every row (the others' values are not used)."""
@@ -397,16 +427,16 @@ def _way_back(cfg: DiggingConfig, state: DigState, obs: Obs, start_return, retur
     start = cfg.path.start
     # the way back starts from the tip, not from a dig target the stalled tip never reached
     # (from there the wait below could hold it for good)
-    origin = np.where(start_return[:, None], obs.tip_rz, state.target)
+    origin = np.where(start_return[:, None], tip, state.target)
     back_out = np.abs(start[..., 0] - origin[:, 0]) > 1e-3
     to_via = np.empty_like(origin)  # to (start r, own z) when backing out, else to the start
     to_via[:, 0] = start[..., 0] - origin[:, 0]
     to_via[:, 1] = np.where(back_out, origin[:, 1], start[..., 1]) - origin[:, 1]
     dist = _norm(to_via)
-    keeping_up = _norm(origin - obs.tip_rz) < cfg.return_lead
+    keeping_up = _norm(origin - tip) < cfg.return_lead
     reach = np.where(keeping_up, np.minimum(dist, cfg.return_speed * dt), 0.0)
     step = reach[:, None] * to_via / np.maximum(dist, 1e-9)[:, None]
-    arrived = returning & (_norm(obs.tip_rz - start) < cfg.return_tol)
+    arrived = returning & (_norm(tip - start) < cfg.return_tol)
     return origin + step, arrived
 
 

@@ -16,7 +16,7 @@ import numpy as np
 from . import arm, cycle
 from . import transport as tr
 from .controller import Commands, Obs
-from .digging import FINISHED, RETURNED, DiggingConfig, DigState, dig_step, init_dig
+from .digging import FINISHED, RETURNED, DiggingConfig, DigState, commanded_tip, dig_step, init_dig
 from ..sim import kinematics as kin
 
 
@@ -296,7 +296,8 @@ def progress_points(cfg: CycleConfig, state: CycleState, obs: Obs):
     lever = np.maximum(obs.tip_rz[:, 0], 0.1)
     target_rz = state.tip[:, :2]
     if state.dig is not None:
-        target_rz = np.where((state.phase == cycle.DIG)[:, None], state.dig.target, target_rz)
+        target_rz = np.where((state.phase == cycle.DIG)[:, None], commanded_tip(cfg.dig, state.dig),
+                             target_rz)
     theta = obs.theta[:, 0]
     if state.swing is not None:
         theta = np.where(cycle.in_transport(state.phase), state.swing.theta_d, theta)
