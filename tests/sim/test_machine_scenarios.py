@@ -200,13 +200,7 @@ def test_carry_dump_and_obstacles_are_inside_the_20t_workspace(name, seed):
 
 
 # Closed loop at one seed. Strict: a fix shows as XPASS and its mark must go.
-KNOWN_FAILURES = {
-    "S-d@20t": "returns after four counted tries, but one is the arm stalled in the deep cut, not "
-               "a push on the stone: the obstacle that the 20 t ruleset's rule 24 holds while the "
-               "bucket rests on the stone's top takes it to the depth bound, where the soil alone "
-               "loads the arm past rule 21's LT (docs/runtime.md, dig out on hard stones; 19 of seeds "
-               "0-19, 173 of 9000-9199 and, with the dive cap, 174 of 9200-9399 pass)",
-}
+KNOWN_FAILURES: dict[str, str] = {}
 SEED = 0
 QUICK = ("S-b@20t", "T-2@20t")  # one of each kind in the default run; the rest under -m slow
 

@@ -261,11 +261,12 @@ def dig_step(cfg: DiggingConfig, state: DigState, obs: Obs):
     target, mode = next_target(cfg, state, tip, mode, digging & ~start_return, start_return,
                                dig_target)
     joints, reachable, cmds = arm_command(cfg, state, obs, target, mode, curl)
-    new = DigState(mode=mode, s=s, dz=dz, dx=dx, curl=curl, speed=speed, target=target, joints=joints,
-                   p_prev=p_hist, kernel=kstate, tries=tries, return_tries=return_tries)
-    trace = {"mode": mode, "s": s, "dz": dz, "curl": curl, "target": target, "reachable": reachable,
-             "return_tries": return_tries, TRIES: tries, "rules": rules, "facts": facts,
-             "events": events, "outputs": outputs}
+    new = DigState(mode=mode, s=s, dz=dz, dx=dx, curl=curl, speed=speed, target=target,
+                   joints=joints, p_prev=p_hist, kernel=kstate, tries=tries,
+                   return_tries=return_tries)
+    trace = {"mode": mode, "s": s, "dz": dz, "curl": curl, "target": target,
+             "reachable": reachable, "return_tries": return_tries, TRIES: tries, "rules": rules,
+             "facts": facts, "events": events, "outputs": outputs}
     return new, cmds, trace
 
 
@@ -371,7 +372,8 @@ def arm_command(cfg: DiggingConfig, state: DigState, obs: Obs, target, mode, cur
     rzp[:, :2] = target
     rzp[:, 2] = cfg.plan.pitch
     if curl is not None and np.count_nonzero(curl):
-        rzp[:] = curled(cfg, rzp, curl)
+        # an uncurled row keeps its pose to the bit, whatever the other rows do
+        rzp = np.where((curl != 0.0)[:, None], curled(cfg, rzp, curl), rzp)
     joints, reachable = arm.joint_targets(rzp, state.joints, cfg.arm)
     rate = (joints - state.joints) / cfg.dt
     omega = arm.track(obs.theta[:, 1:], joints, rate, cfg.arm)
@@ -389,7 +391,7 @@ def uncurled_tip(cfg: DiggingConfig, obs: Obs, curl: np.ndarray) -> np.ndarray:
     if not np.count_nonzero(curl):
         return obs.tip_rz
     theta = np.asarray(obs.theta, float)
-    pitch = theta[:, 1] - theta[:, 2] - theta[:, 3]  # kinematics.link_angles: the bucket's
+    pitch = theta[:, 1] - theta[:, 2] - theta[:, 3]  # the bucket's, as kinematics.link_angles
     turned = np.minimum(np.maximum(cfg.plan.pitch - pitch, 0.0), curl)
     back = curled(cfg, np.column_stack([obs.tip_rz, cfg.plan.pitch - turned]), -turned)[:, :2]
     return np.where((turned > 0.0)[:, None], back, obs.tip_rz)
@@ -401,7 +403,8 @@ def commanded_tip(cfg: DiggingConfig, state: DigState) -> np.ndarray:
     if not np.count_nonzero(state.curl):
         return state.target
     pitch = np.full(len(state.curl), cfg.plan.pitch)
-    return curled(cfg, np.column_stack([state.target, pitch]), state.curl)[:, :2]
+    turned = curled(cfg, np.column_stack([state.target, pitch]), state.curl)[:, :2]
+    return np.where((state.curl != 0.0)[:, None], turned, state.target)
 
 
 def curled(cfg: DiggingConfig, rzp: np.ndarray, curl: np.ndarray) -> np.ndarray:
