@@ -297,10 +297,12 @@ def rule_effects(cfg: DiggingConfig, state: DigState, eff: np.ndarray, digging: 
     dx = state.dx + _while(digging, all_dig, eff[:, 0])
     lo, hi = cfg.dx_range
     dx = np.minimum(np.maximum(dx - dx * dt / cfg.relax_tau, lo), hi)
-    curl = state.curl + _while(digging, all_dig, eff[:, 4])
-    curl = np.where(state.mode == RETURNING, np.maximum(curl - cfg.return_open * dt, 0.0), curl)
-    lo, hi = cfg.curl_range
-    curl = np.minimum(np.maximum(curl - curl * dt / cfg.relax_tau, lo), hi)
+    curl = state.curl
+    if np.count_nonzero(curl) or np.count_nonzero(eff[:, 4]):  # at rest (no curl driven): 0
+        curl = curl + _while(digging, all_dig, eff[:, 4])
+        curl = np.where(state.mode == RETURNING, np.maximum(curl - cfg.return_open * dt, 0.0), curl)
+        lo, hi = cfg.curl_range
+        curl = np.minimum(np.maximum(curl - curl * dt / cfg.relax_tau, lo), hi)
     lo, hi = cfg.speed_range
     speed = np.minimum(np.maximum(state.speed + _while(digging, all_dig, eff[:, 2]), lo), hi)
     return dz, dx, curl, speed
