@@ -365,7 +365,7 @@ def next_target(cfg: DiggingConfig, state: DigState, tip, mode, dig_on, start_re
     return target, np.where(arrived, RETURNED, mode)
 
 
-def arm_command(cfg: DiggingConfig, state: DigState, obs: Obs, target, mode, curl=None):
+def arm_command(cfg: DiggingConfig, state: DigState, obs: Obs, target, mode, curl):
     """(joint targets, reachable, Commands): the tip target through the arm's IK at the
     plan's pitch, closed by the curl offset about the bucket's pivot, and its tracking law;
     finished and returned rows hold still."""
@@ -373,7 +373,7 @@ def arm_command(cfg: DiggingConfig, state: DigState, obs: Obs, target, mode, cur
     rzp = np.empty((n, 3))
     rzp[:, :2] = target
     rzp[:, 2] = cfg.plan.pitch
-    if curl is not None and np.count_nonzero(curl):
+    if np.count_nonzero(curl):
         # an uncurled row keeps its pose to the bit, whatever the other rows do
         rzp = np.where((curl != 0.0)[:, None], curled(cfg, rzp, curl), rzp)
     joints, reachable = arm.joint_targets(rzp, state.joints, cfg.arm)
