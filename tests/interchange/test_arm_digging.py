@@ -85,11 +85,15 @@ def test_the_stripped_fis_export_has_the_fll_paths_outputs(arm):
 
 def test_the_20t_rulesets_not_obstacle_reads_two_neighbouring_terms_and_is_refused_for_fis():
     """Rule 24 adds `not (p4 is ST or p4 is SR)` to `not obstacle`: the min of the two
-    complements dips to 0.5 where ST and SR cross, which no FIS term says."""
+    complements dips to 0.5 where ST and SR cross, which no FIS term says. Rule 27 (the try
+    the counter counts) reads obstacle, whose rule 21 reads p3 is LT, and excludes p3 is LT:
+    the same dip on p3's terms."""
     t20 = digfuzz.load(ruleset_path("arm_digging_20t"))
     with pytest.raises(InterchangeError) as e:
         export_ruleset(t20, "fis", strip_runtime=True)
     refused = {int(d.message.split(":")[0].split()[1]) for d in e.value.diagnostics}
-    assert refused == {14, 17, 18}
-    assert all("reads 'p4' twice" in d.message and "turns at 0.5 (x = 0.0833333)" in d.message
-               for d in e.value.diagnostics)
+    assert refused == {14, 17, 18, 27}
+    by_rule = {int(d.message.split(":")[0].split()[1]): d.message for d in e.value.diagnostics}
+    assert all("reads 'p4' twice" in by_rule[n] and "turns at 0.5 (x = 0.0833333)" in by_rule[n]
+               for n in (14, 17, 18))
+    assert "reads 'p3' twice" in by_rule[27] and "turns at 0.5 (x = 0.916667)" in by_rule[27]

@@ -1,8 +1,8 @@
 """The shipped rulesets and the machines they are written for: each default ruleset checks
 against its machine's profile, and the 20 t one is the lab one with its pressure scales
-changed (times the relief ratio) and an input, an output and rules of its own (a bucket pinned
-on a stone's top, a bucket closed on a loaded lip; docs/runtime.md), so both machines run the
-same strategy."""
+changed (times the relief ratio) and inputs, an output and rules of its own (a bucket pinned
+on a stone's top, a bucket closed on a loaded lip, the try its counter counts; docs/runtime.md),
+so both machines run the same strategy."""
 
 from __future__ import annotations
 
@@ -27,10 +27,12 @@ def test_each_default_ruleset_is_written_for_its_machine(machine):
 
 
 # what arm_digging_20t.fz has that the lab ruleset has not: the boom's rod pressure and the
-# rule that reads it, and the bucket's curl and the block of rules that drive it
-OWN_20T_INPUTS = ("p2r",)
+# rule that reads it, the bucket's curl and the block of rules that drive it, and the arm's
+# pressure to relief with the try the tries counter counts instead of rule 4
+OWN_20T_INPUTS = ("p2r", "p3f")
 OWN_20T_OUTPUTS = ("Δc",)
-OWN_20T_RULES = ("pinned", "close", "reopen")
+OWN_20T_RULES = ("pinned", "close", "reopen", "try")
+OWN_20T_COUNTED = "try"
 
 
 def _unscaled(ruleset, ratio):
@@ -49,10 +51,19 @@ def _unscaled(ruleset, ratio):
 
     blocks = tuple(replace(b, rules=tuple(r for r in b.rules if r.name not in OWN_20T_RULES))
                    for b in ruleset.blocks)
+    lab_counts = {c.name: c.rule for c in lab.counters}
+    counters = tuple(replace(c, rule=lab_counts[c.name]) if _counts_own_try(ruleset, c) else c
+                     for c in ruleset.counters)
     return replace(ruleset, name=lab.name, description=lab.description, machine=lab.machine,
+                   counters=counters,
                    inputs=tuple(back(v) for v in ruleset.inputs if v.name not in OWN_20T_INPUTS),
                    outputs=tuple(v for v in ruleset.outputs if v.name not in OWN_20T_OUTPUTS),
                    blocks=tuple(b for b in blocks if b.rules))
+
+
+def _counts_own_try(ruleset, counter) -> bool:
+    (number,) = [r.number for b in ruleset.blocks for r in b.rules if r.name == OWN_20T_COUNTED]
+    return counter.rule in (number, OWN_20T_COUNTED)
 
 
 def test_the_20t_ruleset_is_the_lab_one_with_its_pressure_scales_times_the_relief_ratio():
@@ -65,7 +76,7 @@ def test_the_20t_ruleset_is_the_lab_one_with_its_pressure_scales_times_the_relie
 
 def test_the_20t_rulesets_own_rule_reads_the_booms_rod_side_and_raises_the_obstacle():
     big = digfuzz.load(rulesets.path("arm_digging_20t"))
-    (p2r,) = [v for v in big.inputs if v.name in OWN_20T_INPUTS]
+    (p2r,) = [v for v in big.inputs if v.name == "p2r"]
     assert p2r.sensor == "boom.p_rod"
     assert (p2r.scale.lo, p2r.scale.hi) == (0.0, MACHINES["20t"].relief / 1e6)
     (rule,) = [r for b in big.blocks for r in b.rules if r.name == "pinned"]
@@ -81,6 +92,34 @@ def test_the_20t_rulesets_curl_drives_the_buckets_curl_channel_from_the_bucket_c
     # a bucket cylinder at 26 MPa (a stone on the lip) closes it; at 7 MPa (soil) opens it
     assert _output("arm_digging_20t", "Δc", p4=0.75) > 0.5
     assert _output("arm_digging_20t", "Δc", p4=0.2) < -0.5
+
+
+def test_the_20t_tries_counter_counts_its_own_try_rule_which_concludes_as_rule_4():
+    big = digfuzz.load(rulesets.path("arm_digging_20t"))
+    (tries,) = big.counters
+    assert _counts_own_try(big, tries)
+    rules = {r.name: r for b in big.blocks for r in b.rules}
+    assert rules["try"].conclusions == rules["dig_out"].conclusions
+    (p3f,) = [v for v in big.inputs if v.name == "p3f"]
+    assert p3f.sensor == "arm.p_head"
+    assert (p3f.scale.lo, p3f.scale.hi) == (0.0, MACHINES["20t"].relief / 1e6)
+
+
+def test_the_20t_try_is_rule_4_except_for_the_arm_loaded_short_of_relief():
+    """At 24 MPa the arm reads LT on p3's scale (to 21.4 MPa) and not on p3f's (to relief):
+    the cut's own load at the depth bound, where rule 21 raises the obstacle and rule 4
+    holds, but no try is counted. At relief (a stone holds the bucket), or with the obstacle
+    from the bucket cylinder, the try is rule 4."""
+    soil_stall = dict(p3=1.0, p3f=24 / 35, θ3=0.3)
+    assert _rule("arm_digging_20t", "dig_out", **soil_stall) > 0.9
+    assert _rule("arm_digging_20t", "try", **soil_stall) == 0.0
+    at_relief = dict(p3=1.0, p3f=1.0, θ3=0.3)
+    assert _rule("arm_digging_20t", "try", **at_relief) == pytest.approx(
+        _rule("arm_digging_20t", "dig_out", **at_relief)) and _rule(
+        "arm_digging_20t", "try", **at_relief) > 0.9
+    stuck = dict(p3=0.3, p3f=0.3 * 15 / 35, p4=1.0, θ3=0.3)  # rule 23: the bucket cylinder at relief
+    assert _rule("arm_digging_20t", "try", **stuck) == pytest.approx(
+        _rule("arm_digging_20t", "dig_out", **stuck)) and _rule("arm_digging_20t", "try", **stuck) > 0.9
 
 
 def test_the_lab_ruleset_does_not_check_against_the_20t_profile():
@@ -101,6 +140,15 @@ def _obstacle(name: str, **universe) -> float:
     x = np.array([[universe.get(n, 0.5) for n in kernel.input_names]])
     _, _, trace = kernel.step_traced(kernel.init_state(1), x)
     return float(np.asarray(trace.facts)[0, kernel.ir.fact_names.index("obstacle")])
+
+
+def _rule(name: str, rule: str, **universe) -> float:
+    """A rule's (by its name) firing degree after one tick at these inputs, as ``_obstacle``."""
+    kernel = _kernel(name)
+    x = np.array([[universe.get(n, 0.5) for n in kernel.input_names]])
+    _, _, trace = kernel.step_traced(kernel.init_state(1), x)
+    names = [label.split()[-1] for label in kernel.ir.rule_labels]  # "4 dig_out" -> "dig_out"
+    return float(np.asarray(trace.rules)[0, names.index(rule)])
 
 
 def _output(name: str, output: str, **universe) -> float:
