@@ -332,6 +332,22 @@ def test_a_20t_bucket_closes_on_a_stone_that_broke_out_on_its_lip_and_takes_it_o
     assert curl.max() > 0.3  # closed 0.3 rad and more while the stone rode on the lip
 
 
+# S-d@20t seeds where the bucket, taken under the stone to the depth bound, stalled in the cut
+# (the arm at 23-24 MPa, LT on p3's scale) and the counter counted that as a try, until the 20 t
+# counter counted rule 27 ("try"; docs/runtime.md, "The 20 t machine's counted try")
+CUT_COUNTED = [7032, 7140]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", CUT_COUNTED)
+def test_a_20t_cut_stalled_under_the_stone_is_no_try_and_every_count_pushes_on_it(seed):
+    from digfuzz.experiments.episode import run_one
+
+    run = run_one("S-d@20t", seed)
+    assert run.verdict.ok, run.verdict.line()
+    assert run.verdict.metrics["tries_on_stone"] == run.verdict.metrics["counted_tries"] == 4
+
+
 def test_a_campaign_plan_carries_the_machine_in_the_name():
     from digfuzz.experiments import Plan, run_campaign
 
