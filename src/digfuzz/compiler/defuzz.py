@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from .norms import ordered_sum  # core-import
+from .norms import ordered_sum, pairwise_sum  # core-import
 
 
 def midpoint_grid(lo, hi, size, dtype):
@@ -45,11 +45,12 @@ def _grid_maxima(mu, grid):
 def grid_defuzzify(mu, grid, method, lo, hi):
     """(value, fires) of sets sampled on the grid: mu (N, G)."""
     step = (hi - lo) / grid.shape[0]
-    total = jnp.sum(mu, axis=-1) * step
-    fires = jnp.sum(mu, axis=-1) > 0
+    mass = pairwise_sum(mu)
+    total = mass * step
+    fires = mass > 0
     safe_total = jnp.where(fires, total, 1)
     if method == "centroid":
-        value = jnp.sum(mu * grid, axis=-1) * step / safe_total
+        value = pairwise_sum(mu * grid) * step / safe_total
     elif method == "bisector":
         value = _grid_bisector(mu, grid, step, safe_total)
     else:

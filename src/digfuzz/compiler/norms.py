@@ -136,6 +136,22 @@ def ordered_sum(values, axis=-1):
     return acc
 
 
+def pairwise_sum(values, axis=-1):
+    """Sum along a long axis (a defuzzification grid) by adding its halves until one is
+    left: a fixed tree of elementwise adds, so the float32 error grows with log2 of the
+    length, not the length (a left fold over 1001 grid points erred by 10 steps), and the
+    order does not depend on the shape XLA reduces (docs/semantics.md §5.3)."""
+    acc = jnp.moveaxis(values, axis, -1)
+    while acc.shape[-1] > 1:
+        n = acc.shape[-1]
+        if n % 2:  # an odd length carries its last element up unpaired
+            acc = jnp.concatenate([acc[..., : n // 2] + acc[..., n // 2 : n - 1],
+                                   acc[..., n - 1 :]], axis=-1)
+        else:
+            acc = acc[..., : n // 2] + acc[..., n // 2 :]
+    return acc[..., 0] if acc.shape[-1] else jnp.sum(acc, axis=-1)
+
+
 def fold_axis(name, registry, values, axis=-1):
     """Fold along an axis; min/max/product/sums use the fast reductions, others a left fold."""
     fast = {"min": jnp.min, "max": jnp.max, "product": jnp.prod, "unbounded_sum": ordered_sum}
