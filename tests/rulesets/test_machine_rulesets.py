@@ -133,29 +133,31 @@ def _kernel(name: str):
     return digfuzz.compile(digfuzz.load(rulesets.path(name)))
 
 
-def _obstacle(name: str, **universe) -> float:
-    """The obstacle fact's degree after one tick at these inputs (universe units, [0, 1]);
+def _tick(name: str, **universe):
+    """(kernel, outputs, trace) after one tick at these inputs (universe units, [0, 1]);
     every other input at its middle."""
     kernel = _kernel(name)
     x = np.array([[universe.get(n, 0.5) for n in kernel.input_names]])
-    _, _, trace = kernel.step_traced(kernel.init_state(1), x)
+    _, y, trace = kernel.step_traced(kernel.init_state(1), x)
+    return kernel, y, trace
+
+
+def _obstacle(name: str, **universe) -> float:
+    """The obstacle fact's degree after one tick at these inputs (``_tick``)."""
+    kernel, _, trace = _tick(name, **universe)
     return float(np.asarray(trace.facts)[0, kernel.ir.fact_names.index("obstacle")])
 
 
 def _rule(name: str, rule: str, **universe) -> float:
-    """A rule's (by its name) firing degree after one tick at these inputs, as ``_obstacle``."""
-    kernel = _kernel(name)
-    x = np.array([[universe.get(n, 0.5) for n in kernel.input_names]])
-    _, _, trace = kernel.step_traced(kernel.init_state(1), x)
+    """A rule's (by its name) firing degree after one tick at these inputs (``_tick``)."""
+    kernel, _, trace = _tick(name, **universe)
     names = [label.split()[-1] for label in kernel.ir.rule_labels]  # "4 dig_out" -> "dig_out"
     return float(np.asarray(trace.rules)[0, names.index(rule)])
 
 
 def _output(name: str, output: str, **universe) -> float:
-    """An output's crisp value after one tick at these inputs, as ``_obstacle``."""
-    kernel = _kernel(name)
-    x = np.array([[universe.get(n, 0.5) for n in kernel.input_names]])
-    _, y, _ = kernel.step_traced(kernel.init_state(1), x)
+    """An output's crisp value after one tick at these inputs (``_tick``)."""
+    kernel, y, _ = _tick(name, **universe)
     return float(np.asarray(y)[0, kernel.output_names.index(output)])
 
 
