@@ -85,15 +85,17 @@ def test_the_stripped_fis_export_has_the_fll_paths_outputs(arm):
 
 def test_the_20t_rulesets_not_obstacle_reads_two_neighbouring_terms_and_is_refused_for_fis():
     """Rule 24 adds `not (p4 is ST or p4 is SR)` to `not obstacle`: the min of the two
-    complements dips to 0.5 where ST and SR cross, which no FIS term says. Rule 27 (the try
-    the counter counts) reads obstacle, whose rule 21 reads p3 is LT, and excludes p3 is LT:
-    the same dip on p3's terms."""
+    complements dips to 0.5 where ST and SR cross, which no FIS term says. Rule 4 reads
+    obstacle, whose rule 23 reads p4 is LT, and excludes the pinned bucket (p4 is LT): the
+    same dip on p4's terms. Rule 27 (the try the counter counts) excludes both the arm short
+    of relief and the pinned bucket, and its normal form reads p3f twice."""
     t20 = digfuzz.load(ruleset_path("arm_digging_20t"))
     with pytest.raises(InterchangeError) as e:
         export_ruleset(t20, "fis", strip_runtime=True)
     refused = {int(d.message.split(":")[0].split()[1]) for d in e.value.diagnostics}
-    assert refused == {14, 17, 18, 27}
+    assert refused == {4, 14, 17, 18, 27}
     by_rule = {int(d.message.split(":")[0].split()[1]): d.message for d in e.value.diagnostics}
     assert all("reads 'p4' twice" in by_rule[n] and "turns at 0.5 (x = 0.0833333)" in by_rule[n]
                for n in (14, 17, 18))
-    assert "reads 'p3' twice" in by_rule[27] and "turns at 0.5 (x = 0.916667)" in by_rule[27]
+    assert "reads 'p4' twice" in by_rule[4] and "turns at 0.5 (x = 0.916667)" in by_rule[4]
+    assert "reads 'p3f' twice" in by_rule[27]

@@ -1,8 +1,9 @@
 """The shipped rulesets and the machines they are written for: each default ruleset checks
 against its machine's profile, and the 20 t one is the lab one with its pressure scales
 changed (times the relief ratio) and inputs, an output and rules of its own (a bucket pinned
-on a stone's top, a bucket closed on a loaded lip, the try its counter counts; docs/runtime.md),
-so both machines run the same strategy."""
+on a stone's top, a bucket closed on a loaded lip, the try its counter counts, a pinned bucket
+pried up, for which rule 4 stands aside; docs/runtime.md), so both machines run the same
+strategy."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ import pytest
 import digfuzz
 from digfuzz import rulesets
 from digfuzz.contract import load_profile
-from digfuzz.dsl import check
+from digfuzz.dsl import ast, check
 from digfuzz.sim.config import MACHINES
 
 
@@ -31,13 +32,31 @@ def test_each_default_ruleset_is_written_for_its_machine(machine):
 # pressure to relief with the try the tries counter counts instead of rule 4
 OWN_20T_INPUTS = ("p2r", "p3f")
 OWN_20T_OUTPUTS = ("Δc",)
-OWN_20T_RULES = ("pinned", "close", "reopen", "try")
+OWN_20T_RULES = ("pinned", "close", "reopen", "try", "pry")
 OWN_20T_COUNTED = "try"
+OWN_20T_NARROWED = "dig_out"  # rule 4, off where the pry holds
+
+
+def _pinned(ruleset) -> ast.Expr:
+    """The pry's premise without its last operand, θ3 (which rule 4 reads already)."""
+    (pry,) = [r for b in ruleset.blocks for r in b.rules if r.name == "pry"]
+    *pinned, arm = pry.premise.operands
+    assert arm == ast.Is("θ3", "LR", ("not",))
+    return ast.And(tuple(pinned))
+
+
+def _unnarrowed(ruleset, rule):
+    """Rule 4 as the lab writes it: its last operand, `not (pinned)`, taken off."""
+    if rule.name != OWN_20T_NARROWED:
+        return rule
+    *lab, last = rule.premise.operands
+    assert last == ast.Not(_pinned(ruleset))
+    return replace(rule, premise=ast.And(tuple(lab)))
 
 
 def _unscaled(ruleset, ratio):
     """The ruleset with its pressure scales divided by ``ratio``, without its own input,
-    output, rules and the blocks they leave empty, and with the header of the lab one (name, description, machine): what must equal
+    output, rules and the blocks they leave empty, rule 4 not narrowed, and with the header of the lab one (name, description, machine): what must equal
     arm_digging.fz."""
     lab = digfuzz.load(rulesets.path("arm_digging"))
     pressure = load_profile("20t")
@@ -49,7 +68,8 @@ def _unscaled(ruleset, ratio):
         lo, hi = v.scale.lo / ratio, v.scale.hi / ratio
         return replace(v, scale=replace(v.scale, lo=round(lo, 3), hi=round(hi, 3)))
 
-    blocks = tuple(replace(b, rules=tuple(r for r in b.rules if r.name not in OWN_20T_RULES))
+    blocks = tuple(replace(b, rules=tuple(_unnarrowed(ruleset, r) for r in b.rules
+                                          if r.name not in OWN_20T_RULES))
                    for b in ruleset.blocks)
     lab_counts = {c.name: c.rule for c in lab.counters}
     counters = tuple(replace(c, rule=lab_counts[c.name]) if _counts_own_try(ruleset, c) else c
@@ -120,6 +140,23 @@ def test_the_20t_try_is_rule_4_except_for_the_arm_loaded_short_of_relief():
     stuck = dict(p3=0.3, p3f=0.3 * 15 / 35, p4=1.0, θ3=0.3)  # rule 23: the bucket cylinder at relief
     assert _rule("arm_digging_20t", "try", **stuck) == pytest.approx(
         _rule("arm_digging_20t", "dig_out", **stuck)) and _rule("arm_digging_20t", "try", **stuck) > 0.9
+
+
+def test_the_20t_ruleset_pries_a_pinned_bucket_up_where_the_lab_one_pushes_it_down():
+    """The bucket cylinder and the arm at relief, short of the path's end: the lab rules push
+    down (rule 4 on rule 23's obstacle); the 20 t ones lift (rule 28), and rule 4 and the try
+    stand aside. One of the two off relief, rule 4 pushes down as on the lab rig."""
+    pinned = dict(p3=1.0, p3f=1.0, p4=1.0, θ3=0.3)
+    assert _output("arm_digging", "Δz", p3=1.0, p4=1.0, θ3=0.3) < -0.5
+    assert _rule("arm_digging_20t", "pry", **pinned) == 1.0
+    assert _rule("arm_digging_20t", "dig_out", **pinned) == 0.0
+    assert _rule("arm_digging_20t", "try", **pinned) == 0.0
+    assert _output("arm_digging_20t", "Δz", **pinned) > 0.5
+    for loaded in ("p3f", "p4"):
+        off = {**pinned, loaded: 5 / 6}  # LR, 29 MPa: short of relief
+        assert _rule("arm_digging_20t", "pry", **off) == 0.0
+        assert _output("arm_digging_20t", "Δz", **off) < -0.5
+    assert _rule("arm_digging_20t", "pry", **{**pinned, "θ3": 5 / 6}) == 0.0  # θ3 LR: the path's end
 
 
 def test_the_lab_ruleset_does_not_check_against_the_20t_profile():
