@@ -2,8 +2,8 @@
 against its machine's profile, and the 20 t one is the lab one with its pressure scales
 changed (times the relief ratio) and inputs, an output and rules of its own (a bucket pinned
 on a stone's top, a bucket closed on a loaded lip, the try its counter counts, a pinned bucket
-pried up, for which rule 4 stands aside; docs/runtime.md), so both machines run the same
-strategy."""
+pried up, for which rule 4 stands aside, and a slower scoop; docs/runtime.md), so both
+machines run the same strategy."""
 
 from __future__ import annotations
 
@@ -35,6 +35,7 @@ OWN_20T_OUTPUTS = ("Δc",)
 OWN_20T_RULES = ("pinned", "close", "reopen", "try", "pry")
 OWN_20T_COUNTED = "try"
 OWN_20T_NARROWED = "dig_out"  # rule 4, off where the pry holds
+OWN_20T_WEIGHTED = "scoop"  # rule 22, at a weight below 1: a slower lift
 
 
 def _pinned(ruleset) -> ast.Expr:
@@ -46,7 +47,11 @@ def _pinned(ruleset) -> ast.Expr:
 
 
 def _unnarrowed(ruleset, rule):
-    """Rule 4 as the lab writes it: its last operand, `not (pinned)`, taken off."""
+    """Rules 4 and 22 as the lab writes them: rule 4's last operand, `not (pinned)`, and
+    rule 22's weight taken off."""
+    if rule.name == OWN_20T_WEIGHTED:
+        assert 0.0 < rule.weight < 1.0
+        return replace(rule, weight=None)
     if rule.name != OWN_20T_NARROWED:
         return rule
     *lab, last = rule.premise.operands
@@ -56,7 +61,7 @@ def _unnarrowed(ruleset, rule):
 
 def _unscaled(ruleset, ratio):
     """The ruleset with its pressure scales divided by ``ratio``, without its own input,
-    output, rules and the blocks they leave empty, rule 4 not narrowed, and with the header of the lab one (name, description, machine): what must equal
+    output, rules and the blocks they leave empty, rules 4 and 22 as the lab's, and with the header of the lab one (name, description, machine): what must equal
     arm_digging.fz."""
     lab = digfuzz.load(rulesets.path("arm_digging"))
     pressure = load_profile("20t")
@@ -157,6 +162,16 @@ def test_the_20t_ruleset_pries_a_pinned_bucket_up_where_the_lab_one_pushes_it_do
         assert _rule("arm_digging_20t", "pry", **off) == 0.0
         assert _output("arm_digging_20t", "Δz", **off) < -0.5
     assert _rule("arm_digging_20t", "pry", **{**pinned, "θ3": 5 / 6}) == 0.0  # θ3 LR: the path's end
+
+
+def test_the_20t_scoop_lifts_a_loaded_bucket_slower_than_the_lab_one():
+    """The bucket cylinder at M, the arm at M, no obstacle: rule 22 lifts (PS) against rule
+    18's hold (ZE); at its weight below 1 the 20 t lift per tick is smaller, still a lift."""
+    loaded = dict(p3=0.5, p4=0.5, θ3=0.3)
+    lab = _output("arm_digging", "Δz", **loaded)
+    big = _output("arm_digging_20t", "Δz", **loaded)
+    assert 0.0 < big < lab
+    assert _output("arm_digging_20t", "Δz", **{**loaded, "p4": 0.2}) == pytest.approx(0.0, abs=1e-6)
 
 
 def test_the_lab_ruleset_does_not_check_against_the_20t_profile():
