@@ -348,6 +348,46 @@ def test_a_20t_cut_stalled_under_the_stone_is_no_try_and_every_count_pushes_on_i
     assert run.verdict.metrics["tries_on_stone"] == run.verdict.metrics["counted_tries"] == 4
 
 
+def _fired(run, name: str) -> float:
+    """The most a 20 t rule (by its name) fired while digging in ``run``, as a fraction of its
+    weight (the trace holds the weighted strength)."""
+    import digfuzz
+    from digfuzz import rulesets
+
+    ruleset = digfuzz.load(rulesets.path("arm_digging_20t"))
+    rules = [r for b in ruleset.blocks for r in b.rules]
+    column = [r.name for r in rules].index(name)
+    weight = rules[column].weight or 1.0
+    a = run.episode.arrays()
+    digging = a["dig_mode"][:, 0] == 0
+    return float(a["dig_rules"][:, 0, column][digging].max()) / weight
+
+
+# S-c@20t seeds whose bucket, pinned at relief against the stone's face, was pushed down by
+# rule 4 until the 20 t ruleset pried it up (its rule 28, "pry"; docs/runtime.md, "The 20 t
+# machine's pry and slow scoop")
+PRIED = [7070, 7109]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", PRIED)
+def test_a_20t_bucket_pinned_at_relief_is_pried_up_and_digs_the_stone_out(seed):
+    run = _dug_out(seed)
+    assert _fired(run, "pry") > 0.5
+
+
+# S-c@20t seeds whose stone broke out as rule 22 lifted, fell off the lip as the lift outran it
+# and sank into the trench, until the 20 t ruleset's rule 22 had weight 0.15 (same section)
+OUTRUN = [7068, 7182]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", OUTRUN)
+def test_a_20t_stone_that_broke_out_is_lifted_slowly_enough_to_come_out(seed):
+    run = _dug_out(seed)
+    assert _fired(run, "scoop") > 0.5
+
+
 def test_a_campaign_plan_carries_the_machine_in_the_name():
     from digfuzz.experiments import Plan, run_campaign
 
