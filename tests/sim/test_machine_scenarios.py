@@ -363,29 +363,18 @@ def _fired(run, name: str) -> float:
     return float(a["dig_rules"][:, 0, column][digging].max()) / weight
 
 
-# S-c@20t seeds whose bucket, pinned at relief against the stone's face, was pushed down by
-# rule 4 until the 20 t ruleset pried it up (its rule 28, "pry"; docs/runtime.md, "The 20 t
-# machine's pry and slow scoop")
-PRIED = [7070, 7109]
+# S-c@20t seeds fixed by the 20 t ruleset's pry and slow scoop (docs/runtime.md, "The 20 t
+# machine's pry and slow scoop"), with the rule that did it: a bucket pinned at relief against
+# the stone's face, pushed down by rule 4 until rule 28 pried it up; a stone that broke out as
+# rule 22 lifted and fell off the lip as the lift outran it, until rule 22 had weight 0.15
+PRIED_OR_SCOOPED = [(7070, "pry"), (7109, "pry"), (7068, "scoop"), (7182, "scoop")]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", PRIED)
-def test_a_20t_bucket_pinned_at_relief_is_pried_up_and_digs_the_stone_out(seed):
+@pytest.mark.parametrize(("seed", "rule"), PRIED_OR_SCOOPED)
+def test_a_20t_stone_pried_or_scooped_slowly_is_dug_out(seed, rule):
     run = _dug_out(seed)
-    assert _fired(run, "pry") > 0.5
-
-
-# S-c@20t seeds whose stone broke out as rule 22 lifted, fell off the lip as the lift outran it
-# and sank into the trench, until the 20 t ruleset's rule 22 had weight 0.15 (same section)
-OUTRUN = [7068, 7182]
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("seed", OUTRUN)
-def test_a_20t_stone_that_broke_out_is_lifted_slowly_enough_to_come_out(seed):
-    run = _dug_out(seed)
-    assert _fired(run, "scoop") > 0.5
+    assert _fired(run, rule) > 0.5
 
 
 def test_a_campaign_plan_carries_the_machine_in_the_name():
