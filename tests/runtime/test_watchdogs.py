@@ -15,7 +15,7 @@ from digfuzz.runtime import cycle, loop
 from digfuzz.experiments import verdicts
 from digfuzz.runtime import safety as sf
 from digfuzz.runtime import watchdogs as wd
-from digfuzz.runtime.controller import Commands
+from digfuzz.runtime.controller import Commands, Progress
 from digfuzz.sim import hydraulics
 from digfuzz.sim.config import CAT320, LAB, MACHINES, G, swing_inertia
 
@@ -226,6 +226,65 @@ def test_a_target_running_away_from_a_stuck_tip_is_no_progress():
     assert _run(signal, _ticks(CFG.stall_time) + 1, 1)[0] == [_ticks(CFG.stall_time)]
 
 
+# --- too slow -------------------------------------------------------------------------------
+
+
+def _crawl(speed, gap, deadline, stall=None, paced=True):
+    """A tip nearing a fixed target ``gap`` m away at ``speed`` m/s, (still from ``stall[0]``
+    to ``stall[1]`` s), with the episode's time out at ``deadline`` s; ``paced``: whether the
+    controller says its pace is the runtime's plan (the way back)."""
+    def signal(k):
+        t = k * DT
+        if stall is not None:
+            t = t if t < stall[0] else max(stall[0], t - (stall[1] - stall[0]))
+        x = min(speed * t, gap)
+        return dict(_progress([[x, 0.0, 0.0]], [[gap, 0.0, 0.0]]), deadline=deadline,
+                    paced=np.array([paced]))
+    return signal
+
+
+def test_a_crawl_too_slow_for_the_time_left_trips_once_its_steps_say_so():
+    speed, deadline = 0.01, 20.0  # m/s, s: it covers 0.2 m by the deadline
+    step = CFG.progress_tol / speed  # s per progress step
+    first, _, records = _run(_crawl(speed, 0.25, deadline), _ticks(deadline), 1)
+    assert [r["kind"] for r in records] == ["too_slow"]
+    # judged at the step that completes its set of paces, not before (a step ends at the first
+    # tick that is 2 cm nearer: up to a tick late each, as the sum of 0.1 mm ticks rounds)
+    assert CFG.pace_steps * step / DT <= first[0] <= CFG.pace_steps * (step / DT + 1)
+    assert "at 1.0 cm/s at best (its last 3 steps)" in records[0]["detail"]
+    assert "in dig" in records[0]["detail"]
+
+
+def test_a_crawl_that_arrives_in_time_or_without_a_deadline_never_trips():
+    assert _run(_crawl(0.01, 0.15, 20.0), _ticks(20.0), 1)[0] == [None]
+    assert _run(_crawl(0.01, 0.25, None), _ticks(20.0), 1)[0] == [None]
+
+
+def test_only_a_paced_row_is_judged_by_its_pace():
+    # a dig pushing on a stone inches toward a target the rules keep out of reach: not judged
+    first, state, _ = _run(_crawl(0.01, 0.25, 20.0, paced=False), _ticks(20.0), 1)
+    assert first == [None] and np.all(np.isnan(state.paces))
+
+
+def test_a_stall_between_fast_steps_is_not_too_slow():
+    # 6 s still (under the stall time) 1 s into a 0.2 m/s approach of a target 3 m away: the
+    # step that ends the stall is slow, the steps around it are not
+    signal = _crawl(0.2, 3.0, 25.0, stall=(1.0, 7.0))
+    assert _run(signal, _ticks(25.0), 1)[0] == [None]
+
+
+def test_on_its_target_a_row_starts_its_paces_over():
+    cfg = replace(CFG, pace_steps=2)
+    state = wd.init_watchdogs(1, cfg)
+    assert state.paces.shape == (1, 2)
+    for k in range(_ticks(5.0)):  # 2 cm steps at 1 cm/s, then on the target
+        x = min(0.01 * k * DT, 0.04)
+        state, *_ = wd.watchdog_step(state, now=k * DT, cfg=cfg, deadline=100.0,
+                                     paced=np.array([True]),
+                                     **_progress([[x, 0.0, 0.0]], [[0.05, 0.0, 0.0]]))
+    assert np.all(np.isnan(state.paces))
+
+
 # --- thresholds from the machine ------------------------------------------------------------
 
 
@@ -369,6 +428,25 @@ def test_control_tick_puts_a_swing_back_off_in_velocity_mode():
     assert a["cmd_swing_velocity"][after, 0].min() < 0.0  # turned back, away from the push
 
 
+def test_the_loop_gives_the_watchdogs_its_deadline():
+    class Crawling(_Idle):
+        """Its tip nears a target 1 m away at 1 cm/s (by the clock): 100 s for a 10 s episode."""
+
+        def progress(self, state, obs):
+            x = 0.01 * np.asarray(obs.t, float)
+            return Progress(np.column_stack([x, 0 * x, 0 * x]),
+                            np.column_stack([0 * x + 1.0, 0 * x, 0 * x]), x >= 0.0)
+
+    cfg = loop.LoopConfig(max_time=10.0, watchdog=CFG)
+    ep = loop.run_episode([_Env()], Crawling(), _command, cfg=cfg)
+    kinds = [f["kind"] for f in ep.faults]
+    assert kinds == ["too_slow", sf.ALL_STOP]  # stopped 4 s early, not at the time limit
+    trip = ep.faults[0]
+    step = CFG.progress_tol / 0.01
+    assert CFG.pace_steps * step <= trip["t"] <= CFG.pace_steps * (step + DT) + DT
+    assert f"{10.0 - trip['t']:.1f} s left in dig" in trip["detail"]
+
+
 def _verdict_episode(faults):
     ep = loop.Episode()
     ep.faults = list(faults)
@@ -393,8 +471,10 @@ def test_verdicts_fail_on_a_time_limit_and_name_every_trip():
 
 def test_every_watchdog_kind_is_in_the_one_taxonomy():
     kinds = set(sf.FAULT_NAMES.values())
-    assert {"relief_too_long", "transport_overload", "no_progress", "time_limit"} <= kinds
-    assert set(verdicts.WATCHDOG_KINDS) == {"relief_too_long", "transport_overload", "no_progress"}
+    assert {"relief_too_long", "transport_overload", "no_progress", "too_slow",
+            "time_limit"} <= kinds
+    assert set(verdicts.WATCHDOG_KINDS) == {"relief_too_long", "transport_overload", "no_progress",
+                                            "too_slow"}
     assert len(kinds) == len(sf.FAULT_NAMES)  # one name per bit
 
 

@@ -383,3 +383,16 @@ def test_a_campaign_plan_carries_the_machine_in_the_name():
     done = run_campaign(Plan(("T-1@20t",), (SEED,), workers=1))
     (result,) = done.episodes
     assert result.scenario == "T-1@20t" and result.ok, result.line()
+
+
+@pytest.mark.slow
+def test_a_20t_way_back_crawling_through_uncut_soil_is_stopped_before_the_time_limit():
+    """S-b@20t with the sensor noise doubled, seed 10480 (docs/results.md): the bucket dives
+    instead of lifting over, gives up 0.8 m deep, and backs out through soil it did not cut at
+    about 2 cm/s; it ran out the 30 s without a fault until the way back's pace was judged."""
+    from digfuzz.experiments.robustness import varied_episode
+
+    decision = varied_episode("noise-x2", "S-b@20t", 10480)
+    assert decision.taken is None  # a wrong decision, and a logged stop, not a time limit
+    assert any(f.startswith("watchdog too_slow at") for f in decision.faults), decision.faults
+    assert not any("time limit" in f for f in decision.faults), decision.faults

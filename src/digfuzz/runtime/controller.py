@@ -12,7 +12,7 @@ simulator's ``Command`` objects.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -69,6 +69,16 @@ class Commands:
             sv = self.swing_velocity[i]
             kw["swing_velocity"] = float(sv) if np.isfinite(sv) else 0.0
         return kw
+
+
+class Progress(NamedTuple):
+    """What a controller's optional ``progress(state, obs)`` tells the watchdogs
+    (watchdogs.py): where the tip is and where the present phase drives it, and which rows
+    move at a pace the runtime plans (no rule may hold them: their pace is judged)."""
+
+    point: np.ndarray  # (N, 3) m, the tip (r, z, swing arc at the tip's radius)
+    target: np.ndarray  # (N, 3) m, its present target, in the same frame
+    paced: np.ndarray | None = None  # (N,) bool; None: no row's pace is judged
 
 
 class Controller(Protocol):

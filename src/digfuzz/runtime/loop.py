@@ -19,7 +19,7 @@ import numpy as np
 from . import cycle
 from . import safety as sf
 from . import watchdogs as wd
-from .controller import Commands, Controller, Obs, stack
+from .controller import Commands, Controller, Obs, Progress, stack
 
 # command channels the safety layer limits: boom, arm, bucket joint velocity (rad/s),
 # swing torque (N m), swing velocity (rad/s)
@@ -89,10 +89,11 @@ def _sensors(obs: Obs) -> np.ndarray:
 
 
 def control_tick(controller: Controller, state, sstate: sf.SafetyState, obs: Obs, now: float,
-                 scfg: sf.SafetyConfig, wcfg: wd.WatchdogConfig | None = None):
-    """The controller, the watchdogs (with ``wcfg`` and ``sstate.watch``) and the safety
-    layer for one tick: (controller state, safety state, the safe Commands, the controller's
-    trace, safety bits, fault records)."""
+                 scfg: sf.SafetyConfig, wcfg: wd.WatchdogConfig | None = None,
+                 deadline: float | None = None):
+    """The controller, the watchdogs (with ``wcfg`` and ``sstate.watch``; ``deadline``: when
+    the episode's time runs out) and the safety layer for one tick: (controller state, safety
+    state, the safe Commands, the controller's trace, safety bits, fault records)."""
     state, cmds, trace = controller.step(state, obs)
     phase = trace.get("phase")
     in_transport = (cycle.in_transport(phase) if phase is not None
@@ -101,7 +102,7 @@ def control_tick(controller: Controller, state, sstate: sf.SafetyState, obs: Obs
     halt, wbits, wfaults = None, 0, []
     if wcfg is not None and sstate.watch is not None:
         watch, ch, use_torque, halt, wbits, wfaults = _watch(
-            controller, state, sstate.watch, obs, phase, ch, use_torque, now, wcfg)
+            controller, state, sstate.watch, obs, phase, ch, use_torque, now, wcfg, deadline)
         sstate = replace(sstate, watch=watch)
     sstate, safe, bits, faults = sf.safety_step(
         sstate, ch, sensors=_sensors(obs), stamp=obs.t, sonar=_sonar_reading(obs),
@@ -113,17 +114,18 @@ def control_tick(controller: Controller, state, sstate: sf.SafetyState, obs: Obs
     return state, sstate, out, trace, bits | wbits, wfaults + faults
 
 
-def _watch(controller, state, watch, obs: Obs, phase, ch, use_torque, now, wcfg):
+def _watch(controller, state, watch, obs: Obs, phase, ch, use_torque, now, wcfg, deadline):
     """The watchdogs' tick: a tripped row's channels become its back-off (swing in velocity
     mode). Returns (watchdog state, channels, use_torque, halt, bits, fault records)."""
     if phase is None:
         phase = np.zeros(obs.batch, int)
     progress = getattr(controller, "progress", None)
-    point, target = progress(state, obs) if progress is not None else (None, None)
+    where = Progress(*progress(state, obs)) if progress is not None else Progress(None, None)
     torque = np.where(use_torque, ch[:, 3], np.nan)
     watch, override, backoff, halt, bits, faults = wd.watchdog_step(
         watch, p_head=obs.p_head, p_rod=obs.p_rod, theta=obs.theta, phase=phase,
-        swing_torque=torque, now=now, cfg=wcfg, point=point, target=target)
+        swing_torque=torque, now=now, cfg=wcfg, point=where.point, target=where.target,
+        paced=where.paced, deadline=deadline)
     if np.count_nonzero(override):
         ch = np.where(override[:, None], backoff, ch)
         use_torque = use_torque & ~override
@@ -175,17 +177,18 @@ def _run(envs, controller, command_cls, cfg: LoopConfig, seeds, observe, record_
     state = controller.init(obs)
     scfg, wcfg = cfg.safety(), cfg.watchdog
     first, _ = _channels(Commands.hold(n))
-    sstate = sf.init_safety(first, watch=wd.init_watchdogs(n) if wcfg else None)
+    sstate = sf.init_safety(first, watch=wd.init_watchdogs(n, wcfg) if wcfg else None)
     episode = Episode()
     fault_ticks: list[int] = []
     active = np.ones(n, bool)  # rows still stepped (all of them unless ``rows``)
     ends = np.full(n, -1)
     truth = [None] * n
     t0 = obs.t.copy()
+    deadline = float(np.max(t0)) + cfg.max_time
     for k in range(int(round(cfg.max_time / cfg.dt))):
         now = t0 + k * cfg.dt
         state, sstate, out, trace, bits, faults = control_tick(
-            controller, state, sstate, obs, float(np.max(now)), scfg, wcfg)
+            controller, state, sstate, obs, float(np.max(now)), scfg, wcfg, deadline)
         phase = trace.get("phase", np.zeros(n, int))
         episode.faults.extend(faults)
         fault_ticks.extend([k] * len(faults))

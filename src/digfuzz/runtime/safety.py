@@ -36,18 +36,21 @@ RELIEF_HELD = 128
 TRANSPORT_LOAD = 256
 NO_PROGRESS = 512
 TIME_LIMIT = 1024  # the episode's time limit reached with the row still working (loop.py)
+TOO_SLOW = 2048  # a watchdog trip: at its pace the tip would not reach its target in time
 FAULT_NAMES = {
     SENSOR_NONFINITE: "sensor_nonfinite", SENSOR_STALE: "sensor_stale",
     SONAR_TOO_CLOSE: "sonar_too_close", SONAR_INVALID: "sonar_invalid",
     COMMAND_NONFINITE: "command_nonfinite", RATE_LIMITED: "rate_limited",
     SATURATED: "saturated", RELIEF_HELD: "relief_too_long",
     TRANSPORT_LOAD: "transport_overload", NO_PROGRESS: "no_progress", TIME_LIMIT: "time_limit",
+    TOO_SLOW: "too_slow",
 }
 ALL_STOP = "all_stop"  # the record of a row's latched stop, whatever latched it
 HOLD_BITS = SENSOR_NONFINITE | SENSOR_STALE  # released when the sensors are good again
 STOP_BITS = SONAR_TOO_CLOSE | SONAR_INVALID  # latched
 LOGGED_BITS = HOLD_BITS | STOP_BITS | COMMAND_NONFINITE  # limits are routine, not faults
-WATCHDOG_BITS = RELIEF_HELD | TRANSPORT_LOAD | NO_PROGRESS  # recorded by the watchdogs, with a cause
+# recorded by the watchdogs, with a cause
+WATCHDOG_BITS = RELIEF_HELD | TRANSPORT_LOAD | NO_PROGRESS | TOO_SLOW
 
 
 # s: a sample older than one control period and a half (at 100 Hz) is stale

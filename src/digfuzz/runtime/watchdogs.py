@@ -11,7 +11,11 @@ state and one pure step function. Per row:
   torque command of ``swing_torque`` or more, one way, for longer than a free swing could
   keep it up (``swing_time``);
 - ``no_progress``: the tip off its current target by more than ``progress_tol`` and not
-  ``progress_tol`` nearer it for ``stall_time`` s (the target comes from the controller).
+  ``progress_tol`` nearer it for ``stall_time`` s (the target comes from the controller);
+- ``too_slow``: a row the controller says moves at a pace the runtime plans (``paced``:
+  the way back) nearing its target so slowly that, at the best pace of its last
+  ``pace_steps`` progress steps, it would not get there before the episode's time limit
+  (the deadline comes from the loop; without one, or without ``paced``, no such check).
 
 A trip is latched. From then on the row's command is a back-off: each cylinder whose
 pressure is above its free-motion bound moves the way that relieves it, at
@@ -71,6 +75,9 @@ class WatchdogConfig:
     # rad/s per tick: 0.1 s), so an inertial transient never lasts it out
     load_time: float = 0.5
     progress_tol: float = 0.02  # m, the digging plan's own lead tolerance (DiggingConfig.lead_max)
+    # progress steps (of progress_tol each) whose best pace must reach the target in time: the
+    # step that ends a legitimate stall is slow, the ones before and after it are not
+    pace_steps: int = 3
     backoff_fraction: float = 0.25  # of the flow-limited piston speed / the swing speed limit
     backoff_time: float = 1.0  # s, the longest back-off before the row halts
 
@@ -168,18 +175,23 @@ class WatchdogState:
     torque_sign: np.ndarray  # (N,) its direction
     anchor: np.ndarray  # (N, 3) m, the tip at the last progress
     progress_at: np.ndarray  # (N,) s, time of the last progress (NaN: not yet seen)
+    paces: np.ndarray  # (N, pace_steps) m/s, of the last progress steps, newest last (NaN: none)
     tripped: np.ndarray  # (N,) fault bits, latched
     backoff_until: np.ndarray  # (N,) s, end of the back-off (NaN: none)
     swing_back: np.ndarray  # (N,) rad/s, the swing's back-off velocity
     halted: np.ndarray  # (N,) bool: backed off, now held for good
 
 
-def init_watchdogs(batch: int) -> WatchdogState:
+def init_watchdogs(batch: int, cfg: WatchdogConfig | None = None) -> WatchdogState:
+    """The state of ``batch`` rows that nothing has tripped yet (``cfg``: its pace_steps,
+    the default's without one)."""
     nan = np.full(batch, np.nan)
+    steps = (cfg or WatchdogConfig).pace_steps
     return WatchdogState(
         relief_since=np.full((batch, 6), np.nan), load_since=np.full((batch, 6), np.nan),
         torque_since=nan.copy(), torque_sign=np.zeros(batch), anchor=np.zeros((batch, 3)),
-        progress_at=nan.copy(), tripped=np.zeros(batch, int), backoff_until=nan.copy(),
+        progress_at=nan.copy(), paces=np.full((batch, steps), np.nan),
+        tripped=np.zeros(batch, int), backoff_until=nan.copy(),
         swing_back=np.zeros(batch), halted=np.zeros(batch, bool))
 
 
@@ -241,16 +253,52 @@ def load_check(state, pressures, bounds, torque, transport, now, cfg: WatchdogCo
             _lasted(torque_since, now, cfg.swing_time))
 
 
-def progress_check(state, point, target, active, now, cfg: WatchdogConfig):
-    """(anchor, last progress time, tripped (N,)). Progress: the tip is within progress_tol
-    of its target, or progress_tol nearer it than it was at the anchor."""
+def progress_check(state, point, target, active, now, cfg: WatchdogConfig, deadline=None,
+                   paced=None):
+    """(anchor, last progress time, paces, stuck (N,), too slow (N,)). Progress: the tip is
+    within progress_tol of its target, or progress_tol nearer it than it was at the anchor;
+    each such step of a ``paced`` row adds its pace. Too slow: a paced row that, at the best
+    of its last pace_steps paces, would reach its target after ``deadline`` (s; None, or
+    ``paced`` None: never too slow)."""
     gap = _norm(target - point)
     approach = _norm(target - state.anchor) - gap
     fresh = np.isnan(state.progress_at)
-    moved = fresh | ~active | (gap <= cfg.progress_tol) | (approach >= cfg.progress_tol)
+    settled = fresh | ~active | (gap <= cfg.progress_tol)  # nothing to pace: start over
+    stepped = ~settled & (approach >= cfg.progress_tol)
+    moved = settled | stepped
     anchor = np.where(moved[:, None], point, state.anchor)
     at = np.where(moved, now, state.progress_at)
-    return anchor, at, active & _lasted(at, now, cfg.stall_time)
+    stuck = active & _lasted(at, now, cfg.stall_time)
+    paced = None if paced is None else np.asarray(paced, bool)
+    # nothing to judge, nothing kept (every tick of a dig): no paces to build
+    if (deadline is None or paced is None
+            or not (np.count_nonzero(paced) or np.count_nonzero(~np.isnan(state.paces[:, -1])))):
+        return anchor, at, state.paces, stuck, np.zeros(len(gap), bool)
+    paces = step_paces(state.paces, stepped & paced, settled | ~paced, approach,
+                       now - state.progress_at)
+    return anchor, at, paces, stuck, pace_check(paces, gap, active & paced, deadline - now)
+
+
+def step_paces(paces, stepped, settled, approach, elapsed):
+    """(N, K) paces, newest last: a row that stepped ``approach`` m nearer in ``elapsed`` s
+    appends that pace; a settled row has none (NaN). Rows fill from the right and clear at
+    once, so the newest is set where any is and the oldest only where all are."""
+    if np.count_nonzero(stepped):
+        pace = approach / np.maximum(elapsed, 1e-9)
+        paces = np.where(stepped[:, None], np.column_stack([paces[:, 1:], pace]), paces)
+    if np.count_nonzero(settled & ~np.isnan(paces[:, -1])):
+        paces = np.where(settled[:, None], np.nan, paces)
+    return paces
+
+
+def pace_check(paces, gap, active, time_left):
+    """(N,) rows whose target, ``gap`` away, is beyond what the best of their paces covers in
+    ``time_left``; a row with fewer than a full set of paces is not judged."""
+    full = ~np.isnan(paces[:, 0])
+    if not np.count_nonzero(full):  # the common case: no row is crawling
+        return full
+    best = np.max(np.where(full[:, None], paces, 0.0), axis=1)
+    return active & full & (gap > best * max(time_left, 0.0))
 
 
 def backoff_command(pressures, bounds, arms, swing_back, cfg: WatchdogConfig):
@@ -268,9 +316,11 @@ def backoff_command(pressures, bounds, arms, swing_back, cfg: WatchdogConfig):
 
 
 def watchdog_step(state: WatchdogState, *, p_head, p_rod, theta, phase, swing_torque, now,
-                  cfg: WatchdogConfig, point=None, target=None):
+                  cfg: WatchdogConfig, point=None, target=None, paced=None, deadline=None):
     """One tick. ``swing_torque`` (N,): the commanded torque (NaN in velocity mode);
-    ``point``/``target`` (N, 3) m: the tip and its current target (None: no progress check).
+    ``point``/``target`` (N, 3) m: the tip and its current target (None: no progress check);
+    ``paced`` (N,): the rows whose pace is judged; ``deadline`` s: when the episode's time
+    runs out (either None: no pace check; controller.Progress says what they are).
 
     Returns (state, override (N,) rows whose command is the back-off, command (N, 5) for
     them, halt (N,) rows to hold for good, bits (N,) latched trips, fault records)."""
@@ -286,20 +336,23 @@ def watchdog_step(state: WatchdogState, *, p_head, p_rod, theta, phase, swing_to
     load_since, torque_since, sign, load_trip, torque_trip = load_check(
         state, pressures, bounds, np.asarray(swing_torque, float), transport, now, cfg)
     if point is None:
-        anchor, at, stuck = state.anchor, state.progress_at, np.zeros(len(phase), bool)
+        anchor, at, paces = state.anchor, state.progress_at, state.paces
+        stuck = slow = np.zeros(len(phase), bool)
     else:
-        anchor, at, stuck = progress_check(state, np.asarray(point, float),
-                                           np.asarray(target, float), working, now, cfg)
+        anchor, at, paces, stuck, slow = progress_check(
+            state, np.asarray(point, float), np.asarray(target, float), working, now, cfg,
+            deadline, paced)
 
     bits = (np.where(relief_trip, sf.RELIEF_HELD, 0)
             | np.where(load_trip | torque_trip, sf.TRANSPORT_LOAD, 0)
-            | np.where(stuck, sf.NO_PROGRESS, 0))
+            | np.where(stuck, sf.NO_PROGRESS, 0) | np.where(slow & ~stuck, sf.TOO_SLOW, 0))
     bits = np.where(working, bits, 0)
     tripped = np.where(state.tripped == 0, bits, state.tripped)
     if np.count_nonzero(tripped):
         new_trip = (bits != 0) & (state.tripped == 0)
         records = trip_records(new_trip, bits, now, state, pressures, bounds, phase, point,
-                               target, torque_since, swing_torque, relief_since, load_since, cfg)
+                               target, torque_since, swing_torque, relief_since, load_since,
+                               paces, deadline, cfg)
         swing_back = np.where(new_trip & torque_trip,
                               -sign * cfg.backoff_fraction * cfg.swing_speed_max, state.swing_back)
         until = np.where(new_trip, now + cfg.backoff_time, state.backoff_until)
@@ -313,13 +366,13 @@ def watchdog_step(state: WatchdogState, *, p_head, p_rod, theta, phase, swing_to
         command, halt = np.zeros((len(phase), 5)), state.halted
     new = WatchdogState(relief_since=relief_since, load_since=load_since,
                         torque_since=torque_since, torque_sign=sign, anchor=anchor,
-                        progress_at=at, tripped=tripped, backoff_until=until,
+                        progress_at=at, paces=paces, tripped=tripped, backoff_until=until,
                         swing_back=swing_back, halted=halt)
     return new, tripped != 0, command, halt, tripped, records
 
 
 def trip_records(new_trip, bits, now, state, pressures, bounds, phase, point, target,
-                 torque_since, swing_torque, relief_since, load_since, cfg):
+                 torque_since, swing_torque, relief_since, load_since, paces, deadline, cfg):
     """One fault record per watchdog that tripped a row in this tick, with its cause."""
     out = []
     for row in np.flatnonzero(new_trip):
@@ -344,6 +397,13 @@ def trip_records(new_trip, bits, now, state, pressures, bounds, phase, point, ta
             out.append(sf.fault_record(row, now, sf.NO_PROGRESS, (
                 f"tip {gap:.3f} m from its target, not {cfg.progress_tol:.2f} m nearer in "
                 f"{now - state.progress_at[row]:.2f} s {where}")))
+        if bits[row] & sf.TOO_SLOW:
+            gap = float(np.linalg.norm(target[row] - point[row]))
+            best = float(np.max(paces[row]))
+            out.append(sf.fault_record(row, now, sf.TOO_SLOW, (
+                f"tip {gap:.3f} m from its target at {best * 100:.1f} cm/s at best (its last "
+                f"{cfg.pace_steps} steps): {gap / best:.1f} s, {deadline - now:.1f} s left "
+                f"{where}")))
     return out
 
 

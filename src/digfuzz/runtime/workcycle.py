@@ -15,8 +15,8 @@ import numpy as np
 
 from . import arm, cycle
 from . import transport as tr
-from .controller import Commands, Obs
-from .digging import FINISHED, RETURNED, DiggingConfig, DigState, commanded_tip, dig_step, init_dig
+from .controller import Commands, Obs, Progress
+from .digging import FINISHED, RETURNED, RETURNING, DiggingConfig, DigState, commanded_tip, dig_step, init_dig
 from ..sim import kinematics as kin
 
 
@@ -284,15 +284,17 @@ class WorkCycleController:
     def step(self, state: CycleState, obs: Obs):
         return cycle_step(self.cfg, state, obs)
 
-    def progress(self, state: CycleState, obs: Obs):
-        """(tip, target) for the no-progress watchdog: where the tip is and where the present
-        phase drives it, (N, 3) each."""
+    def progress(self, state: CycleState, obs: Obs) -> Progress:
+        """For the no-progress and pace watchdogs: where the tip is and where the present
+        phase drives it, (N, 3) each; paced: the rows on the way back."""
         return progress_points(self.cfg, state, obs)
 
 
-def progress_points(cfg: CycleConfig, state: CycleState, obs: Obs):
-    """(tip, target) in metres as (r, z, swing arc at the tip's radius): the dig (or way-back)
-    target while digging, the commanded tip otherwise, the planned swing angle in transport."""
+def progress_points(cfg: CycleConfig, state: CycleState, obs: Obs) -> Progress:
+    """Tip and target in metres as (r, z, swing arc at the tip's radius): the dig (or way-back)
+    target while digging, the commanded tip otherwise, the planned swing angle in transport.
+    Paced: the way back, the one motion the runtime plans at its own speed from the start to
+    the end (a dig's pushes are the rules', a swing slows where its law says)."""
     lever = np.maximum(obs.tip_rz[:, 0], 0.1)
     target_rz = state.tip[:, :2]
     if state.dig is not None:
@@ -302,6 +304,9 @@ def progress_points(cfg: CycleConfig, state: CycleState, obs: Obs):
     if state.swing is not None:
         theta = np.where(cycle.in_transport(state.phase), state.swing.theta_d, theta)
     tip = np.column_stack([obs.tip_rz, lever * obs.theta[:, 0]])
-    return tip, np.column_stack([target_rz, lever * theta])
+    paced = np.zeros(len(tip), bool)
+    if state.dig is not None:
+        paced = (state.phase == cycle.DIG) & (state.dig.mode == RETURNING)
+    return Progress(tip, np.column_stack([target_rz, lever * theta]), paced)
 
 
