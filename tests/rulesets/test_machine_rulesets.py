@@ -76,9 +76,9 @@ def _unscaled(ruleset, ratio):
     blocks = tuple(replace(b, rules=tuple(_unnarrowed(ruleset, r) for r in b.rules
                                           if r.name not in OWN_20T_RULES))
                    for b in ruleset.blocks)
-    lab_counts = {c.name: c.rule for c in lab.counters}
-    counters = tuple(replace(c, rule=lab_counts[c.name]) if _counts_own_try(ruleset, c) else c
-                     for c in ruleset.counters)
+    lab_counts = {c.name: c for c in lab.counters}
+    counters = tuple(replace(c, rule=lab_counts[c.name].rule, threshold=lab_counts[c.name].threshold)
+                     if _counts_own_try(ruleset, c) else c for c in ruleset.counters)
     return replace(ruleset, name=lab.name, description=lab.description, machine=lab.machine,
                    counters=counters,
                    inputs=tuple(back(v) for v in ruleset.inputs if v.name not in OWN_20T_INPUTS),
@@ -123,6 +123,9 @@ def test_the_20t_tries_counter_counts_its_own_try_rule_which_concludes_as_rule_4
     big = digfuzz.load(rulesets.path("arm_digging_20t"))
     (tries,) = big.counters
     assert _counts_own_try(big, tries)
+    # from a firing degree of 0.3, where the lab's counts from 0.1: the push, not its first touch
+    (lab_tries,) = digfuzz.load(rulesets.path("arm_digging")).counters
+    assert (tries.threshold, lab_tries.threshold) == (0.3, 0.1)
     rules = {r.name: r for b in big.blocks for r in b.rules}
     assert rules["try"].conclusions == rules["dig_out"].conclusions
     (p3f,) = [v for v in big.inputs if v.name == "p3f"]
