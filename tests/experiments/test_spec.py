@@ -81,18 +81,26 @@ def test_experiment_rejects(kw, message):
     assert message in str(exc.value)
 
 
-def test_shipped_robustness_spec():
-    exp = load_experiment(SPECS / "robustness.toml")
+@pytest.mark.parametrize("spec, machines", [("robustness", ("lab",)), ("two_machines", ("lab", "20t"))])
+def test_shipped_specs_run_200_seeds_a_scenario_and_20_a_variation_cell(spec, machines):
+    exp = load_experiment(SPECS / f"{spec}.toml")
     runs = exp.runs()
     cells: dict[tuple[str, str], int] = {}
     for r in runs:
         cells[(r.variation, r.scenario)] = cells.get((r.variation, r.scenario), 0) + 1
-    scenarios = ("S-a", "S-b", "S-c", "S-d", "T-1", "T-2", "T-3", "T-4", "T-5")
+    base = ("S-a", "S-b", "S-c", "S-d", "T-1", "T-2", "T-3", "T-4", "T-5")
+    on = {m: tuple(s if m == "lab" else f"{s}@{m}" for s in base) for m in machines}
+    scenarios = sum(on.values(), ())
+    stones = tuple(s for s in scenarios if s.split("@")[0] in STONES)
+    assert set(cells) >= {(BASELINE, s) for s in scenarios}
     assert all(cells[(BASELINE, s)] == 200 for s in scenarios)
     assert set(exp.variations) == {BASELINE, *variations.VARIATIONS}
     for v in variations.VARIATIONS:
-        applies = STONES if variations.get_variation(v).moves_stone else scenarios
+        applies = stones if variations.get_variation(v).moves_stone else scenarios
         assert all(cells[(v, s)] >= 20 for s in applies), v
+    # each machine digs with its own shipped ruleset
+    assert {(r.machine, r.ruleset) for r in runs} == {(m, "arm_digging" if m == "lab" else f"arm_digging_{m}")
+                                                      for m in machines}
     assert len({r.run_key for r in runs}) == len(runs)
 
 
