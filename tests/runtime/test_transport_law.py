@@ -13,7 +13,9 @@ from digfuzz.runtime import transport as tr
 
 from .fakes import FakeSwing, run_transport
 
-CFG = tr.TransportConfig()
+# the gate the lab rig's controller derives (runtime.setup.outlier_gate: T-2..T-5's sonar,
+# 0.4 rad/s at 1.9 m)
+CFG = tr.TransportConfig(outlier_gate=0.1005)
 
 
 def test_scale_is_one_in_free_space_and_without_echo():
@@ -78,7 +80,7 @@ def test_apf_repulsion_grows_toward_the_obstacle_and_vanishes_outside():
 
 @pytest.mark.parametrize("law", ["impedance", "apf"])
 def test_free_swing_reaches_the_goal(law):
-    cfg = tr.TransportConfig(law=law)
+    cfg = tr.replace(CFG, law=law)
     run = run_transport(FakeSwing(theta_wall=np.inf), cfg, goal=1.5)
     assert run["phase"][-1] == tr.ARRIVED
     assert abs(run["theta"][-1] - 1.5) < cfg.settle_tol
@@ -156,3 +158,29 @@ def test_two_agreeing_phantoms_with_a_dropout_between_are_not_believed():
 def test_a_nearer_surprise_is_taken_at_once():
     est = tr.estimate_distance(_seen_at(0.8), np.array([0.2]), *ESTIMATE_ARGS)
     assert est.d[0] < 0.8
+
+
+def test_the_outlier_gate_is_the_sonars_noise_at_d0_and_one_samples_swing():
+    """runtime.setup.outlier_gate: 5 sigma of the sensor at d0 plus the arc swept between two
+    samples; a far phantom the old 0.25 m gate blended in (T-5 seed 11032: 0.23 m beyond the
+    estimate, 2 cm from the board) is beyond it."""
+    from digfuzz.runtime.setup import outlier_gate
+    from digfuzz.sim.sonar import SonarConfig
+
+    sonar = SonarConfig()
+    gate = outlier_gate(sonar, tr.TransportConfig(), omega=0.4, radius=1.9)
+    noise = sonar.sigma0 + sonar.sigma_rel * 0.5
+    assert gate == pytest.approx(5 * noise + 0.4 * 1.9 / sonar.rate_hz)
+    assert gate == pytest.approx(CFG.outlier_gate)
+    assert gate < 0.2
+    noisier = outlier_gate(tr.replace(sonar, sigma0=2 * sonar.sigma0), tr.TransportConfig(), 0.4, 1.9)
+    assert noisier == pytest.approx(gate + 5 * sonar.sigma0)
+
+
+def test_a_far_reading_inside_the_old_gate_is_doubted_now():
+    state = _seen_at(0.2)
+    est = tr.estimate_distance(state, np.array([0.43]), *ESTIMATE_ARGS)  # 0.23 m farther
+    assert not est.new[0] and est.d[0] == pytest.approx(0.2) and est.rejects[0] == 1
+    state = _after(state, est, 0.43)
+    est = tr.estimate_distance(state, np.array([0.19]), *ESTIMATE_ARGS)  # the board again
+    assert est.new[0] and est.d[0] < 0.2 and np.isnan(est.doubt_d[0])

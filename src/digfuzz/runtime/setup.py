@@ -33,6 +33,15 @@ def sonar_lead(machine, mount: SonarMount) -> float:
     return machine.bucket.width / 2 + machine.plate_thickness - abs(mount.offset[1]) + LEAD_MARGIN
 
 
+def outlier_gate(sonar, swing: tr.TransportConfig, omega: float, radius: float) -> float:
+    """m: how much farther than predicted a real echo can be. The sonar's noise at the
+    resistance region's depth d0 (sigma0 + sigma_rel * d0, gate_sigmas of it) plus the swing's
+    motion between two samples (omega * radius / rate), which bounds the dead reckoning's
+    error: a reading beyond it is doubted until the next one agrees (docs/runtime.md)."""
+    noise = sonar.sigma0 + sonar.sigma_rel * swing.d0
+    return swing.gate_sigmas * noise + omega * radius / sonar.rate_hz
+
+
 def build(scenario, kernel=None, *, sonar_offset, law: str = "impedance",
           swing: tr.TransportConfig | None = None, dig_overrides: dict | None = None):
     """(controller, loop config) for one scenario. ``sonar_offset``: the sensor's offset in
@@ -69,7 +78,8 @@ def build(scenario, kernel=None, *, sonar_offset, law: str = "impedance",
         swing = replace(base, law=law, omega_plan=omega,
                         sonar_lead=base.sonar_lead or sonar_lead(machine, mount),
                         sonar_max=env_cfg.sonar.max_range,
-                        latency=base.latency or 1.0 / env_cfg.sonar.rate_hz)
+                        latency=base.latency or 1.0 / env_cfg.sonar.rate_hz,
+                        outlier_gate=base.outlier_gate or outlier_gate(env_cfg.sonar, base, omega, t.radius))
     cfg = CycleConfig(arm=arm, dig=dig, lift=scaling.scaled(LiftConfig(), scale), transport=transport,
                       swing=swing or scaling.scaled(tr.TransportConfig(), scale), sonar=mount, dt=dt)
     lead = cfg.swing.sonar_lead

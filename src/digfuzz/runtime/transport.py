@@ -53,7 +53,10 @@ class TransportConfig:
     sonar_max: float = 4.0  # m, readings at or beyond this are "no echo"
     sonar_lead: float = 0.0  # m, how far the bucket's leading face is ahead of the sonar
     latency: float = 0.0  # s, age of a sonar reading when it arrives
-    outlier_gate: float = 0.25  # m, a new reading this much farther than predicted is doubted
+    # m, a new reading this much farther than predicted is doubted; 0: derived from the
+    # sonar's noise and the swing when the controller is built (setup.outlier_gate)
+    outlier_gate: float = 0.0
+    gate_sigmas: float = 5.0  # the derived gate's noise part, in the sonar's σ at d0
     settle_tol: float = 0.03  # rad, dump angle reached within this
     law: str = "impedance"  # swing law: a key of SWING_LAWS ("impedance" or "apf")
     apf_eta: float = 7.5  # N*m^2, APF repulsion gain: balances kp*lead_max near dd (baseline only)
