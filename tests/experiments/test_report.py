@@ -49,21 +49,23 @@ MORE_RUNS = RUNS + (("T-1", 5, "none", True, None), ("T-1", 4, "none", True, Non
                     ("T-1", 3, VARIATION, False, None))
 
 
-def write_results(path, runs=RUNS, sha: str = "", drop: tuple[str, ...] = ()):
-    """A results file in the campaign's schema (one row per run)."""
+def write_results(path, runs=RUNS, sha: str = "", drop: tuple[str, ...] = (), machines=None, rulesets=None,
+                  shas=None):
+    """A results file in the campaign's schema (one row per run); ``machines``, ``rulesets``
+    and ``shas``: one per run (default: the lab rig's shipped ruleset, ``sha``)."""
     n = len(runs)
     now = datetime(2026, 12, 1, 12, 0, tzinfo=UTC)
     cols = {
         "run_key": pa.array([f"t|{s}|{seed}|{v}" for s, seed, v, _, _ in runs]),
         "experiment": pa.array(["report-test"] * n), "scenario": pa.array([r[0] for r in runs]),
-        "machine": pa.array(["lab"] * n), "seed": pa.array([r[1] for r in runs], pa.int64()),
-        "variation": pa.array([r[2] for r in runs]), "ruleset": pa.array(["arm_digging"] * n),
+        "machine": pa.array(machines or ["lab"] * n), "seed": pa.array([r[1] for r in runs], pa.int64()),
+        "variation": pa.array([r[2] for r in runs]), "ruleset": pa.array(rulesets or ["arm_digging"] * n),
         "law": pa.array(["impedance"] * n), "ok": pa.array([r[3] for r in runs], pa.bool_()),
         "reason": pa.array(["ok" if r[3] else "RMS too large" for r in runs]),
         "sim_seconds": pa.array([9.0] * n, pa.float64()), "wall_seconds": pa.array([1.0] * n, pa.float64()),
         "metric_rms_m": pa.array([r[4] for r in runs], pa.float64()),
         "metric_finished": pa.array([True if r[4] is not None else None for r in runs], pa.bool_()),
-        "ruleset_sha256": pa.array([sha] * n), "digfuzz_version": pa.array(["0.1.0"] * n),
+        "ruleset_sha256": pa.array(shas or [sha] * n), "digfuzz_version": pa.array(["0.1.0"] * n),
         "git_revision": pa.array([None] * n, pa.string()), "config_hash": pa.array(["c"] * n),
         "finished_at": pa.array([now] * n, pa.timestamp("us", tz="UTC")),
     }
@@ -224,6 +226,47 @@ def test_episodes_handed_in_are_not_run_again(tmp_path, monkeypatch):
     runs = [SimpleNamespace(ctx=SimpleNamespace(name=name), seed=seed) for name, seed in (("T-1", 4), ("S-a", 0))]
     shown = episodes.representatives(specs, runs)
     assert [(s.spec.scenario, s.run, s.rerun) for s in shown] == [("S-a", runs[1], False), ("T-1", runs[0], False)]
+
+
+TWO_MACHINES = (("T-1", 0, "none", True, None), ("T-1@20t", 0, "none", True, None))
+
+
+def _two_machines(tmp_path):
+    rulesets = ("arm_digging", "arm_digging_20t")
+    shas = [compiled(str(ruleset_path(name, m)), m)[0].source_sha256 for name, m in zip(rulesets, ("lab", "20t"))]
+    return write_results(tmp_path / "r.parquet", runs=TWO_MACHINES, machines=["lab", "20t"],
+                         rulesets=list(rulesets), shas=shas)
+
+
+def test_a_file_of_two_machines_shows_the_ruleset_named_and_each_episode_with_its_own(tmp_path, capsys):
+    """The two_machines spec's file: one ruleset per machine. Named, the page shows it, loaded
+    for its own machine; the other machine's episodes are re-run with their own ruleset, and
+    no note says the text differs from the one the runs used."""
+    results = _two_machines(tmp_path)
+    assert digfuzz_main(["report", str(results), "--out", str(tmp_path / "no")]) == 1
+    assert "2 rulesets (arm_digging, arm_digging_20t); name the one to show with --ruleset" in capsys.readouterr().err
+    report = build_report(results, tmp_path / "out", ruleset="arm_digging_20t")
+    text = report.path.read_text(encoding="utf-8")
+    assert [(s.spec.scenario, episodes_file(s)) for s in report.shown] == [
+        ("T-1", "arm_digging.fz"), ("T-1@20t", "arm_digging_20t.fz")]
+    assert "ruleset <code>arm_digging.fz</code>" in text and "ruleset <code>arm_digging_20t.fz</code>" in text
+    assert "not the text the results were run with" not in text
+
+
+def episodes_file(shown) -> str:
+    from digfuzz.experiments.report import episodes
+
+    return episodes.ruleset_file(shown).name
+
+
+def test_a_ruleset_named_for_one_machine_replaces_only_its_own_episodes(tmp_path, monkeypatch):
+    from digfuzz.experiments.report import episodes
+
+    calls = []
+    monkeypatch.setattr(episodes, "run_one", lambda scenario, seed, ruleset, law: calls.append((scenario, ruleset)))
+    specs = representative_specs(read_results(_two_machines(tmp_path)))
+    episodes.representatives(specs, (), "mine_20t.fz", machine="20t")
+    assert calls == [("T-1", "arm_digging"), ("T-1@20t", "mine_20t.fz")]
 
 
 def test_rule_text_and_statistics_link_both_ways(page, built):

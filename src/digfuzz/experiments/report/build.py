@@ -69,10 +69,12 @@ def _variable_caption(var) -> str:
 
 
 def _ruleset_choice(results: data.Results, ruleset: str | None) -> tuple[str | None, str]:
-    """(the ruleset to re-run and show, the machine it is loaded for)."""
-    machine = results.rows[0].machine or DEFAULT_MACHINE
+    """(the ruleset to re-run and show, the machine it is loaded for: that of the rows run
+    with it, else of the first row)."""
     if ruleset:
-        return ruleset, machine
+        ran = [r for r in results.rows if r.ruleset == ruleset]
+        return ruleset, (ran or results.rows)[0].machine or DEFAULT_MACHINE
+    machine = results.rows[0].machine or DEFAULT_MACHINE
     named = {r.ruleset for r in results.rows}
     if len(named) > 1:
         raise data.ReportError(f"the results file holds runs of {len(named)} rulesets "
@@ -131,11 +133,13 @@ def build_report(results_path, out_dir, *, ruleset: str | None = None, runs=(),
     if unknown:
         raise data.ReportError(f"--at: {path.name} has no input {', '.join(map(repr, unknown))}; "
                                f"its inputs: {', '.join(kernel.input_names)}")
-    shown = episodes.representatives(specs, runs, str(path), progress)
-    dig_shown = [s for s in shown if s.run.ctx.planned is not None]
+    shown = episodes.representatives(specs, runs, str(path), progress, machine=machine)
+    # the rules' statistics and held inputs come from the episodes the shown ruleset dug
+    mine = tuple(s for s in shown if s.run.scenario.env_config.machine == machine)
+    dig_shown = [s for s in mine if s.run.ctx.planned is not None]
     notes = []
-    if rs.source_sha256 and any(sha not in ("unknown", rs.source_sha256)
-                                for sha in results.provenance.ruleset_sha256):
+    ran = {r.ruleset_sha256 or "unknown" for r in results.rows if (r.machine or DEFAULT_MACHINE) == machine}
+    if rs.source_sha256 and any(sha not in ("unknown", rs.source_sha256) for sha in ran):
         notes.append(f"The ruleset shown and re-run ({path.name}, sha256 {rs.source_sha256[:12]}…) is "
                      "not the text the results were run with (their sha256 differs): the episodes "
                      "and rule statistics may not match the rates.")
@@ -143,11 +147,12 @@ def build_report(results_path, out_dir, *, ruleset: str | None = None, runs=(),
     rates = data.success_rates(results)
     varied = any(v != data.BASELINE for v in results.variations)
     sections = tuple(page.ScenarioSection(
-        s.spec.scenario, s.run.ctx.label, s.spec.seed, s.spec.law, path.name, bool(s.run.verdict.ok),
+        s.spec.scenario, s.run.ctx.label, s.spec.seed, s.spec.law, episodes.ruleset_file(s).name,
+        bool(s.run.verdict.ok),
         s.run.verdict.reason, _metric_text(s.run.verdict.metrics), episode_figures(s), s.rerun,
         s.spec.baseline) for s in shown)
     window, mean = _dp_settings()
-    typical = episodes.typical_inputs(shown, kernel, window, mean)
+    typical = episodes.typical_inputs(mine, kernel, window, mean)
     held = tuple({**dict(typical), **dict(surfaces_at)}.items())
     held_note = ("the other inputs held at their median over the digging ticks of the episodes above"
                  if typical else "the other inputs held at the middle of their universe")

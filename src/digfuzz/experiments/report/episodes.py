@@ -10,7 +10,9 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ...runtime import cycle
+from ...sim.scenarios import split_name
 from ..episode import Run, compiled, ruleset_path, run_one
+from ..spec import DEFAULT_MACHINE
 from .data import EpisodeSpec
 
 STRONG_DEGREE = 0.5  # a rule at or above this degree dominates its conclusion's min-max set
@@ -25,9 +27,11 @@ class Shown:
     rerun: bool = True  # run for the report; False: the run that made the file's row
 
 
-def representatives(specs, runs=(), ruleset: str | None = None, progress=None) -> tuple[Shown, ...]:
+def representatives(specs, runs=(), ruleset: str | None = None, progress=None,
+                    machine: str | None = None) -> tuple[Shown, ...]:
     """Each spec's episode: the one of ``runs`` with its (scenario, seed), else run in closed
-    loop now (with ``ruleset`` in place of the spec's where given; ``progress(run)`` after)."""
+    loop now (with ``ruleset`` in place of the spec's where given, on ``machine``'s scenarios
+    only where one is named: another machine's dig with their own; ``progress(run)`` after)."""
     have = {(run.ctx.name, run.seed): run for run in runs}
     shown = []
     for spec in specs:
@@ -35,19 +39,24 @@ def representatives(specs, runs=(), ruleset: str | None = None, progress=None) -
         if run is not None:
             shown.append(Shown(spec, run, rerun=False))
             continue
-        run = run_one(spec.scenario, spec.seed, ruleset or spec.ruleset or None, spec.law)
+        mine = machine is None or (split_name(spec.scenario)[1] or DEFAULT_MACHINE) == machine
+        run = run_one(spec.scenario, spec.seed, (ruleset if mine else None) or spec.ruleset or None, spec.law)
         if progress:
             progress(run)
         shown.append(Shown(spec, run))
     return tuple(shown)
 
 
+def ruleset_file(shown: Shown):
+    """The rule file the run dug with (or would have: a transport scenario runs none)."""
+    return ruleset_path(shown.run.ruleset, shown.run.scenario.env_config.machine)
+
+
 def ruleset_of(shown: Shown):
     """The checked ruleset (AST) the run dug with; None for a transport scenario."""
     if shown.run.ctx.planned is None:
         return None
-    machine = shown.run.scenario.env_config.machine
-    return compiled(str(ruleset_path(shown.run.ruleset, machine)), machine)[0]
+    return compiled(str(ruleset_file(shown)), shown.run.scenario.env_config.machine)[0]
 
 
 @dataclass(frozen=True)
