@@ -64,6 +64,5 @@ def plot_sensitivity(rates: tuple[Rate, ...], scenarios, variations, path):
         ax.set_visible(False)
     for ax in axes[-1]:
         ax.set_xlabel("passed (%)", fontsize=8)
-    fig.suptitle("success rate per variation (orange: the scenario as it is); whiskers: 95 % Wilson",
-                 fontsize=9)
+    # the page's caption says what the colours and whiskers are
     return save_figure(plt, fig, path)
