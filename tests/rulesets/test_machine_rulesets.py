@@ -150,6 +150,26 @@ def test_the_20t_try_is_rule_4_except_for_the_arm_loaded_short_of_relief():
         _rule("arm_digging_20t", "dig_out", **stuck)) and _rule("arm_digging_20t", "try", **stuck) > 0.9
 
 
+def test_the_20t_try_counts_a_bucket_held_at_relief_with_the_arm_short_of_it():
+    """The bucket cylinder at relief and the arm at 24 MPa (LT on p3's scale, not on p3f's):
+    a stone holds the bucket, so the cut's exception does not apply and the push counts. It
+    went uncounted, and the bucket stayed pushed at relief until a watchdog stopped it."""
+    held = dict(p3=1.0, p3f=24 / 35, p4=1.0, θ3=0.3)
+    assert _rule("arm_digging_20t", "pry", **held) == 0.0  # the arm short of relief: no pry
+    assert _rule("arm_digging_20t", "try", **held) == pytest.approx(
+        _rule("arm_digging_20t", "dig_out", **held)) and _rule("arm_digging_20t", "try", **held) > 0.9
+
+
+def test_the_20t_cut_exception_holds_at_the_foot_of_p3s_lt():
+    """p3 at 20.2 MPa, a dip from the cut's 21-23 MPa: LT to 0.66 only, and read as `somewhat
+    LT` (0.81) the exception still keeps the try below the counter's 0.3; read plainly it let
+    0.34 through, a count between two pushes."""
+    dip = dict(p3=20.2 / 21.4286, p3f=20.2 / 35, θ3=0.3)
+    (tries,) = digfuzz.load(rulesets.path("arm_digging_20t")).counters
+    assert _rule("arm_digging_20t", "dig_out", **dip) > 0.6  # rule 21: obstacle at LT, 0.66
+    assert _rule("arm_digging_20t", "try", **dip) < tries.threshold
+
+
 def test_the_20t_ruleset_pries_a_pinned_bucket_up_where_the_lab_one_pushes_it_down():
     """The bucket cylinder and the arm at relief, short of the path's end: the lab rules push
     down (rule 4 on rule 23's obstacle); the 20 t ones lift (rule 28), and rule 4 and the try

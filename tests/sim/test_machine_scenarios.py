@@ -348,6 +348,24 @@ def test_a_20t_cut_stalled_under_the_stone_is_no_try_and_every_count_pushes_on_i
     assert run.verdict.metrics["tries_on_stone"] == run.verdict.metrics["counted_tries"] == 4
 
 
+# S-d@20t seeds of the two-machine campaign where rule 27 missed or added a try
+# (docs/runtime.md, "The 20 t machine's counted try"): a bucket held at relief with the arm
+# short of it, its push uncounted until a watchdog stopped it (11304, 11371); a dip of the
+# arm's pressure to the foot of p3's LT that counted a try between two pushes (11307)
+HELD_OR_FLICKERED = [11304, 11307, 11371]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", HELD_OR_FLICKERED)
+def test_a_20t_bucket_held_at_relief_counts_its_pushes_and_a_dip_counts_none(seed):
+    from digfuzz.experiments.episode import run_one
+
+    run = run_one("S-d@20t", seed)
+    assert run.verdict.ok, run.verdict.line()
+    assert run.verdict.metrics["watchdog"] == "none", run.verdict.line()
+    assert run.verdict.metrics["tries_on_stone"] == run.verdict.metrics["counted_tries"] == 4
+
+
 def _fired(run, name: str) -> float:
     """The most a 20 t rule (by its name) fired while digging in ``run``, as a fraction of its
     weight (the trace holds the weighted strength)."""
