@@ -88,7 +88,8 @@ def test_the_20t_rulesets_not_obstacle_reads_two_neighbouring_terms_and_is_refus
     complements dips to 0.5 where ST and SR cross, which no FIS term says. Rule 4 reads
     obstacle, whose rule 23 reads p4 is LT, and excludes the pinned bucket (p4 is LT): the
     same dip on p4's terms. Rule 27 (the try the counter counts) excludes both the arm short
-    of relief and the pinned bucket, and its normal form reads p3f twice."""
+    of relief (read as `p3 is somewhat LT`) and the pinned bucket, and its normal form reads
+    p3 twice, once through a hedge no FIS term says."""
     t20 = digfuzz.load(ruleset_path("arm_digging_20t"))
     with pytest.raises(InterchangeError) as e:
         export_ruleset(t20, "fis", strip_runtime=True)
@@ -98,4 +99,19 @@ def test_the_20t_rulesets_not_obstacle_reads_two_neighbouring_terms_and_is_refus
     assert all("reads 'p4' twice" in by_rule[n] and "turns at 0.5 (x = 0.0833333)" in by_rule[n]
                for n in (14, 17, 18))
     assert "reads 'p4' twice" in by_rule[4] and "turns at 0.5 (x = 0.916667)" in by_rule[4]
-    assert "reads 'p3f' twice" in by_rule[27]
+    assert "reads 'p3' twice" in by_rule[27] and "'p3 is not somewhat LT' is no FIS term" in by_rule[27]
+
+
+def test_fcl_refuses_the_20t_try_for_its_hedge_and_fll_writes_it():
+    """FCL has no hedges: rule 27's `p3 is not somewhat LT` is refused with its position;
+    FLL says it (`not somewhat LT`), as docs/interchange.md tells."""
+    t20 = digfuzz.load(ruleset_path("arm_digging_20t"))
+    with pytest.raises(InterchangeError) as e:
+        export_ruleset(t20, "fcl", strip_runtime=True)
+    (refusal,) = e.value.diagnostics
+    assert "no hedge" in refusal.message and "'p3 is not somewhat LT'" in refusal.message
+    text = ruleset_path("arm_digging_20t").read_text(encoding="utf-8").splitlines()
+    line = text[refusal.span.line - 1]
+    assert line.lstrip().startswith("rule 27 try:")
+    assert line[refusal.span.col - 1:refusal.span.end_col - 1] == "p3 is somewhat LT"
+    assert "somewhat" in export_ruleset(t20, "fll", strip_runtime=True)
